@@ -1,0 +1,24 @@
+# The two commands of the README. Each does all the set-up a fresh machine needs.
+#   make run    build every dataset in params.yaml (the demo building by default) with dvc repro
+#   make test   run the test suite
+.PHONY: run test setup bench clean-venv
+
+VENV := .venv
+STAMP := $(VENV)/.installed
+
+run: setup
+	$(VENV)/bin/dvc repro
+
+test: setup
+	$(VENV)/bin/python -m pytest -q
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml scripts/setup.sh
+	./scripts/setup.sh
+
+bench: setup
+	$(VENV)/bin/python benchmarks/run.py
+
+clean-venv:
+	rm -rf $(VENV)

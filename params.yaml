@@ -1,0 +1,108 @@
+# orthobim parameters. One group per stage: the dvc.yaml stage of the same name reads it, and
+# declares exactly the groups it reads, so changing a value reruns only what it affects.
+# Method values are those of the paper's Table 14 (and Table 8 for the optimisers) unless a
+# comment says otherwise. Lengths in metres, angles in degrees.
+
+# Seed of every random choice outside the simulator (train/test split, sampling).
+seed: 20241212
+
+# Every scan the pipeline builds: `dvc repro` builds them all, `dvc repro <stage>@NAME` one.
+# `orthobim add PATH --name NAME` adds an entry here and puts the scan in data/raw/NAME/.
+#   unit_scale: multiply coordinates by this to get metres (0.001 for mm, 0.3048 for ft)
+#   labels: none | s3dis (read S3DIS class ids from a `class`/label field into gt_class)
+datasets:
+  demo: {unit_scale: 1.0, labels: none}
+  train_1: {unit_scale: 1.0, labels: none}
+  train_2: {unit_scale: 1.0, labels: none}
+  train_3: {unit_scale: 1.0, labels: none}
+
+# The scanner simulator: makes data/raw/NAME/ for every building listed here.
+synthesize:
+  layout:
+    interior_wall_thickness: [0.10, 0.30]
+    exterior_wall_thickness: [0.25, 0.45]
+    ceiling_height: [2.6, 3.2]
+    slab_thickness: 0.30
+    plenum: 0.15              # gap between the highest ceiling and the slab above
+    corridor_width: [1.6, 2.4]
+    min_room_width: 2.5
+    l_shape_probability: 0.3  # chance that two neighbouring rooms become one L-shaped room
+    door_width: 0.9
+    door_height: 2.1
+    clutter_per_m2: 0.12      # desks, chairs, cabinets, bookshelves per square metre of floor
+  scanner:
+    angular_step: 0.5         # between rays, azimuth and elevation
+    min_elevation: -60.0      # the tripod's blind cone below
+    station_height: 1.5
+    station_height_jitter: 0.1
+    area_per_station: 30.0    # square metres of floor per scanner station
+    max_range: 30.0
+    range_noise: 0.004        # standard deviation along the ray
+    grazing_cutoff: 0.12      # returns with |cos(incidence)| below this are mostly lost
+    outlier_fraction: 0.002   # mixed-pixel returns scattered along their rays
+    blobs: 3                  # far-away clusters (trees, cars seen through openings)
+    blob_points: 400
+    blob_distance: [25.0, 80.0]
+  buildings:
+    demo: {seed: 1, storeys: 2, rooms: 10, size: [28.0, 16.0], rotation: 0.0, offset: [0.0, 0.0, 0.0]}
+    train_1: {seed: 101, storeys: 1, rooms: 8, size: [24.0, 14.0], rotation: 12.0, offset: [0.0, 0.0, 0.0]}
+    train_2: {seed: 102, storeys: 1, rooms: 7, size: [20.0, 15.0], rotation: -35.0, offset: [0.0, 0.0, 0.0]}
+    train_3: {seed: 103, storeys: 1, rooms: 9, size: [26.0, 13.0], rotation: 60.0, offset: [0.0, 0.0, 0.0]}
+
+# Section 3.2: preprocessing.
+subsample:
+  cell: 0.05                  # Table 14 (1): grid subsampling distance
+
+remove_noise:
+  distance: 0.25              # Table 14 (2): connected-component distance
+  min_points: 20000           # components at least this large are kept besides the largest
+
+separate_levels:
+  radius: 0.25                # Table 14 (3): neighbourhood for normals and verticality
+  max_verticality: 0.1        # horizontal candidates: verticality = 1 - |n_z| below this
+  segment_distance: 0.25      # connected components of horizontal candidates
+  min_segment_points: 5000    # paper: at least 5,000 points per horizontal segment
+
+# Section 3.3.1: semantic enrichment.
+compute_features:
+  radius: 0.25                # Table 14 (4)
+  features: [planarity, verticality, normal_z, normal_change_rate]
+
+sample_training:
+  datasets: [train_1, train_2, train_3]
+  per_class: 40000            # at most this many training rows per class and dataset
+
+train_classifier:
+  criterion: entropy
+  max_depth: 10               # Table 14 (5)
+  test_size: 0.2              # the paper's 80/20 split
+
+classify_points: {}
+
+# Section 3.3.2: space parsing and the adjacency graph.
+parse_spaces:
+  ceiling_wall_distance: 0.35 # Table 14 (6)
+  dbscan_eps: 0.35            # Table 14 (7)
+  min_points: 500             # clusters of at most this many ceiling points are dropped
+  adjacency_distance: 1.0     # Table 14 (8)
+
+# Section 3.4: geometry provision.
+extract_footprints:
+  grid_size: 0.25             # Table 14 (9): 0.25, 0.5 or 1
+
+place_floorplan:
+  xtol: 0.0001                # Table 8
+  ftol: 0.0001
+  max_iter: 50
+
+fit_model:
+  xtol: 0.0001                # Table 8
+  ftol: 0.0001
+  max_iter: 50
+  exterior_thickness: null    # null: the smallest shared-wall thickness, as the paper does
+
+export_ifc: {}
+
+# Section 4: evaluation against ground truth, where a dataset has it.
+evaluate:
+  buffers: [0.05, 0.10, 0.20] # wall matching buffers

@@ -1,0 +1,118 @@
+"""What every stage script shares: its params, its logging, and how it fails.
+
+A stage reads only the params groups it declares in ``dvc.yaml``; :func:`stage_params` returns
+one group as a read-only attribute mapping, so a misspelt name fails loudly instead of silently
+falling back to a default. :func:`run_stage` turns the project's expected errors into one line
+on stderr and exit code 2, with no traceback.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from orthobim.errors import OrthobimError, ParamsError
+
+PARAMS_FILE = "params.yaml"
+
+log = logging.getLogger("orthobim")
+
+
+class Params(Mapping):
+    """A read-only view of one params group; ``p.cell`` and ``p["cell"]`` both work.
+
+    A missing key raises :class:`ParamsError` naming the group, so a stage that reads a value
+    its params group lacks stops with a message rather than a ``KeyError``.
+    """
+
+    def __init__(self, data: Mapping[str, Any], where: str):
+        self._data = dict(data)
+        self._where = where
+
+    def __getitem__(self, key: str) -> Any:
+        try:
+            value = self._data[key]
+        except KeyError:
+            raise ParamsError(f"params.yaml has no {self._where}.{key}: add it (see the README)") from None
+        if isinstance(value, Mapping):
+            return Params(value, f"{self._where}.{key}")
+        return value
+
+    def __getattr__(self, key: str) -> Any:
+        if key.startswith("_"):
+            raise AttributeError(key)
+        return self[key]
+
+    def __iter__(self):
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __repr__(self) -> str:
+        return f"Params({self._where}: {self._data!r})"
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain copy of the group."""
+        return dict(self._data)
+
+
+def load_params(path: str | Path = PARAMS_FILE) -> dict[str, Any]:
+    """Read params.yaml (the workspace copy, which ``dvc exp run -S`` edits)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ParamsError(f"{path} not found: run stages from the project folder (dvc repro does)")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except yaml.YAMLError as exc:
+        raise ParamsError(f"{path} is not valid YAML: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ParamsError(f"{path} must hold a mapping of params groups")
+    return data
+
+
+def stage_params(dotted: str, path: str | Path = PARAMS_FILE) -> Params | Any:
+    """One params group (or value) by dotted name, e.g. ``"subsample"`` or ``"datasets.demo"``.
+
+    Parameters
+    ----------
+    dotted : str
+        The name as declared under the stage's ``params:`` in dvc.yaml.
+    path : path-like
+        The params file.
+    """
+    node: Any = load_params(path)
+    where = []
+    for part in dotted.split("."):
+        where.append(part)
+        if not isinstance(node, Mapping) or part not in node:
+            raise ParamsError(f"params.yaml has no {'.'.join(where)}: add it (see the README)")
+        node = node[part]
+    return Params(node, dotted) if isinstance(node, Mapping) else node
+
+
+def setup_logging(verbose: bool = False) -> None:
+    """Log to stderr as ``stage: message``; INFO by default, DEBUG with ``verbose``."""
+    logging.basicConfig(
+        level=logging.DEBUG if verbose else logging.INFO,
+        format="%(name)s: %(message)s",
+        stream=sys.stderr,
+        force=True,
+    )
+
+
+def run_stage(main: Callable[[list[str] | None], None], argv: list[str] | None = None) -> int:
+    """Run a stage's ``main``; expected failures become one line on stderr and exit code 2."""
+    setup_logging()
+    try:
+        main(argv)
+    except OrthobimError as exc:
+        prog = Path(sys.argv[0]).stem or "orthobim"
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
