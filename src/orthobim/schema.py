@@ -53,6 +53,14 @@ COLUMNS: dict[str, pa.DataType] = {
     "space": pa.int32(),
     "space2": pa.int32(),
     "storey": pa.int16(),
+    # normals and per-point features (section 3.3.1), float32: they are unitless in [-1, 1]
+    "nx": pa.float32(),
+    "ny": pa.float32(),
+    "nz": pa.float32(),
+    "planarity": pa.float32(),
+    "verticality": pa.float32(),
+    "normal_z": pa.float32(),
+    "normal_change_rate": pa.float32(),
 }
 
 XYZ: tuple[str, str, str] = ("x", "y", "z")
