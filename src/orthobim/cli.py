@@ -1,0 +1,167 @@
+"""The ``orthobim`` command: add a scan, make a synthetic one, convert, inspect.
+
+The pipeline itself runs with ``dvc repro``; this command covers what comes before and beside
+it. Every subcommand has ``--help``. Expected failures print one line and exit with code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from orthobim import __version__
+from orthobim.errors import OrthobimError
+from orthobim.pipeline import setup_logging
+
+
+def _cmd_add(args: argparse.Namespace) -> None:
+    from orthobim.datasets import add_dataset
+
+    added = add_dataset(
+        args.path, args.name, root=args.project, labels=args.labels, unit_scale=args.unit_scale, force=args.force
+    )
+    print(f"added dataset {added.name}: {added.n_points:,} points in {added.raw_dir}/")
+    print(f"build it with:   dvc repro   (or: dvc repro export_ifc@{added.name} for this one only)")
+    print(f"then commit:     git add {' '.join(added.to_commit)}")
+
+
+def _cmd_synth(args: argparse.Namespace) -> None:
+    from orthobim.pipeline import stage_params
+    from orthobim.synth import synthesize, write_scene
+
+    params_file = Path(args.params)
+    building = stage_params(f"synthesize.buildings.{args.building}", params_file).to_dict()
+    overrides = {
+        "seed": args.seed,
+        "storeys": args.storeys,
+        "rooms": args.rooms,
+        "size": args.size,
+        "rotation": args.rotation,
+        "offset": args.offset,
+    }
+    building.update({k: v for k, v in overrides.items() if v is not None})
+    scene = synthesize(
+        building,
+        stage_params("synthesize.layout", params_file),
+        stage_params("synthesize.scanner", params_file),
+    )
+    write_scene(scene, args.out, preview=args.preview)
+    print(f"wrote {len(scene.points):,} points and the reference model to {args.out}/")
+
+
+def _cmd_ingest(args: argparse.Namespace) -> None:
+    from orthobim.io import write_points
+    from orthobim.readers import read_scan, read_scan_dir
+
+    source = Path(args.scan)
+    reader = read_scan_dir if source.is_dir() else read_scan
+    points = reader(source, unit_scale=args.unit_scale, labels=args.labels)
+    write_points(args.out, points)
+    print(f"wrote {len(points):,} points ({', '.join(points.columns)}) to {args.out}")
+
+
+def _cmd_info(args: argparse.Namespace) -> None:
+    from orthobim.readers import read_scan
+    from orthobim.schema import CLASS_NAMES
+
+    points = read_scan(Path(args.file))
+    xyz = points[["x", "y", "z"]].to_numpy()
+    lo, hi = xyz.min(axis=0), xyz.max(axis=0)
+    print(f"{args.file}: {len(points):,} points")
+    print(f"  columns: {', '.join(points.columns)}")
+    print(f"  min:     {lo[0]:.3f} {lo[1]:.3f} {lo[2]:.3f}")
+    print(f"  max:     {hi[0]:.3f} {hi[1]:.3f} {hi[2]:.3f}")
+    print(f"  extent:  {hi[0] - lo[0]:.2f} x {hi[1] - lo[1]:.2f} x {hi[2] - lo[2]:.2f} m")
+    for column in ("gt_class", "class"):
+        if column in points:
+            counts = points[column].value_counts().sort_index()
+            text = ", ".join(f"{CLASS_NAMES.get(int(k), k)} {v:,}" for k, v in counts.items())
+            print(f"  {column}: {text}")
+
+
+def _cmd_datasets(args: argparse.Namespace) -> None:
+    from orthobim.datasets import list_datasets
+    from orthobim.pipeline import load_params
+
+    for name, settings in list_datasets(load_params(Path(args.project) / "params.yaml")).items():
+        kind = "synthetic" if settings.pop("synthetic") else "scan"
+        extra = ", ".join(f"{k}={v}" for k, v in settings.items())
+        print(f"{name:20s} {kind:10s} {extra}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="orthobim",
+        description="Indoor laser scans of Manhattan-world buildings to semantic, parametric IFC models. "
+        "The pipeline runs with `dvc repro`; these commands prepare its inputs.",
+    )
+    parser.add_argument("--version", action="version", version=f"orthobim {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser(
+        "add",
+        help="add your own scan as a dataset (copied to data/raw/NAME, tracked with DVC, registered in params.yaml)",
+        description="Add a scan file or folder as dataset NAME; then `dvc repro` builds it.",
+    )
+    p.add_argument("path", help="scan file (.ply .pcd .las .laz .e57 .xyz .txt .csv .pts .parquet) or folder")
+    p.add_argument("--name", required=True, help="dataset name: lower case, digits, '_' and '-'")
+    p.add_argument("--labels", default="none", choices=("none", "s3dis"), help="read S3DIS class ids as ground truth")
+    p.add_argument("--unit-scale", type=float, default=1.0, help="factor to metres (0.001 for mm, 0.3048 for ft)")
+    p.add_argument("--force", action="store_true", help="replace an existing dataset of the same name")
+    p.add_argument("--project", default=".", help="project folder (default: the current one)")
+    p.set_defaults(func=_cmd_add)
+
+    p = sub.add_parser(
+        "synth",
+        help="simulate a laser scan of a synthetic building, with ground truth",
+        description="Make a synthetic building from params.yaml's synthesize group and scan it; "
+        "options override the named building's settings.",
+    )
+    p.add_argument("out", help="output folder (scan.parquet, reference.json, reference.geojson)")
+    p.add_argument("--building", default="demo", help="building in params.yaml synthesize.buildings to start from")
+    p.add_argument("--seed", type=int, help="layout and scan seed")
+    p.add_argument("--storeys", type=int, help="number of storeys")
+    p.add_argument("--rooms", type=int, help="rooms per storey (approximate)")
+    p.add_argument("--size", type=float, nargs=2, metavar=("W", "D"), help="building size in metres")
+    p.add_argument("--rotation", type=float, help="rotation about z in degrees")
+    p.add_argument("--offset", type=float, nargs=3, metavar=("X", "Y", "Z"), help="coordinate offset in metres")
+    p.add_argument("--preview", help="also write a top-down PNG of the scan and the reference walls")
+    p.add_argument("--params", default="params.yaml", help="params file (default: params.yaml)")
+    p.set_defaults(func=_cmd_synth)
+
+    p = sub.add_parser(
+        "ingest",
+        help="convert a scan to the canonical Parquet point table",
+        description="Read a scan in any supported format and write the canonical point table.",
+    )
+    p.add_argument("scan", help="scan file or folder")
+    p.add_argument("out", help="output .parquet")
+    p.add_argument("--labels", default="none", choices=("none", "s3dis"), help="read S3DIS class ids as ground truth")
+    p.add_argument("--unit-scale", type=float, default=1.0, help="factor to metres")
+    p.set_defaults(func=_cmd_ingest)
+
+    p = sub.add_parser("info", help="summarise a scan or point table", description="Print counts, columns and extent.")
+    p.add_argument("file", help="scan file or point table")
+    p.set_defaults(func=_cmd_info)
+
+    p = sub.add_parser("datasets", help="list the datasets in params.yaml", description="List the datasets.")
+    p.add_argument("--project", default=".", help="project folder (default: the current one)")
+    p.set_defaults(func=_cmd_datasets)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    setup_logging(args.verbose)
+    try:
+        args.func(args)
+    except OrthobimError as exc:
+        print(f"orthobim: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,196 @@
+"""The project's datasets: the scans listed in params.yaml, and adding a user's own scan.
+
+A dataset NAME is an entry under ``datasets:`` in params.yaml plus a folder of raw scan files
+that the ``ingest`` stage reads. For a user's scan that folder is tracked with ``dvc add``;
+for a synthetic building it is the output of the ``synthesize`` stage. The folder's path is
+read from the ``ingest`` stage in dvc.yaml, so that paths are written in one place only.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+import shutil
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+from ruamel.yaml import YAML
+from ruamel.yaml.comments import CommentedMap
+
+from orthobim.errors import DatasetError, ParamsError
+from orthobim.io import atomic_path
+from orthobim.pipeline import PARAMS_FILE, load_params
+
+log = logging.getLogger("orthobim.datasets")
+
+NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
+LABEL_SCHEMES = ("none", "s3dis")
+DVC_FILE = "dvc.yaml"
+
+
+@dataclass(frozen=True)
+class AddedDataset:
+    """What :func:`add_dataset` did: where the scan went and which files to commit."""
+
+    name: str
+    raw_dir: Path
+    n_points: int
+    to_commit: tuple[str, ...]
+
+
+def check_name(name: str) -> str:
+    """Return ``name`` if it can name a dataset (lower case, digits, ``_`` and ``-``)."""
+    if not NAME_PATTERN.match(name):
+        raise DatasetError(
+            f"{name!r} cannot name a dataset: use lower-case letters, digits, '_' and '-', "
+            "starting with a letter or digit (for example 'floor_2')"
+        )
+    return name
+
+
+def raw_dir_template(root: str | Path = ".") -> str:
+    """The raw-scan folder of the ingest stage in dvc.yaml, with ``${key}`` for the name."""
+    dvc_file = Path(root) / DVC_FILE
+    if not dvc_file.is_file():
+        raise DatasetError(f"no {DVC_FILE} in {Path(root).resolve()}: run orthobim from the project folder")
+    stages = (yaml.safe_load(dvc_file.read_text(encoding="utf-8")) or {}).get("stages", {})
+    deps = stages.get("ingest", {}).get("do", {}).get("deps", [])
+    for dep in deps:
+        if "${key}" in dep and not dep.startswith(("stages/", "src/")):
+            return dep
+    raise DatasetError(f"{DVC_FILE} has no ingest stage with a per-dataset raw folder among its deps")
+
+
+def raw_dir(name: str, root: str | Path = ".") -> Path:
+    """Where the raw scan files of dataset ``name`` live, e.g. ``data/raw/NAME``."""
+    return Path(root) / raw_dir_template(root).replace("${key}", name)
+
+
+def list_datasets(params: Mapping) -> dict[str, dict]:
+    """The datasets in params, each with its settings and whether it is synthetic."""
+    synthetic = set((params.get("synthesize") or {}).get("buildings") or {})
+    return {
+        name: {**dict(settings or {}), "synthetic": name in synthetic}
+        for name, settings in (params.get("datasets") or {}).items()
+    }
+
+
+def _round_trip_yaml() -> YAML:
+    rt = YAML()
+    rt.preserve_quotes = True
+    rt.width = 100
+    return rt
+
+
+def register_dataset(
+    name: str, unit_scale: float, labels: str, params_path: str | Path = PARAMS_FILE, force: bool = False
+) -> None:
+    """Add (or with ``force`` replace) ``datasets.NAME`` in params.yaml, keeping its comments."""
+    params_path = Path(params_path)
+    rt = _round_trip_yaml()
+    data = rt.load(params_path.read_text(encoding="utf-8"))
+    if data is None or "datasets" not in data:
+        raise ParamsError(f"{params_path} has no 'datasets:' section to register {name!r} in")
+    if name in data["datasets"] and not force:
+        raise DatasetError(f"dataset {name!r} already exists in {params_path}: pick another --name or pass --force")
+    entry = CommentedMap(unit_scale=float(unit_scale), labels=labels)
+    entry.fa.set_flow_style()
+    data["datasets"][name] = entry
+    with atomic_path(params_path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        rt.dump(data, fh)
+
+
+def _copy_scan(source: Path, target: Path) -> None:
+    """Copy a scan file, or a folder of them, to the folder ``target`` (made afresh)."""
+    staging = target.with_name(f".{target.name}.adding")
+    shutil.rmtree(staging, ignore_errors=True)
+    try:
+        if source.is_dir():
+            shutil.copytree(source, staging)
+        else:
+            staging.mkdir(parents=True)
+            shutil.copy2(source, staging / source.name)
+        shutil.rmtree(target, ignore_errors=True)
+        staging.rename(target)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+
+
+def _dvc_add(root: Path, path: Path) -> None:
+    from dvc.exceptions import DvcException
+    from dvc.repo import Repo
+
+    try:
+        with Repo(str(root)) as repo:
+            repo.add(str(path.relative_to(root)))
+    except DvcException as exc:
+        raise DatasetError(f"dvc add {path} failed: {exc}") from exc
+
+
+def add_dataset(
+    source: str | Path,
+    name: str,
+    root: str | Path = ".",
+    labels: str = "none",
+    unit_scale: float = 1.0,
+    force: bool = False,
+) -> AddedDataset:
+    """Put a user's scan under the project's raw data, track it with DVC, register it.
+
+    Parameters
+    ----------
+    source : path-like
+        A scan file (PLY, PCD, LAS, LAZ, E57, XYZ/TXT/CSV/PTS, Parquet) or a folder of them.
+    name : str
+        The dataset name; its products land in ``data/NAME/`` after ``dvc repro``.
+    root : path-like
+        The project folder (holding dvc.yaml and params.yaml).
+    labels : {"none", "s3dis"}
+        Read S3DIS class ids into ``gt_class`` when ingesting.
+    unit_scale : float
+        Multiply coordinates by this to get metres.
+    force : bool
+        Replace an existing dataset of the same name.
+
+    The scan is read once first, so a corrupt file is refused before anything is copied.
+    """
+    from orthobim.readers import read_scan, read_scan_dir
+
+    root = Path(root).resolve()
+    source = Path(source).expanduser().resolve()
+    check_name(name)
+    if labels not in LABEL_SCHEMES:
+        raise DatasetError(f"--labels must be one of {', '.join(LABEL_SCHEMES)}, not {labels!r}")
+    if not (unit_scale > 0 and unit_scale < float("inf")):
+        raise DatasetError(f"--unit-scale must be a positive number, not {unit_scale!r}")
+    params_path = root / PARAMS_FILE
+    params = load_params(params_path)
+    if name in ((params.get("synthesize") or {}).get("buildings") or {}):
+        raise DatasetError(f"{name!r} is a synthetic building in params.yaml: pick another --name")
+    if name in (params.get("datasets") or {}) and not force:
+        raise DatasetError(f"dataset {name!r} already exists in params.yaml: pick another --name or pass --force")
+    if not source.exists():
+        raise DatasetError(f"{source} does not exist: give the path of a scan file or folder")
+
+    reader = read_scan_dir if source.is_dir() else read_scan
+    points = reader(source, unit_scale=unit_scale, labels=labels)
+    log.info("%s: %d points read from %s", name, len(points), source.name)
+
+    target = raw_dir(name, root)
+    _copy_scan(source, target)
+    try:
+        _dvc_add(root, target)
+    except BaseException:
+        shutil.rmtree(target, ignore_errors=True)
+        raise
+    register_dataset(name, unit_scale, labels, params_path, force=force)
+    rel = target.relative_to(root)
+    return AddedDataset(
+        name=name,
+        raw_dir=rel,
+        n_points=len(points),
+        to_commit=(f"{rel}.dvc", str(rel.parent / ".gitignore"), PARAMS_FILE),
+    )
