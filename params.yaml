@@ -83,23 +83,37 @@ classify_points: {}
 parse_spaces:
   ceiling_wall_distance: 0.35 # Table 14 (6)
   dbscan_eps: 0.35            # Table 14 (7)
+  dbscan_min_samples: 5       # DBSCAN core-point neighbour count
   min_points: 500             # clusters of at most this many ceiling points are dropped
+  hole_gap: 1.5               # ceiling patches this close with no wall between are one space
   adjacency_distance: 1.0     # Table 14 (8)
 
 # Section 3.4: geometry provision.
 extract_footprints:
   grid_size: 0.25             # Table 14 (9): 0.25, 0.5 or 1
+  min_cell_points: 3          # a grid cell with fewer ceiling points is empty
 
 place_floorplan:
   xtol: 0.0001                # Table 8
   ftol: 0.0001
   max_iter: 50
+  softness: 0.05              # soft margin of objective 9, so Nelder-Mead sees a slope
+  sample_points: 5000         # points per space counted by objective 9
+  max_wall_gap: 0.6           # facing edges at most this far apart are one wall's two faces
+  min_overlap: 0.3            # and overlap by at least this
+  snap_tolerance: 0.05        # edges closer than this lie on one line
+  exterior_thickness: 0.3     # provisional, until fit_model measures the shared walls
 
 fit_model:
+  method: least_squares       # or nelder_mead, the paper's
   xtol: 0.0001                # Table 8
   ftol: 0.0001
   max_iter: 50
   exterior_thickness: null    # null: the smallest shared-wall thickness, as the paper does
+  search: 0.45                # half-width of the band searched for a wall's face points
+  end_margin: 0.3             # wall ends left out of the face fit (the perpendicular walls are there)
+  min_face_points: 30         # a face needs this many points to count as seen
+  slab_thickness: 0.25        # slabs are seen from one side only
 
 export_ifc: {}
 

@@ -1,0 +1,399 @@
+"""Fitting the highly parameterised model to the points (the paper's section 3.4.2, Table 2).
+
+The plan (:mod:`orthobim.floorplan`) fixes the topology: every wall lies on an axis line
+between two perpendicular lines. The fit estimates, in the local Manhattan frame,
+
+- each line's coordinate (so every wall on it moves together and the walls ending on it
+  stretch: walls stay joined, parallel and perpendicular by construction);
+- each wall's thickness, from its two faces where both are seen (a shared wall), or the
+  model's exterior thickness where only one is (an exterior wall seen from inside);
+- each space's floor and ceiling elevation, hence each wall's height, base and the heights of
+  its two faces (a wall between rooms of different ceiling heights has two).
+
+Two methods give the line coordinates and thicknesses. ``least_squares`` (the default) takes
+each face at the median of its points' perpendicular coordinates, which is the robust
+minimiser of the points-to-face distance and has a closed form per line. ``nelder_mead`` (the
+paper's) minimises the summed robust points-to-model distance of each line's faces with
+Nelder-Mead over the line's coordinate and its walls' thicknesses, started from the plan.
+Either way the work is one pass over the lines, so fitting time grows linearly with walls.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import minimize
+
+from orthobim.floorplan import Plan
+from orthobim.schema import PointClass
+
+log = logging.getLogger("orthobim.fit_model")
+
+METHODS = ("least_squares", "nelder_mead")
+
+
+def _huber(r: np.ndarray, delta: float) -> np.ndarray:
+    a = np.abs(r)
+    return np.where(a <= delta, 0.5 * r * r, delta * (a - 0.5 * delta))
+
+
+def face_points(
+    plan: Plan, wall: dict, u: np.ndarray, s: np.ndarray, space: np.ndarray, search: float, end_margin: float
+) -> dict[int, np.ndarray]:
+    """Perpendicular coordinates of the wall points on each face of ``wall``.
+
+    Parameters
+    ----------
+    u, s : ndarray of shape (n,)
+        The wall points' coordinate across the wall's line and along it (local frame).
+    space : ndarray of shape (n,)
+        The space each wall point faces.
+    search : float
+        Half-width of the band around the plan's line searched for points, metres.
+    end_margin : float
+        Length kept clear at each end, where the perpendicular walls' faces are.
+
+    Returns
+    -------
+    dict
+        Side (-1 negative, +1 positive) to the ``u`` values of that face's points.
+    """
+    line = plan.lines[wall["line"]]
+    lo, hi = sorted((plan.lines[wall["start_line"]]["coord"], plan.lines[wall["end_line"]]["coord"]))
+    band = (np.abs(u - line["coord"]) <= search) & (s >= lo + end_margin) & (s <= hi - end_margin)
+    faces = {}
+    for side, sp in zip((-1, 1), wall["spaces"]):
+        if sp >= 0:
+            faces[side] = u[band & (space == sp)]
+    return faces
+
+
+def fit_line(
+    faces_by_wall: list[dict[int, np.ndarray]],
+    coord0: float,
+    thickness0: list[float],
+    exterior_thickness: float,
+    method: str,
+    xtol: float,
+    ftol: float,
+    max_iter: int,
+    min_face_points: int,
+) -> tuple[float, list[float], list[dict]]:
+    """The coordinate of one line and the thickness of each of its walls.
+
+    Returns
+    -------
+    coord : float
+    thickness : list of float
+    report : list of dict
+        Per wall: face positions, support counts, RMS residual.
+    """
+    faces_by_wall = [{k: v for k, v in f.items() if len(v) >= min_face_points} for f in faces_by_wall]
+    centres, weights = [], []
+    medians = []
+    for faces in faces_by_wall:
+        med = {k: float(np.median(v)) for k, v in faces.items()}
+        medians.append(med)
+        if -1 in med and 1 in med and med[1] > med[-1]:
+            centres.append(0.5 * (med[-1] + med[1]))
+            weights.append(len(faces[-1]) + len(faces[1]))
+    if centres:
+        coord = float(np.average(centres, weights=weights))
+    else:
+        one_sided = [(m[k] - k * exterior_thickness / 2.0, len(f[k])) for m, f in zip(medians, faces_by_wall) for k in m]
+        coord = float(np.average([c for c, _ in one_sided], weights=[w for _, w in one_sided])) if one_sided else coord0
+    thickness = []
+    for med, t0 in zip(medians, thickness0):
+        if -1 in med and 1 in med and med[1] > med[-1]:
+            thickness.append(med[1] - med[-1])
+        elif med:
+            k, f = next(iter(med.items()))
+            seen = 2.0 * abs(coord - f)
+            thickness.append(seen if centres else exterior_thickness)
+        else:
+            thickness.append(t0)
+
+    if method == "nelder_mead":
+        coord, thickness = _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter)
+    elif method != "least_squares":
+        raise ValueError(f"fit method must be one of {METHODS}, not {method!r}")
+
+    report = []
+    for faces, t in zip(faces_by_wall, thickness):
+        res = [v - (coord + k * t / 2.0) for k, v in faces.items()]
+        r = np.concatenate(res) if res else np.empty(0)
+        report.append({
+            "faces": {int(k): float(np.median(v)) for k, v in faces.items()},
+            "n_points": int(len(r)),
+            "residual": float(np.sqrt(np.mean(r * r))) if len(r) else None,
+        })
+    return coord, thickness, report
+
+
+def _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter):
+    """Nelder-Mead over (line coordinate, thickness of each two-faced wall)."""
+    free = [i for i, f in enumerate(faces_by_wall) if -1 in f and 1 in f]
+    if not any(faces_by_wall):
+        return coord, thickness
+    n_total = sum(len(v) for f in faces_by_wall for v in f.values())
+    delta = 0.02  # metres: the robust loss is quadratic within range noise, linear beyond
+
+    def objective(x):
+        c = x[0]
+        t = list(thickness)
+        for j, i in enumerate(free):
+            t[i] = abs(x[1 + j])
+        total = 0.0
+        for f, ti in zip(faces_by_wall, t):
+            for k, v in f.items():
+                total += _huber(v - (c + k * ti / 2.0), delta).sum()
+        return total / n_total
+
+    x0 = np.array([coord] + [thickness[i] for i in free])
+    res = minimize(objective, x0, method="Nelder-Mead", options={"xatol": xtol, "fatol": ftol * 1e-4, "maxiter": max_iter * len(x0)})
+    t = list(thickness)
+    for j, i in enumerate(free):
+        t[i] = float(abs(res.x[1 + j]))
+    return float(res.x[0]), t
+
+
+def space_elevations(points: pd.DataFrame) -> dict[int, dict]:
+    """Each space's floor and ceiling elevation: the median z of its floor and ceiling points."""
+    out = {}
+    cls = points["class"].to_numpy()
+    z = points["z"].to_numpy()
+    space = points["space"].to_numpy()
+    for s in np.unique(space[space >= 0]):
+        mine = space == s
+        fz = z[mine & (cls == PointClass.FLOOR)]
+        cz = z[mine & (cls == PointClass.CEILING)]
+        out[int(s)] = {
+            "floor": float(np.median(fz)) if len(fz) else None,
+            "ceiling": float(np.median(cz)) if len(cz) else None,
+            "n_floor": int(len(fz)),
+            "n_ceiling": int(len(cz)),
+        }
+    return out
+
+
+def fit_plan(
+    plan: Plan,
+    local_xy: np.ndarray,
+    points: pd.DataFrame,
+    exterior_thickness: float | None,
+    method: str,
+    xtol: float,
+    ftol: float,
+    max_iter: int,
+    search: float,
+    end_margin: float,
+    min_face_points: int,
+) -> dict:
+    """Fit one storey's plan to its points; returns the fitted lines and walls (local frame).
+
+    Parameters
+    ----------
+    plan : Plan
+        The storey's floor plan.
+    local_xy : ndarray of shape (n, 2)
+        The storey's points in the local frame.
+    points : DataFrame
+        The same points with z, ``class`` and ``space``.
+    exterior_thickness : float or None
+        Thickness of walls seen from one side; None takes the smallest fitted shared-wall
+        thickness of the storey, as the paper does.
+
+    Returns
+    -------
+    dict
+        ``lines`` (with fitted ``coord``), ``walls`` (with ``thickness``, ``n_points``,
+        ``residual``, ``faces``), ``exterior_thickness`` (the value used).
+    """
+    is_wall = points["class"].to_numpy() == PointClass.WALL
+    wall_xy = local_xy[is_wall]
+    wall_space = points["space"].to_numpy()[is_wall]
+    by_line: dict[int, list[int]] = {}
+    for i, w in enumerate(plan.walls):
+        by_line.setdefault(w["line"], []).append(i)
+
+    def faces_of(line_index, walls):
+        axis = plan.lines[line_index]["axis"]
+        u, s = (wall_xy[:, 1], wall_xy[:, 0]) if axis == 0 else (wall_xy[:, 0], wall_xy[:, 1])
+        return [face_points(plan, plan.walls[i], u, s, wall_space, search, end_margin) for i in walls]
+
+    # shared lines first: their thicknesses give the exterior thickness when none is given
+    shared_t = []
+    fitted: dict[int, tuple[float, list[float], list[dict]]] = {}
+    order = sorted(by_line, key=lambda k: all(plan.walls[i]["exterior"] for i in by_line[k]))
+    for line_index in order:
+        walls = by_line[line_index]
+        t_ext = exterior_thickness
+        if t_ext is None:
+            t_ext = min(shared_t) if shared_t else float(np.median([plan.walls[i]["thickness"] for i in walls]))
+        coord, thickness, report = fit_line(
+            faces_of(line_index, walls),
+            plan.lines[line_index]["coord"],
+            [plan.walls[i]["thickness"] for i in walls],
+            t_ext,
+            method,
+            xtol,
+            ftol,
+            max_iter,
+            min_face_points,
+        )
+        fitted[line_index] = (coord, thickness, report)
+        shared_t += [t for i, t, r in zip(walls, thickness, report) if len(r["faces"]) == 2]
+
+    t_exterior = exterior_thickness if exterior_thickness is not None else (min(shared_t) if shared_t else None)
+    lines = [dict(line) for line in plan.lines]
+    walls = [dict(w) for w in plan.walls]
+    for line_index, (coord, thickness, report) in fitted.items():
+        lines[line_index]["coord"] = coord
+        for i, t, r in zip(by_line[line_index], thickness, report):
+            walls[i].update(thickness=float(t), n_points=r["n_points"], residual=r["residual"], faces=r["faces"])
+    return {"lines": lines, "walls": walls, "exterior_thickness": t_exterior}
+
+
+def _wall_box(a: np.ndarray, b: np.ndarray, thickness: float):
+    from shapely.geometry import LineString
+
+    return LineString([a, b]).buffer(thickness / 2.0, cap_style="flat")
+
+
+def assemble_storey(plan: Plan, fit: dict, elevations: dict[int, dict], storey_floor: float, storey_ceiling: float):
+    """The storey's walls, spaces and slabs in the local frame, from its fitted lines.
+
+    Returns
+    -------
+    walls, spaces, slabs : lists of dict
+        Local-frame geometry (see :func:`orthobim.model.to_world` for the world form).
+    """
+    import shapely
+    from shapely.geometry import Polygon
+
+    fitted = Plan(storey=plan.storey, lines=fit["lines"], walls=fit["walls"], polygons=plan.polygons)
+    walls, boxes = [], []
+    for w in fitted.walls:
+        a, b = fitted.wall_segment(w)
+        if np.linalg.norm(b - a) < 1e-6:
+            continue
+        sides = [elevations.get(s, {}) if s >= 0 else {} for s in w["spaces"]]
+        floors = [e["floor"] for e in sides if e.get("floor") is not None]
+        ceilings = [e["ceiling"] for e in sides if e.get("ceiling") is not None]
+        base = min(floors) if floors else storey_floor
+        top = max(ceilings) if ceilings else storey_ceiling
+        face_heights = [
+            (e["ceiling"] - base) if e.get("ceiling") is not None else None for e in sides
+        ]
+        walls.append({
+            **{k: w[k] for k in ("id", "spaces", "exterior", "thickness")},
+            "storey": plan.storey,
+            "start": a.tolist(),
+            "end": b.tolist(),
+            "length": float(np.linalg.norm(b - a)),
+            "height": float(top - base),
+            "base": float(base),
+            "face_heights": face_heights,
+            "n_points": w.get("n_points", 0),
+            "residual": w.get("residual"),
+            "line": fit["lines"][w["line"]]["id"],
+            "start_line": fit["lines"][w["start_line"]]["id"],
+            "end_line": fit["lines"][w["end_line"]]["id"],
+        })
+        boxes.append(_wall_box(a, b, w["thickness"]))
+    # the centre-line polygons follow their fitted lines: rebuild them from the moved coordinates
+    moved = _move_polygons(plan, fit)
+    wall_union = shapely.union_all(boxes) if boxes else Polygon()
+    spaces, slabs = [], []
+    for s, centre_poly in sorted(moved.items()):
+        interior = centre_poly.difference(wall_union)
+        if interior.geom_type != "Polygon":
+            interior = max(getattr(interior, "geoms", [interior]), key=lambda g: g.area) if not interior.is_empty else centre_poly
+        e = elevations.get(s, {})
+        floor = e.get("floor") if e.get("floor") is not None else storey_floor
+        ceiling = e.get("ceiling") if e.get("ceiling") is not None else storey_ceiling
+        ring = [list(map(float, c)) for c in interior.exterior.coords[:-1]]
+        spaces.append({
+            "id": int(s), "storey": plan.storey, "polygon": ring,
+            "centreline_polygon": [list(map(float, c)) for c in centre_poly.exterior.coords[:-1]],
+            "floor": float(floor), "ceiling": float(ceiling), "area": float(interior.area),
+        })
+        slabs.append({"id": f"s{plan.storey}-{s}-floor", "storey": plan.storey, "kind": "floor", "space": int(s),
+                      "polygon": ring, "top": float(floor), "bottom": None})
+        slabs.append({"id": f"s{plan.storey}-{s}-ceiling", "storey": plan.storey, "kind": "ceiling", "space": int(s),
+                      "polygon": ring, "top": None, "bottom": float(ceiling)})
+    return walls, spaces, slabs
+
+
+def _move_polygons(plan: Plan, fit: dict) -> dict:
+    """Each centre-line polygon with its edges moved onto their lines' fitted coordinates."""
+    from orthobim.floorplan import _polygon_from_edge_coords
+    from orthobim.footprints import rectilinear_edges
+
+    old = {(line["axis"], round(line["coord"], 6)): i for i, line in enumerate(plan.lines)}
+    out = {}
+    for s, poly in plan.polygons.items():
+        edges = rectilinear_edges(poly)
+        coords = []
+        for e in edges:
+            i = old.get((e["axis"], round(e["coord"], 6)))
+            coords.append(fit["lines"][i]["coord"] if i is not None else e["coord"])
+        moved = _polygon_from_edge_coords(edges, coords)
+        out[s] = moved if moved is not None else poly
+    return out
+
+
+def fit_model(
+    plans: list[Plan],
+    local_xyz: np.ndarray,
+    cls: np.ndarray,
+    space: np.ndarray,
+    storey: np.ndarray,
+    storeys: list[dict],
+    z0: float,
+    method: str,
+    xtol: float,
+    ftol: float,
+    max_iter: int,
+    exterior_thickness: float | None,
+    search: float,
+    end_margin: float,
+    min_face_points: int,
+    slab_thickness: float,
+) -> tuple[list, list, list, dict]:
+    """Fit every storey's plan; returns local walls, spaces, slabs and a report.
+
+    ``storeys`` is the storey table of separate_levels (world z); ``z0`` is the local frame's
+    origin height, subtracted so that everything here is local.
+    """
+    walls, spaces, slabs, report = [], [], [], {"storeys": {}}
+    table = {int(s["id"]): s for s in storeys}
+    for plan in plans:
+        sel = storey == plan.storey
+        pts = pd.DataFrame({"z": local_xyz[sel, 2], "class": cls[sel], "space": space[sel]})
+        fit = fit_plan(
+            plan, local_xyz[sel, :2], pts, exterior_thickness, method, xtol, ftol, max_iter, search, end_margin, min_face_points
+        )
+        elevations = space_elevations(pts)
+        info = table.get(plan.storey, {})
+        floor = float(info.get("floor", np.nanmedian(local_xyz[sel, 2]) + z0)) - z0
+        ceiling = float(info.get("ceiling", np.nanmax(local_xyz[sel, 2]) + z0)) - z0
+        w, s, sl = assemble_storey(plan, fit, elevations, floor, ceiling)
+        for slab in sl:
+            if slab["kind"] == "floor":
+                slab["bottom"] = slab["top"] - slab_thickness
+            else:
+                slab["top"] = slab["bottom"] + slab_thickness
+        walls += w
+        spaces += s
+        slabs += sl
+        report["storeys"][int(plan.storey)] = {
+            "walls": len(w),
+            "exterior_thickness": fit["exterior_thickness"],
+            "mean_residual": float(np.nanmean([x["residual"] for x in w if x.get("residual") is not None])) if w else None,
+            "unsupported_walls": sum(1 for x in w if not x.get("n_points")),
+        }
+        log.info("storey %d: %d walls fitted (%s)", plan.storey, len(w), method)
+    return walls, spaces, slabs, report

@@ -1,0 +1,124 @@
+"""Room footprints from bounding-box grids (the paper's section 3.4.1, Fig. 14).
+
+In the Manhattan frame each space's points are boxed; a grid of ``grid_size`` cells is laid
+on the box and the cells holding no points are subtracted, so an L-shaped or notched room
+keeps its shape while a rectangular room keeps the exact extent of its points. The result is
+a rectilinear polygon per space, in local coordinates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from scipy import ndimage
+from shapely.geometry import Polygon, box
+
+from orthobim.errors import EmptyInputError
+
+
+def grid_footprint(xy: np.ndarray, grid_size: float, min_cell_points: int = 1) -> Polygon:
+    """The bounding box of ``xy`` minus its empty grid cells.
+
+    Parameters
+    ----------
+    xy : ndarray of shape (n, 2), metres
+        A space's points in the Manhattan frame.
+    grid_size : float
+        Cell size (0.25, 0.5 or 1 m in the paper).
+    min_cell_points : int
+        A cell with fewer points than this counts as empty.
+
+    Returns
+    -------
+    shapely Polygon
+        Rectilinear, without holes (a room has none: an unscanned patch inside it is still
+        the room), the largest 4-connected group of occupied cells, clipped to the box.
+
+    >>> import numpy as np
+    >>> g = np.mgrid[0:4:0.05, 0:2:0.05].reshape(2, -1).T
+    >>> round(grid_footprint(g, 0.5).area, 2)
+    7.7
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    if len(xy) < 3:
+        raise EmptyInputError(f"a space with {len(xy)} points has no footprint: is min_points of parse_spaces too low?")
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    shape = np.maximum(np.ceil((hi - lo) / grid_size).astype(int), 1)
+    cell = np.minimum(((xy - lo) / grid_size).astype(int), shape - 1)
+    counts = np.zeros(shape, dtype=np.int64)
+    np.add.at(counts, (cell[:, 0], cell[:, 1]), 1)
+    occupied = ndimage.binary_fill_holes(counts >= min_cell_points)
+    labels, n = ndimage.label(occupied)
+    if n > 1:
+        sizes = ndimage.sum(occupied, labels, index=np.arange(1, n + 1))
+        occupied = labels == (1 + int(np.argmax(sizes)))
+    ii, jj = np.nonzero(occupied)
+    cells = shapely.box(lo[0] + ii * grid_size, lo[1] + jj * grid_size, lo[0] + (ii + 1) * grid_size, lo[1] + (jj + 1) * grid_size)
+    shape_poly = shapely.union_all(cells).intersection(box(lo[0], lo[1], hi[0], hi[1]))
+    if shape_poly.geom_type != "Polygon":  # cells touching only at a corner
+        shape_poly = max(shape_poly.geoms, key=lambda g: g.area)
+    return Polygon(shapely.simplify(shape_poly, 1e-9).exterior)
+
+
+def rectilinear_edges(polygon: Polygon) -> list[dict]:
+    """The edges of a rectilinear polygon with their axis, coordinate, extent and outward side.
+
+    Returns
+    -------
+    list of dict
+        ``axis`` 0 for an edge along x (constant y) and 1 for one along y (constant x);
+        ``coord`` the constant coordinate; ``lo``, ``hi`` its extent along the axis;
+        ``side`` +1 if the polygon's interior is on the negative side of the edge (the edge
+        faces +coordinate), -1 otherwise.
+    """
+    ring = shapely.geometry.polygon.orient(polygon, sign=1.0).exterior.coords  # counter-clockwise
+    edges = []
+    for (x0, y0), (x1, y1) in zip(ring[:-1], ring[1:]):
+        if abs(y1 - y0) < 1e-9 and abs(x1 - x0) > 1e-9:  # along x; CCW: moving +x means interior above
+            edges.append({"axis": 0, "coord": y0, "lo": min(x0, x1), "hi": max(x0, x1), "side": -1 if x1 > x0 else 1})
+        elif abs(x1 - x0) < 1e-9 and abs(y1 - y0) > 1e-9:  # along y; CCW: moving +y means interior left
+            edges.append({"axis": 1, "coord": x0, "lo": min(y0, y1), "hi": max(y0, y1), "side": 1 if y1 > y0 else -1})
+    return edges
+
+
+def extract_footprints(
+    local_xy: np.ndarray, cls: np.ndarray, space: np.ndarray, storey: np.ndarray, grid_size: float, min_cell_points: int
+) -> dict[int, dict]:
+    """The footprint of every space, from its ceiling points.
+
+    Parameters
+    ----------
+    local_xy : ndarray of shape (n, 2)
+        Points in the Manhattan frame, metres.
+    cls, space, storey : ndarray of shape (n,)
+        Predicted class, space and storey of each point.
+    grid_size, min_cell_points
+        See :func:`grid_footprint`.
+
+    Returns
+    -------
+    dict
+        Space id to ``{"storey", "polygon" (local), "n_points"}``.
+
+    The ceiling is used because it ends exactly at the walls' faces and cannot pass through a
+    doorway, where floor and jamb points would push the box out by half a wall. A space with
+    too little ceiling (fewer points than a few full cells) falls back to its floor and walls.
+    """
+    from orthobim.schema import PointClass
+
+    structural = np.isin(cls, (PointClass.CEILING, PointClass.FLOOR, PointClass.WALL))
+    ceiling = cls == PointClass.CEILING
+    out = {}
+    for s in np.unique(space[space >= 0]):
+        mine = (space == s) & ceiling
+        if mine.sum() < 4 * max(min_cell_points, 1) * 4:
+            mine = (space == s) & structural
+        if mine.sum() < 3:
+            continue
+        st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
+        out[int(s)] = {
+            "storey": int(st),
+            "polygon": grid_footprint(local_xy[mine], grid_size, min_cell_points),
+            "n_points": int(mine.sum()),
+        }
+    return out

@@ -1,0 +1,65 @@
+"""Stage fit_model: the highly parameterised model (walls as boxes, slabs, spaces) fitted to the points."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from orthobim.fitting import fit_model
+from orthobim.io import read_json, read_points, write_json
+from orthobim.model import model_to_geojson, model_to_world, plans_from_geojson
+from orthobim.pipeline import run_stage, stage_params
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("points", help="point table with class, space and storey (Parquet)")
+    parser.add_argument("floorplan", help="the parametric floor plan (GeoJSON from place_floorplan)")
+    parser.add_argument("storeys", help="storey table (JSON from separate_levels)")
+    parser.add_argument("--name", required=True, help="dataset name")
+    parser.add_argument("out_model", help="the model with every parameter and its fit (JSON)")
+    parser.add_argument("out_geojson", help="the model's walls and spaces (GeoJSON)")
+    return parser.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    p = stage_params("fit_model")
+    points = read_points(args.points, required=("x", "y", "z", "class", "space", "storey"))
+    frame, plans = plans_from_geojson(read_json(args.floorplan))
+    storeys = read_json(args.storeys)
+    storeys = storeys["storeys"] if isinstance(storeys, dict) else storeys
+    walls, spaces, slabs, report = fit_model(
+        plans,
+        frame.to_local(points[["x", "y", "z"]].to_numpy()),
+        points["class"].to_numpy(),
+        points["space"].to_numpy(),
+        points["storey"].to_numpy(),
+        storeys,
+        z0=frame.origin[2],
+        method=p.method,
+        xtol=p.xtol,
+        ftol=p.ftol,
+        max_iter=p.max_iter,
+        exterior_thickness=p.exterior_thickness,
+        search=p.search,
+        end_margin=p.end_margin,
+        min_face_points=p.min_face_points,
+        slab_thickness=p.slab_thickness,
+    )
+    walls, spaces, slabs = model_to_world(walls, spaces, slabs, frame)
+    model = {
+        "name": args.name,
+        "frame": frame.to_dict(),
+        "storeys": storeys,
+        "walls": walls,
+        "spaces": spaces,
+        "slabs": slabs,
+        "fit": report,
+    }
+    write_json(args.out_model, model)
+    write_json(args.out_geojson, model_to_geojson(model))
+
+
+if __name__ == "__main__":
+    sys.exit(run_stage(main))

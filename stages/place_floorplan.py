@@ -1,0 +1,57 @@
+"""Stage place_floorplan: Nelder-Mead placement of the footprints and shared walls as middle lines."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from orthobim.floorplan import place_floorplan
+from orthobim.io import read_json, read_points, write_json
+from orthobim.model import footprints_from_geojson, plans_to_geojson
+from orthobim.pipeline import run_stage, stage_params
+from orthobim.spaces import graph_from_json
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("points", help="point table with class and space (Parquet)")
+    parser.add_argument("footprints", help="footprints (GeoJSON from extract_footprints)")
+    parser.add_argument("graph", help="room adjacency graph (JSON from parse_spaces)")
+    parser.add_argument("out", help="the parametric floor plan (GeoJSON)")
+    parser.add_argument("report", help="optimisation report (JSON)")
+    return parser.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    p = stage_params("place_floorplan")
+    rng = np.random.default_rng(stage_params("seed"))
+    points = read_points(args.points, required=("x", "y", "class", "space"))
+    frame, footprints = footprints_from_geojson(read_json(args.footprints))
+    graph = graph_from_json(read_json(args.graph))
+    plans, report = place_floorplan(
+        frame.to_local(points[["x", "y"]].to_numpy()),
+        points["class"].to_numpy(),
+        points["space"].to_numpy(),
+        footprints,
+        [(int(a), int(b)) for a, b in graph.edges],
+        rng,
+        xtol=p.xtol,
+        ftol=p.ftol,
+        max_iter=p.max_iter,
+        softness=p.softness,
+        sample_points=p.sample_points,
+        max_wall_gap=p.max_wall_gap,
+        min_overlap=p.min_overlap,
+        snap_tolerance=p.snap_tolerance,
+        exterior_thickness=p.exterior_thickness,
+    )
+    info = {int(n): {"floor": d.get("floor"), "ceiling": d.get("ceiling")} for n, d in graph.nodes(data=True)}
+    write_json(args.out, plans_to_geojson(plans, frame, info))
+    write_json(args.report, report)
+
+
+if __name__ == "__main__":
+    sys.exit(run_stage(main))

@@ -1,0 +1,123 @@
+"""Geometry provision on hand-built rooms: frame, footprints, floor plan, fitted walls."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import sample_room
+from orthobim.fitting import fit_model
+from orthobim.floorplan import facing_pairs, place_floorplan
+from orthobim.footprints import extract_footprints, grid_footprint, rectilinear_edges
+from orthobim.frame import Frame, dominant_rotation, manhattan_frame
+from orthobim.model import plans_from_geojson, plans_to_geojson
+
+ROOMS = {0: (0.0, 0.0, 3.9, 3.0, 2.8), 1: (4.1, 0.0, 8.0, 3.0, 3.0), 2: (0.0, 3.2, 8.0, 5.0, 2.8)}
+PLAN = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, sample_points=5000, max_wall_gap=0.6,
+            min_overlap=0.3, snap_tolerance=0.05, exterior_thickness=0.3)
+FIT = dict(xtol=1e-4, ftol=1e-4, max_iter=50, exterior_thickness=None, search=0.45, end_margin=0.3,
+           min_face_points=30, slab_thickness=0.25)
+
+
+def _scene(seed=1):
+    """Two rooms with a 0.2 m wall between them and a corridor beyond a 0.2 m wall."""
+    rng = np.random.default_rng(seed)
+    df = pd.concat([sample_room(rng, x0, y0, x1, y1, h, s) for s, (x0, y0, x1, y1, h) in ROOMS.items()], ignore_index=True)
+    df["class"], df["space"], df["storey"] = df["gt_class"], df["gt_space"], np.int16(0)
+    return df
+
+
+def _build(df, frame, method="least_squares", seed=0):
+    xyz = frame.to_local(df[["x", "y", "z"]].to_numpy())
+    cls, space, storey = df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy()
+    fps = extract_footprints(xyz[:, :2], cls, space, storey, grid_size=0.25, min_cell_points=3)
+    plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, [(0, 1), (0, 2), (1, 2)], np.random.default_rng(seed), **PLAN)
+    walls, spaces, slabs, report = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 3.0}],
+                                             z0=frame.origin[2], method=method, **FIT)
+    return plans, walls, spaces, slabs, report
+
+
+def _by_spaces(walls):
+    return {tuple(w["spaces"]): w for w in walls}
+
+
+def test_dominant_rotation_ignores_clutter_orientations():
+    rng = np.random.default_rng(0)
+    a = np.deg2rad(-17.0)
+    walls = np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]])[rng.integers(0, 2, 5000)]
+    walls = walls * rng.choice([-1, 1], (5000, 1)) + rng.normal(0, 0.02, (5000, 2))
+    clutter = rng.normal(size=(2000, 2))
+    assert np.rad2deg(dominant_rotation(np.vstack([walls, clutter]))) == pytest.approx(-17.0, abs=0.1)
+
+
+def test_frame_round_trip_keeps_georeferenced_coordinates():
+    frame = Frame(rotation=np.deg2rad(30.0), origin=(690000.0, 5335000.0, 500.0))
+    xyz = np.array([[690012.345678, 5335098.765432, 503.25]])
+    assert np.abs(frame.to_world(frame.to_local(xyz)) - xyz).max() < 1e-9
+
+
+def test_grid_footprint_keeps_an_l_shape():
+    l_xy = np.vstack([np.mgrid[0:6:0.05, 0:3:0.05].reshape(2, -1).T, np.mgrid[0:3:0.05, 3:6:0.05].reshape(2, -1).T])
+    poly = grid_footprint(l_xy, 0.25)
+    assert len(rectilinear_edges(poly)) == 6
+    assert poly.area == pytest.approx(5.95 * 3 + 3 * 2.95, rel=0.01)
+
+
+def test_facing_edges_of_adjacent_rooms_are_paired_with_the_wall_between():
+    df = _scene()
+    xy = df[["x", "y"]].to_numpy()
+    fps = extract_footprints(xy, df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3)
+    pairs = facing_pairs({s: f["polygon"] for s, f in fps.items()}, [(0, 1)], max_gap=0.6, min_overlap=0.3)
+    assert len(pairs) == 1
+    assert pairs[0]["centre"] == pytest.approx(4.0, abs=0.02) and pairs[0]["gap"] == pytest.approx(0.2, abs=0.03)
+
+
+@pytest.mark.parametrize("method", ["least_squares", "nelder_mead"])
+def test_fitted_walls_match_the_scene(method):
+    plans, walls, spaces, slabs, report = _build(_scene(), Frame(0.0, (0.0, 0.0, 0.0)), method=method)
+    assert len(walls) == 10
+    w = _by_spaces(walls)
+    shared = w[(0, 1)]
+    assert shared["start"][0] == pytest.approx(4.0, abs=0.005) and shared["thickness"] == pytest.approx(0.2, abs=0.005)
+    assert shared["height"] == pytest.approx(3.0, abs=0.005)
+    assert shared["face_heights"] == pytest.approx([2.8, 3.0], abs=0.005)
+    corridor = w[(1, 2)]
+    assert corridor["start"][1] == pytest.approx(3.1, abs=0.005)
+    # exterior walls take the smallest shared thickness, as the paper does
+    assert report["storeys"][0]["exterior_thickness"] == pytest.approx(0.2, abs=0.005)
+    top = [x for x in walls if x["spaces"] == [2, -1] and abs(x["start"][1] - x["end"][1]) < 1e-9]
+    assert len(top) == 1 and top[0]["start"][1] == pytest.approx(5.1, abs=0.005)
+    assert top[0]["length"] == pytest.approx(8.2, abs=0.01)
+    assert len(spaces) == 3 and {s["kind"] for s in slabs} == {"floor", "ceiling"}
+
+
+def test_the_model_follows_a_rotated_georeferenced_scan():
+    df = _scene()
+    plain = _build(df, Frame(0.0, (0.0, 0.0, 0.0)))[1]
+    turn = np.deg2rad(30.0)
+    moved = df.copy()
+    c, s = np.cos(turn), np.sin(turn)
+    moved["x"] = c * df["x"] - s * df["y"] + 690000.0
+    moved["y"] = s * df["x"] + c * df["y"] + 5335000.0
+    xyz = moved[["x", "y", "z"]].to_numpy()
+    normals = np.array([[c, s], [-s, c]])[np.arange(len(df)) % 2]
+    frame = manhattan_frame(xyz, normals)
+    assert np.rad2deg(frame.rotation) == pytest.approx(30.0, abs=0.01)
+    from orthobim.model import model_to_world
+
+    rotated, _, _ = model_to_world(_build(moved, frame)[1], [], [], frame)
+    for a, b in zip(sorted(plain, key=lambda w: tuple(w["spaces"])), sorted(rotated, key=lambda w: tuple(w["spaces"]))):
+        expect = np.array([[c * x - s * y + 690000.0, s * x + c * y + 5335000.0] for x, y in (a["start"], a["end"])])
+        got = np.array([b["start"], b["end"]])
+        assert np.abs(np.sort(expect, axis=0) - np.sort(got, axis=0)).max() < 0.005
+        assert b["thickness"] == pytest.approx(a["thickness"], abs=0.002)
+
+
+def test_plan_round_trips_through_geojson():
+    df = _scene()
+    frame = Frame(np.deg2rad(10.0), (100.0, 200.0, 0.0))
+    plans = _build(df, Frame(0.0, (0.0, 0.0, 0.0)))[0]
+    back_frame, back = plans_from_geojson(plans_to_geojson(plans, frame, {}))
+    assert back_frame == frame
+    assert back[0].walls == plans[0].walls and back[0].lines == plans[0].lines

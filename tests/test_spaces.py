@@ -1,0 +1,92 @@
+"""Space parsing (Algorithm 1) and the adjacency graph on hand-built rooms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.metrics import rand_score
+
+from conftest import sample_room
+from orthobim.errors import EmptyInputError
+from orthobim.schema import PointClass
+from orthobim.spaces import graph_from_json, graph_to_json, parse_spaces
+
+PARAMS = dict(
+    ceiling_wall_distance=0.35, dbscan_eps=0.35, dbscan_min_samples=5, min_points=100, hole_gap=1.5, adjacency_distance=1.0
+)
+
+
+def _labelled(df):
+    df = df.copy()
+    df["class"] = df["gt_class"]
+    df["storey"] = np.int16(0)
+    return df
+
+
+def _l_room(rng, space=0):
+    """An L: [0,6]x[0,3] plus [0,3]x[3,6], walls only on the outline."""
+    a = sample_room(rng, 0, 0, 6, 3, 2.8, space, walls=False)
+    b = sample_room(rng, 0, 3, 3, 6, 2.8, space, walls=False)
+    walls = []
+    outline = [(0, 0, 6, 0), (6, 0, 6, 3), (3, 3, 6, 3), (3, 3, 3, 6), (0, 6, 3, 6), (0, 0, 0, 6)]
+    for x0, y0, x1, y1 in outline:
+        n = int(np.hypot(x1 - x0, y1 - y0) / 0.05)
+        t = rng.uniform(0, 1, n * 56)
+        z = rng.uniform(0, 2.8, n * 56)
+        walls.append(pd.DataFrame({"x": x0 + t * (x1 - x0), "y": y0 + t * (y1 - y0), "z": z, "gt_class": int(PointClass.WALL), "gt_space": space}))
+    return pd.concat([a, b, *walls], ignore_index=True)
+
+
+def test_two_rooms_with_a_shared_wall_give_two_spaces_and_one_edge(two_rooms):
+    out, graph = parse_spaces(_labelled(two_rooms), **PARAMS)
+    assert sorted(graph.nodes) == [0, 1]
+    assert list(graph.edges) == [(0, 1)]
+    assert rand_score(out["gt_space"], out["space"]) > 0.99
+    edge = graph.edges[0, 1]
+    assert 0.15 < edge["distance"] < 0.5
+    assert edge["wall_points"] > 1000
+    # each wall face keeps its room and records the other as its second space
+    face_a = (out["gt_class"] == PointClass.WALL) & np.isclose(out["x"], 3.9)
+    assert (out.loc[face_a, "space2"] >= 0).mean() > 0.9
+
+
+def test_an_l_shaped_room_is_one_space(rng):
+    out, graph = parse_spaces(_labelled(_l_room(rng)), **PARAMS)
+    assert graph.number_of_nodes() == 1
+    assert (out["space"] == 0).all()
+
+
+def test_a_hole_across_the_ceiling_does_not_split_the_room(rng):
+    room = sample_room(rng, 0, 0, 8, 3, 2.8, 0)
+    hole = (room["gt_class"] == PointClass.CEILING) & room["x"].between(3.5, 4.3)
+    out, graph = parse_spaces(_labelled(room[~hole]), **PARAMS)
+    assert graph.number_of_nodes() == 1
+
+
+def test_node_attributes_and_json_round_trip(two_rooms):
+    _, graph = parse_spaces(_labelled(two_rooms), **PARAMS)
+    node = graph.nodes[1]
+    assert node["storey"] == 0
+    assert node["ceiling"] == pytest.approx(3.0, abs=0.01)
+    assert node["floor"] == pytest.approx(0.0, abs=0.01)
+    assert node["area"] == pytest.approx(3.9 * 3.0, rel=0.1)
+    back = graph_from_json(graph_to_json(graph))
+    assert sorted(back.edges) == sorted(graph.edges)
+    assert back.nodes[1]["ceiling"] == node["ceiling"]
+
+
+def test_a_scan_without_ceiling_fails_clearly(rng):
+    room = sample_room(rng, 0, 0, 4, 3, 2.8, 0, ceiling=False)
+    with pytest.raises(EmptyInputError, match="no ceiling"):
+        parse_spaces(_labelled(room), **PARAMS)
+
+
+def test_spaces_are_numbered_across_storeys(two_rooms):
+    upper = two_rooms.copy()
+    upper["z"] += 3.5
+    both = pd.concat([_labelled(two_rooms), _labelled(upper).assign(storey=np.int16(1))], ignore_index=True)
+    out, graph = parse_spaces(both, **PARAMS)
+    assert sorted(graph.nodes) == [0, 1, 2, 3]
+    assert {graph.nodes[n]["storey"] for n in (2, 3)} == {1}
+    assert not graph.has_edge(0, 2)
