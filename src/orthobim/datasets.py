@@ -125,7 +125,7 @@ def _dvc_add(root: Path, path: Path) -> None:
 
     try:
         with Repo(str(root)) as repo:
-            repo.add(str(path.relative_to(root)))
+            repo.add(str(path))
     except DvcException as exc:
         raise DatasetError(f"dvc add {path} failed: {exc}") from exc
 

@@ -1,0 +1,117 @@
+"""orthobim add and the orthobim command: a user's scan becomes a dataset."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from plyfile import PlyData, PlyElement
+
+from orthobim.cli import build_parser, main
+from orthobim.datasets import add_dataset, raw_dir, raw_dir_template
+from orthobim.errors import DatasetError, ScanReadError
+
+ROOT = Path(__file__).resolve().parents[1]
+DVC = str(Path(sys.executable).parent / "dvc")
+
+
+@pytest.fixture
+def project(tmp_path):
+    """A bare project: this repo's dvc.yaml and params.yaml in a fresh git + DVC folder."""
+    proj = tmp_path / "proj"
+    proj.mkdir()
+    shutil.copy(ROOT / "dvc.yaml", proj)
+    shutil.copy(ROOT / "params.yaml", proj)
+    subprocess.run(["git", "init", "-q"], cwd=proj, check=True)
+    subprocess.run([DVC, "init", "-q"], cwd=proj, check=True)
+    return proj
+
+
+def _ply(path, n=50):
+    rng = np.random.default_rng(3)
+    v = np.zeros(n, dtype=[("x", "f8"), ("y", "f8"), ("z", "f8"), ("intensity", "f4")])
+    v["x"], v["y"], v["z"] = rng.uniform(0, 5, (3, n))
+    v["intensity"] = 1.0
+    PlyData([PlyElement.describe(v, "vertex")]).write(str(path))
+    return path
+
+
+def test_raw_dir_comes_from_the_ingest_stage():
+    assert raw_dir_template(ROOT) == "data/raw/${key}"
+    assert raw_dir("floor2", ROOT) == ROOT / "data/raw/floor2"
+
+
+def test_add_copies_tracks_and_registers(project, tmp_path):
+    scan = _ply(tmp_path / "floor.ply")
+    added = add_dataset(scan, "floor_2", root=project, unit_scale=0.001)
+    assert added.n_points == 50
+    assert (project / "data/raw/floor_2/floor.ply").is_file()
+    assert (project / "data/raw/floor_2.dvc").is_file()
+    params_text = (project / "params.yaml").read_text()
+    assert "# Seed of every random choice" in params_text  # comments survive
+    params = yaml.safe_load(params_text)
+    assert params["datasets"]["floor_2"] == {"unit_scale": 0.001, "labels": "none"}
+    assert params["datasets"]["demo"] == {"unit_scale": 1.0, "labels": "none"}
+    with pytest.raises(DatasetError, match="already exists"):
+        add_dataset(scan, "floor_2", root=project)
+    add_dataset(scan, "floor_2", root=project, force=True)
+
+
+@pytest.mark.parametrize("name", ["Floor", "a b", "../x", "", "-x"])
+def test_add_refuses_bad_names(project, tmp_path, name):
+    with pytest.raises(DatasetError, match="cannot name a dataset"):
+        add_dataset(_ply(tmp_path / "s.ply"), name, root=project)
+
+
+def test_add_refuses_a_synthetic_building_name(project, tmp_path):
+    with pytest.raises(DatasetError, match="synthetic building"):
+        add_dataset(_ply(tmp_path / "s.ply"), "demo", root=project)
+
+
+def test_add_refuses_a_corrupt_scan_and_copies_nothing(project, tmp_path):
+    bad = tmp_path / "broken.las"
+    bad.write_bytes(b"\x00garbage" * 10)
+    with pytest.raises(ScanReadError):
+        add_dataset(bad, "broken", root=project)
+    assert not (project / "data/raw/broken").exists()
+    assert "broken" not in yaml.safe_load((project / "params.yaml").read_text())["datasets"]
+
+
+def test_add_command_prints_what_to_do_next(project, tmp_path, capsys, monkeypatch):
+    scan = _ply(tmp_path / "floor.ply")
+    assert main(["add", str(scan), "--name", "f3", "--project", str(project)]) == 0
+    out = capsys.readouterr().out
+    assert "50 points" in out and "dvc repro" in out and "data/raw/f3.dvc" in out
+
+
+def test_command_errors_are_one_line(project, capsys):
+    assert main(["add", "/nonexistent/scan.ply", "--name", "x", "--project", str(project)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("orthobim: error:") and "does not exist" in err[0]
+
+
+@pytest.mark.parametrize("command", ["add", "synth", "ingest", "info", "datasets"])
+def test_every_subcommand_has_help(command, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        build_parser().parse_args([command, "--help"])
+    assert exit_.value.code == 0
+    assert "usage: orthobim" in capsys.readouterr().out
+
+
+def test_ingest_and_info_commands(tmp_path, capsys):
+    scan = _ply(tmp_path / "s.ply", n=20)
+    out = tmp_path / "s.parquet"
+    assert main(["ingest", str(scan), str(out)]) == 0
+    assert main(["info", str(out)]) == 0
+    assert "20 points" in capsys.readouterr().out
+
+
+def test_datasets_command_lists_the_demo(capsys):
+    assert main(["datasets", "--project", str(ROOT)]) == 0
+    out = capsys.readouterr().out
+    assert "demo" in out and "synthetic" in out
