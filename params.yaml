@@ -27,11 +27,12 @@ synthesize:
     corridor_width: [1.6, 2.4]
     min_room_width: 2.5
     l_shape_probability: 0.3  # chance that two neighbouring rooms become one L-shaped room
+    corridor_bend_probability: 0.35  # chance that a storey's corridor bends into an L at one end
     door_width: 0.9
     door_height: 2.1
     clutter_per_m2: 0.12      # desks, chairs, cabinets, bookshelves per square metre of floor
   scanner:
-    angular_step: 0.5         # between rays, azimuth and elevation
+    angular_step: 0.6         # between rays, azimuth and elevation
     min_elevation: -60.0      # the tripod's blind cone below
     station_height: 1.5
     station_height_jitter: 0.1

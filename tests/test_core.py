@@ -96,3 +96,25 @@ def test_stage_params_reads_groups_and_fails_loudly(tmp_path):
         p.radius
     with pytest.raises(ParamsError, match="no remove_noise"):
         stage_params("remove_noise", path)
+
+
+def test_atomic_dir_replaces_the_folder_whole_or_not_at_all(tmp_path):
+    from orthobim.io import atomic_dir
+
+    target = tmp_path / "raw"
+    target.mkdir()
+    (target / "stale.txt").write_text("old")
+    with pytest.raises(RuntimeError):
+        with atomic_dir(target) as fresh:
+            (fresh / "new.txt").write_text("half")
+            raise RuntimeError("interrupted")
+    assert sorted(p.name for p in target.iterdir()) == ["stale.txt"]
+    with atomic_dir(target) as fresh:
+        (fresh / "new.txt").write_text("done")
+    assert sorted(p.name for p in target.iterdir()) == ["new.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["raw"]
+
+
+def test_written_files_are_readable_by_others(tmp_path):
+    write_json(tmp_path / "m.json", {"a": 1})
+    assert (tmp_path / "m.json").stat().st_mode & 0o044 == 0o044

@@ -115,3 +115,20 @@ def test_datasets_command_lists_the_demo(capsys):
     assert main(["datasets", "--project", str(ROOT)]) == 0
     out = capsys.readouterr().out
     assert "demo" in out and "synthetic" in out
+
+
+def test_synth_command_writes_a_raw_dataset_folder(tmp_path, capsys):
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params["synthesize"]["scanner"]["angular_step"] = 2.0
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
+    out = tmp_path / "tiny"
+    code = main(["synth", str(out), "--params", str(tmp_path / "params.yaml"), "--storeys", "1", "--rooms", "3",
+                 "--size", "10", "8", "--seed", "5", "--rotation", "30", "--offset", "690000", "5335000", "0"])
+    assert code == 0
+    assert sorted(p.name for p in out.iterdir()) == ["reference.geojson", "reference.json", "scan.parquet"]
+    from orthobim.io import read_json, read_points
+
+    pts = read_points(out / "scan.parquet")
+    inside = pts["gt_class"] != 4  # far-away blobs lie outside by design
+    assert pts.loc[inside, "x"].between(689980, 690030).all()
+    assert read_json(out / "reference.json")["transform"]["rotation"] == 30.0

@@ -1,0 +1,129 @@
+"""The scanner simulator: a Manhattan-world building from a seed, scanned like a TLS would.
+
+It is the project's built-in default building and the source of classifier training data,
+so every point is exactly labelled: its class, storey and space come from the triangle a
+ray hit, not from a guess afterwards.
+
+>>> from orthobim.synth import synthesize, reference_geojson          # doctest: +SKIP
+>>> scene = synthesize(params["synthesize"]["buildings"]["demo"],     # doctest: +SKIP
+...                    params["synthesize"]["layout"], params["synthesize"]["scanner"])
+>>> scene.points.columns.tolist()                                     # doctest: +SKIP
+['x', 'y', 'z', 'intensity', 'gt_class', 'gt_space', 'gt_storey']
+
+The steps, each in its own module and all drawing from one ``numpy.random.default_rng(seed)``:
+:mod:`~orthobim.synth.layout` (storeys, spaces, walls, doors, slabs),
+:mod:`~orthobim.synth.scanner` (stations, ray casting, the instrument's errors),
+:mod:`~orthobim.synth.clutter` (furniture), :mod:`~orthobim.synth.mesh` (one labelled
+triangle mesh), and :mod:`~orthobim.synth.reference` (ground truth and the final transform).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from orthobim.schema import CLASS_NAMES, numpy_dtype
+from orthobim.synth.clutter import place_clutter
+from orthobim.synth.layout import Layout, SpaceLocator, make_layout
+from orthobim.synth.mesh import build_mesh
+from orthobim.synth.params import BuildingParams, LayoutParams, ScannerParams
+from orthobim.synth.reference import build_reference, reference_geojson, transform_points
+from orthobim.synth.scanner import place_stations, scan, scatter_blobs
+
+__all__ = ["Scene", "synthesize", "write_scene", "reference_geojson", "transform_points"]
+
+log = logging.getLogger("orthobim.synth")
+
+COLUMNS = ("x", "y", "z", "intensity", "gt_class", "gt_space", "gt_storey")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A simulated scan and its ground truth.
+
+    Attributes
+    ----------
+    points : DataFrame
+        One row per return: ``x, y, z`` (float64, metres, final frame), ``intensity``
+        (float32, 0..1), ``gt_class`` (int8, :class:`orthobim.schema.PointClass`),
+        ``gt_space`` (int32, -1 for outliers), ``gt_storey`` (int16, -1 for outliers).
+    reference : dict
+        The reference model, JSON-able, in the final frame (see :mod:`orthobim.synth.reference`).
+    layout : Layout
+        The building in its local frame (unrotated, no offset), for tests and debugging.
+    """
+
+    points: pd.DataFrame
+    reference: dict
+    layout: Layout = field(repr=False)
+
+
+def synthesize(building: Mapping, layout: Mapping, scanner: Mapping) -> Scene:
+    """Make a building from its seed and scan it.
+
+    Parameters
+    ----------
+    building : Mapping
+        One ``synthesize.buildings.NAME`` entry: ``seed``, ``storeys``, ``rooms`` (per storey,
+        a target), ``size`` ``[W, D]`` metres, ``rotation`` degrees about z, ``offset``
+        ``[x, y, z]`` metres.
+    layout : Mapping
+        The ``synthesize.layout`` group.
+    scanner : Mapping
+        The ``synthesize.scanner`` group.
+
+    Returns
+    -------
+    Scene
+        The same inputs give the same bytes: one generator seeded with ``seed`` is passed
+        down, and the rotation and offset are applied to the finished scene in float64.
+
+    Raises
+    ------
+    orthobim.errors.ParamsError
+        If a value is missing or out of range, or the building is too small for its rooms.
+    """
+    started = time.perf_counter()
+    b = BuildingParams.from_mapping(building)
+    lp = LayoutParams.from_mapping(layout)
+    sp = ScannerParams.from_mapping(scanner)
+    rng = np.random.default_rng(b.seed)
+    plan = make_layout(b, lp, rng)
+    stations = place_stations(plan, sp, rng)
+    furniture = place_clutter(plan, stations, lp, rng)
+    mesh = build_mesh(plan, furniture, rng)
+    log.info("mesh: %d triangles; casting %d stations", len(mesh.triangles), len(stations))
+    cloud = scan(mesh, stations, sp, SpaceLocator(plan.spaces), rng)
+    far = scatter_blobs(plan, sp, rng)
+    merged = {k: np.concatenate([cloud[k], far[k]]) for k in cloud}
+    xyz = transform_points(merged.pop("xyz"), b.rotation, b.offset)
+    points = pd.DataFrame({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]})
+    for column in COLUMNS[3:]:
+        points[column] = merged[column].astype(numpy_dtype(column))
+    counts = points["gt_class"].value_counts().sort_index()
+    log.info("%d points (%s) in %.1f s", len(points),
+             ", ".join(f"{CLASS_NAMES[int(c)]} {n}" for c, n in counts.items()), time.perf_counter() - started)
+    return Scene(points=points, reference=build_reference(plan, stations, b), layout=plan)
+
+
+def write_scene(scene: "Scene", out_dir, preview=None) -> None:
+    """Write a scene as a dataset's raw folder: ``scan.parquet``, ``reference.json``, ``reference.geojson``.
+
+    The folder is replaced as a whole (see :func:`orthobim.io.atomic_dir`); ``preview``, if
+    given, is the path of the ground-truth picture.
+    """
+    from orthobim.io import atomic_dir, write_json, write_points
+
+    with atomic_dir(out_dir) as fresh:
+        write_points(fresh / "scan.parquet", scene.points)
+        write_json(fresh / "reference.json", scene.reference)
+        write_json(fresh / "reference.geojson", reference_geojson(scene.reference))
+    if preview is not None:
+        from orthobim.plots import plot_scan_truth
+
+        plot_scan_truth(scene.points, scene.reference, preview)

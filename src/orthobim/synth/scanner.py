@@ -1,0 +1,254 @@
+"""A terrestrial laser scanner: stations, ray casting, and what a real instrument gets wrong.
+
+A station shoots rays on an azimuth/elevation grid (``angular_step`` apart, elevations from
+``min_elevation`` up to the zenith), so density falls with range and with incidence, walls
+shadow what is behind furniture, and open doors show the next room. Ray casting is open3d's
+:class:`open3d.t.geometry.RaycastingScene` (Embree): it returns, per ray, the distance to the
+first triangle hit (``t_hit``, ``inf`` for a miss, in units of the direction's length) and
+that triangle's index (``primitive_ids``); triangles are hit from either side.
+
+The instrument's errors, all drawn from the one generator:
+
+* returns beyond ``max_range`` are lost;
+* a return at grazing incidence is lost with probability ``1 - |cos i| / grazing_cutoff``
+  (0 at ``|cos i| >= grazing_cutoff``, 1 at 90 degrees);
+* the range has Gaussian noise along the ray (``range_noise``, metres);
+* ``outlier_fraction`` of the returns are mixed pixels: moved along their ray to between
+  half and one and a half times their range (labelled OUTLIER);
+* ``blobs`` far clusters (trees, cars) of ``blob_points`` points lie ``blob_distance`` metres
+  outside the building (OUTLIER, space -1, storey -1).
+
+Each return's truth comes from the triangle it hit (class, storey) and from the position:
+the space is the one whose interior holds the hit point moved 3 cm along the face's normal
+towards the scanner, so the two faces of a shared wall get the two spaces they face.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import open3d as o3d
+import shapely
+
+from orthobim.schema import PointClass
+from orthobim.synth.layout import Layout, SpaceLocator
+from orthobim.synth.mesh import TriangleMesh
+from orthobim.synth.params import ScannerParams
+
+log = logging.getLogger("orthobim.synth")
+
+#: How far a hit is moved towards the scanner before looking up its space (metres).
+NUDGE = 0.03
+#: A hit whose nudged position lies in no interior (a doorway's floor, a jamb) takes the
+#: nearest space within this distance (metres).
+NEAREST_SPACE = 0.5
+#: Stations keep this far from walls (metres).
+STATION_WALL_CLEARANCE = 0.5
+#: Spacing of the candidate positions stations are picked from (metres).
+STATION_GRID = 0.2
+#: A station is picked at random among candidates this close to its cluster centre (metres).
+STATION_SPREAD = 0.4
+#: Lloyd iterations spreading a space's stations over its floor.
+KMEANS_ITERATIONS = 12
+#: Mixed pixels land between these multiples of their true range.
+MIXED_PIXEL_RANGE = (0.5, 1.5)
+#: Intensity model: reflectivity x (BASE + (1 - BASE) |cos i|) x exp(-range / FALLOFF) + noise.
+INTENSITY_BASE, INTENSITY_FALLOFF, INTENSITY_NOISE = 0.2, 60.0, 0.01
+#: Mixed pixels return this fraction of the intensity (a part of the beam).
+MIXED_PIXEL_INTENSITY = (0.2, 0.7)
+#: Spread of a far blob's points (metres, standard deviation per axis).
+BLOB_SPREAD = (0.5, 2.5)
+#: Rays cast per call, to bound memory.
+RAY_CHUNK = 1_000_000
+
+
+@dataclass(frozen=True)
+class Station:
+    """A scanner position: ``xyz`` in metres (local frame) in ``space`` of ``storey``."""
+
+    xyz: tuple[float, float, float]
+    space: int
+    storey: int
+
+
+def _kmeans(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` cluster centres of ``points`` (shape (m, 2)), seeded by a random draw."""
+    centres = points[rng.choice(len(points), size=n, replace=False)]
+    for _ in range(KMEANS_ITERATIONS):
+        d = ((points[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2)
+        nearest = d.argmin(axis=1)
+        for k in range(n):
+            members = points[nearest == k]
+            if len(members):
+                centres[k] = members.mean(axis=0)
+    return centres[np.lexsort((centres[:, 1], centres[:, 0]))]
+
+
+def place_stations(plan: Layout, sp: ScannerParams, rng: np.random.Generator) -> list[Station]:
+    """About one station per ``area_per_station`` m² of each space's floor, at least one each.
+
+    Corridors get one every ``sqrt(area_per_station)`` metres of their length if that is more.
+
+    A space's stations are spread like a surveyor would spread them: cluster centres of its
+    free floor (k-means), each nudged to a random free spot nearby, and kept
+    :data:`STATION_WALL_CLEARANCE` from the walls. Heights are ``station_height`` above the
+    floor plus a uniform jitter of up to ``station_height_jitter``.
+    """
+    stations = []
+    elevation = {s.index: s.elevation for s in plan.storeys}
+    for space in plan.spaces:
+        region = space.interior.buffer(-STATION_WALL_CLEARANCE, join_style="mitre")
+        if region.is_empty:
+            region = space.interior.buffer(-0.25 * STATION_WALL_CLEARANCE, join_style="mitre")
+        x0, y0, x1, y1 = region.bounds if not region.is_empty else space.interior.bounds
+        gx, gy = np.meshgrid(np.arange(x0, x1 + 1e-9, STATION_GRID), np.arange(y0, y1 + 1e-9, STATION_GRID))
+        inside = shapely.contains_xy(region, gx, gy)
+        free = np.c_[gx[inside], gy[inside]]
+        if len(free) == 0:
+            p = space.interior.representative_point()
+            free = np.array([[p.x, p.y]])
+        n = round(space.interior.area / sp.area_per_station)
+        if space.kind == "corridor":
+            # a corridor seen from one end is all grazing incidence: set up every
+            # sqrt(area_per_station) metres along it, as a surveyor would
+            width = min(min(r[2] - r[0], r[3] - r[1]) for r in space.rects)
+            n = max(n, round(space.interior.area / width / np.sqrt(sp.area_per_station)))
+        n = int(min(len(free), max(1, n)))
+        for centre in _kmeans(free, n, rng):
+            near = np.flatnonzero(np.hypot(*(free - centre).T) <= STATION_SPREAD)
+            pick = free[rng.choice(near)] if len(near) else free[np.argmin(np.hypot(*(free - centre).T))]
+            z = elevation[space.storey] + sp.station_height + rng.uniform(-1, 1) * sp.station_height_jitter
+            stations.append(Station(xyz=(round(float(pick[0]), 3), round(float(pick[1]), 3), round(float(z), 3)),
+                                    space=space.id, storey=space.storey))
+    log.info("stations: %d in %d spaces", len(stations), len(plan.spaces))
+    return stations
+
+
+def ray_directions(sp: ScannerParams, azimuth0: float) -> np.ndarray:
+    """Unit ray directions on the scanner's grid, shape (n_elevation * n_azimuth, 3).
+
+    Azimuths run from ``azimuth0`` (degrees) round the full circle, elevations from
+    ``min_elevation`` to +90 degrees, both ``angular_step`` apart. Like a real scanner the grid
+    is regular in angle, so the zenith is oversampled.
+    """
+    step = sp.angular_step
+    n_az = int(round(360.0 / step))
+    n_el = int(np.floor((90.0 - sp.min_elevation) / step + 1e-9)) + 1
+    az = np.radians(azimuth0 + step * np.arange(n_az))
+    el = np.radians(sp.min_elevation + step * np.arange(n_el))
+    ce, se = np.cos(el)[:, None], np.sin(el)[:, None]
+    return np.stack([ce * np.cos(az), ce * np.sin(az), np.broadcast_to(se, (n_el, n_az))], axis=-1).reshape(-1, 3)
+
+
+def _cast(scene, origin: np.ndarray, directions: np.ndarray):
+    t = np.empty(len(directions), dtype=np.float32)
+    prim = np.empty(len(directions), dtype=np.uint32)
+    for a in range(0, len(directions), RAY_CHUNK):
+        d = directions[a:a + RAY_CHUNK]
+        rays = np.concatenate([np.broadcast_to(origin, d.shape), d], axis=1).astype(np.float32)
+        ans = scene.cast_rays(o3d.core.Tensor(rays))
+        t[a:a + RAY_CHUNK] = ans["t_hit"].numpy()
+        prim[a:a + RAY_CHUNK] = ans["primitive_ids"].numpy()
+    return t, prim
+
+
+def scan(mesh: TriangleMesh, stations: list[Station], sp: ScannerParams, locator: SpaceLocator,
+         rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Scan the mesh from every station.
+
+    Returns
+    -------
+    dict of ndarray
+        ``xyz`` (n, 3) float64 metres in the local frame, ``intensity`` (n,) float32 in 0..1,
+        ``gt_class`` int8, ``gt_space`` int32, ``gt_storey`` int16; stations one after another.
+    """
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(mesh.vertices), o3d.core.Tensor(mesh.triangles))
+    parts = []
+    for k, station in enumerate(stations):
+        part = _scan_station(scene, mesh, station, sp, locator, rng)
+        parts.append(part)
+        log.info("station %d/%d (space %d, storey %d): %d points", k + 1, len(stations), station.space,
+                 station.storey, len(part["xyz"]))
+    return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+
+
+def _scan_station(scene, mesh: TriangleMesh, station: Station, sp: ScannerParams, locator: SpaceLocator,
+                  rng: np.random.Generator) -> dict[str, np.ndarray]:
+    origin = np.asarray(station.xyz, dtype=np.float32).astype(np.float64)
+    # the instrument's zero azimuth is wherever it was set up
+    directions = ray_directions(sp, rng.uniform(0.0, sp.angular_step)).astype(np.float32).astype(np.float64)
+    t, prim = _cast(scene, origin, directions)
+    hit = np.isfinite(t) & (t <= sp.max_range)
+    t, tri, d = t[hit].astype(np.float64), prim[hit].astype(np.int64), directions[hit]
+    normal = mesh.normals[tri]
+    along = np.einsum("ij,ij->i", normal, d)
+    cos_i = np.abs(along) / np.linalg.norm(d, axis=1)
+    if sp.grazing_cutoff > 0:
+        lost = rng.random(len(t)) < np.clip(1.0 - cos_i / sp.grazing_cutoff, 0.0, 1.0)
+        keep = ~lost
+        t, tri, d, normal, along, cos_i = t[keep], tri[keep], d[keep], normal[keep], along[keep], cos_i[keep]
+    n = len(t)
+    true_xyz = origin + t[:, None] * d
+    measured = t + rng.normal(0.0, sp.range_noise, n) if sp.range_noise > 0 else t.copy()
+    mixed = rng.random(n) < sp.outlier_fraction
+    measured[mixed] = t[mixed] * rng.uniform(*MIXED_PIXEL_RANGE, int(mixed.sum()))
+    xyz = origin + measured[:, None] * d
+
+    cls = mesh.cls[tri].copy()
+    storey = mesh.storey[tri].copy()
+    # the face's normal turned towards the scanner: the side of the surface the scanner saw
+    facing = normal * np.where(along > 0, -1.0, 1.0)[:, None]
+    probe = true_xyz[:, :2] + NUDGE * facing[:, :2]
+    space = np.full(n, -1, dtype=np.int32)
+    for k in np.unique(storey):
+        mine = storey == k
+        space[mine] = locator.locate(probe[mine], int(k))
+        unplaced = mine & (space < 0)
+        if unplaced.any():
+            space[unplaced] = locator.nearest(probe[unplaced], int(k), NEAREST_SPACE)
+
+    intensity = (mesh.reflectivity[tri] * (INTENSITY_BASE + (1 - INTENSITY_BASE) * cos_i)
+                 * np.exp(-t / INTENSITY_FALLOFF))
+    intensity[mixed] *= rng.uniform(*MIXED_PIXEL_INTENSITY, int(mixed.sum()))
+    intensity = np.clip(intensity + rng.normal(0.0, INTENSITY_NOISE, n), 0.0, 1.0)
+
+    cls[mixed] = int(PointClass.OUTLIER)
+    storey[mixed] = -1
+    space[mixed] = -1
+    return {"xyz": xyz, "intensity": intensity.astype(np.float32), "gt_class": cls.astype(np.int8),
+            "gt_space": space, "gt_storey": storey.astype(np.int16)}
+
+
+def scatter_blobs(plan: Layout, sp: ScannerParams, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Far clusters outside the building (trees, cars, a neighbour's facade), all OUTLIER.
+
+    Each blob's centre lies ``blob_distance`` metres (drawn from the range) beyond the
+    building's outline in a random plan direction, at a random height of the building.
+    """
+    x0, y0, x1, y1 = plan.outline().bounds
+    centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+    half = np.array([(x1 - x0) / 2, (y1 - y0) / 2])
+    top = plan.storeys[-1].elevation + plan.storeys[-1].height
+    xyz, intensity = [], []
+    for _ in range(sp.blobs):
+        angle = rng.uniform(0.0, 2 * np.pi)
+        u = np.array([np.cos(angle), np.sin(angle)])
+        # distance from the centre to the outline along u, then out by the blob's distance
+        to_edge = np.min(half / np.maximum(np.abs(u), 1e-12))
+        distance = rng.uniform(*sp.blob_distance)
+        c = np.r_[centre + (to_edge + distance) * u, rng.uniform(0.0, top)]
+        spread = rng.uniform(*BLOB_SPREAD, 3)
+        xyz.append(c + rng.normal(size=(sp.blob_points, 3)) * spread)
+        intensity.append(np.clip(rng.uniform(0.05, 0.4) * np.exp(-distance / INTENSITY_FALLOFF)
+                                 + rng.normal(0.0, INTENSITY_NOISE, sp.blob_points), 0.0, 1.0))
+    m = sp.blobs * sp.blob_points
+    return {
+        "xyz": np.concatenate(xyz) if xyz else np.empty((0, 3)),
+        "intensity": (np.concatenate(intensity) if intensity else np.empty(0)).astype(np.float32),
+        "gt_class": np.full(m, int(PointClass.OUTLIER), dtype=np.int8),
+        "gt_space": np.full(m, -1, dtype=np.int32),
+        "gt_storey": np.full(m, -1, dtype=np.int16),
+    }
