@@ -77,6 +77,7 @@ train_classifier:
   criterion: entropy
   max_depth: 10               # Table 14 (5)
   test_size: 0.2              # the paper's 80/20 split
+  svm_max_train: 20000        # the Table 6 SVM trains on a stratified sample of this many rows (libsvm is quadratic)
 
 classify_points: {}
 

@@ -10,3 +10,296 @@ from __future__ import annotations
 import matplotlib
 
 matplotlib.use("Agg")
+
+
+def plot_spaces(points, graph, path, max_points: int = 200_000) -> None:
+    """Top-down picture of the parsed spaces, one panel per storey, with the adjacency graph.
+
+    Parameters
+    ----------
+    points : DataFrame
+        Columns x, y, storey, space.
+    graph : networkx.Graph
+        Nodes are space ids with a ``storey`` attribute.
+    path : path-like
+        The PNG to write.
+    max_points : int
+        At most this many points are drawn (an even stride, so the picture is deterministic).
+    """
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from orthobim.io import atomic_path
+
+    storeys = sorted(int(s) for s in points["storey"].unique() if s >= 0)
+    fig, axes = plt.subplots(1, max(len(storeys), 1), figsize=(7 * max(len(storeys), 1), 6), squeeze=False)
+    stride = max(len(points) // max_points, 1)
+    cmap = plt.get_cmap("tab20")
+    for ax, storey in zip(axes[0], storeys):
+        part = points.iloc[::stride]
+        part = part[part["storey"] == storey]
+        space = part["space"].to_numpy()
+        colours = np.where(space[:, None] >= 0, cmap(np.mod(space, 20))[:, :3], 0.8)
+        ax.scatter(part["x"], part["y"], s=0.2, c=colours, linewidths=0, rasterized=True)
+        centres = {}
+        for s in [n for n, d in graph.nodes(data=True) if d.get("storey") == storey]:
+            mine = part[part["space"] == s]
+            if len(mine):
+                centres[s] = (float(mine["x"].median()), float(mine["y"].median()))
+        for a, b in graph.edges:
+            if a in centres and b in centres:
+                (xa, ya), (xb, yb) = centres[a], centres[b]
+                ax.plot([xa, xb], [ya, yb], color="black", linewidth=1.0, alpha=0.7)
+        for s, (x, y) in centres.items():
+            ax.annotate(str(s), (x, y), ha="center", va="center", fontsize=8,
+                        bbox=dict(boxstyle="circle,pad=0.2", fc="white", ec="black", lw=0.6))
+        ax.set_title(f"storey {storey}: {len(centres)} spaces")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+
+
+def plot_confusion(confusion, class_names, path, title: str) -> None:
+    """Row-normalised confusion matrices with their counts, side by side if several.
+
+    Each cell is coloured by the fraction of its true class (its row) and shows that fraction
+    and the count; a row with no points is left blank. Written atomically as a PNG.
+
+    Parameters
+    ----------
+    confusion : array-like of int, shape (k, k); or mapping of str to such arrays; or None
+        Counts, rows the true class and columns the predicted one (as in
+        ``classification_metrics(...)["confusion"]["matrix"]``). A mapping draws one panel per
+        entry, titled by its key, in order. ``None`` writes a picture that says there is
+        nothing to score, so that a stage's declared output exists for a dataset with no
+        ground truth.
+    class_names : sequence of str, length k
+        Row and column labels.
+    path : path-like
+        The PNG to write.
+    title : str
+        The figure's title.
+    """
+    from collections.abc import Mapping
+
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from orthobim.io import atomic_path
+
+    if confusion is None:
+        fig = Figure(figsize=(5.0, 2.0))
+        fig.text(0.5, 0.62, title, ha="center", va="center", fontsize=11)
+        fig.text(0.5, 0.35, "no ground truth: nothing to score", ha="center", va="center", fontsize=10, color="0.35")
+    else:
+        panels = dict(confusion) if isinstance(confusion, Mapping) else {"": confusion}
+        k = len(class_names)
+        fig = Figure(figsize=(1.0 + 3.6 * len(panels), 4.2), layout="constrained")
+        axes = fig.subplots(1, len(panels), squeeze=False)[0]
+        image = None
+        for ax, (label, matrix) in zip(axes, panels.items()):
+            counts = np.asarray(matrix, dtype=np.int64)
+            if counts.shape != (k, k):
+                raise ValueError(f"confusion {label!r} has shape {counts.shape}, expected ({k}, {k}) for {k} class names")
+            totals = counts.sum(axis=1, keepdims=True)
+            fraction = np.divide(counts, totals, out=np.full(counts.shape, np.nan), where=totals > 0)
+            image = ax.imshow(np.ma.masked_invalid(fraction), cmap="Blues", vmin=0.0, vmax=1.0)
+            for i in range(k):
+                for j in range(k):
+                    if totals[i, 0] == 0:
+                        continue
+                    colour = "white" if fraction[i, j] > 0.6 else "black"
+                    ax.text(j, i, f"{fraction[i, j]:.2f}\n{counts[i, j]:,}", ha="center", va="center", fontsize=7, color=colour)
+            ax.set_xticks(range(k), class_names, rotation=30, ha="right")
+            ax.set_yticks(range(k), class_names)
+            ax.set_xlabel("predicted")
+            ax.set_ylabel("true")
+            if label:
+                ax.set_title(label, fontsize=10)
+        fig.colorbar(image, ax=list(axes), shrink=0.8, label="fraction of the true class")
+        fig.suptitle(title, fontsize=11)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+
+
+def plot_scan_truth(points, reference, path, max_points: int = 600_000, seed: int = 0) -> None:
+    """Top-down picture of a simulated scan's ground truth, one panel per storey.
+
+    Points are coloured by ``gt_class`` (ceilings drawn first, so the floor's shadows behind
+    furniture show them through), with the reference's wall centre-lines, door openings,
+    scanner stations and space ids on top. Mixed-pixel outliers are drawn in the storey whose
+    height range holds them; far blobs lie outside the panels.
+
+    Parameters
+    ----------
+    points : DataFrame
+        Columns x, y, z, gt_class, gt_storey (metres).
+    reference : dict
+        The simulator's reference model (:attr:`orthobim.synth.Scene.reference`), same frame.
+    path : path-like
+        The PNG to write.
+    max_points : int
+        At most this many points are drawn, a random subsample seeded with ``seed`` (so the
+        picture is the same every run).
+    seed : int
+    """
+    import numpy as np
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from shapely.geometry import Polygon
+
+    from orthobim.io import atomic_path
+    from orthobim.schema import CLASS_NAMES, PointClass
+
+    colours = {
+        PointClass.CEILING: "#9ecae1",
+        PointClass.FLOOR: "#d8b27a",
+        PointClass.CLUTTER: "#2ca02c",
+        PointClass.WALL: "#303030",
+        PointClass.OUTLIER: "#e7298a",
+        PointClass.UNLABELLED: "#bbbbbb",
+    }
+    n = len(points)
+    if n > max_points:
+        keep = np.sort(np.random.default_rng(seed).choice(n, size=max_points, replace=False))
+        sample = points.iloc[keep]
+    else:
+        sample = points
+    x, y, z = (sample[c].to_numpy() for c in ("x", "y", "z"))
+    cls = sample["gt_class"].to_numpy()
+    storey_of = sample["gt_storey"].to_numpy()
+    storeys = reference["storeys"]
+    walls = reference["walls"]
+    wall_by_id = {w["id"]: w for w in walls}
+    xy_all = np.array([p for w in walls for p in w["footprint"]] or [[0.0, 0.0]])
+    (x0, y0), (x1, y1) = xy_all.min(axis=0) - 1.0, xy_all.max(axis=0) + 1.0
+    panel_w = 8.0
+    panel_h = panel_w * (y1 - y0) / max(x1 - x0, 1e-9) + 1.2
+    fig = Figure(figsize=(panel_w * len(storeys), panel_h + 0.6), layout="constrained")
+    axes = fig.subplots(1, len(storeys), squeeze=False)[0]
+    for ax, st in zip(axes, storeys):
+        k = st["id"]
+        outlier_here = (cls == PointClass.OUTLIER) & (z >= st["elevation"]) & (z < st["elevation"] + st["height"])
+        mine = (storey_of == k) | outlier_here
+        for c in (PointClass.CEILING, PointClass.FLOOR, PointClass.CLUTTER, PointClass.WALL, PointClass.OUTLIER):
+            sel = mine & (cls == c)
+            if sel.any():
+                ax.scatter(x[sel], y[sel], s=0.4, c=colours[c], linewidths=0, rasterized=True)
+        for w in (w for w in walls if w["storey"] == k):
+            (ax_, ay_), (bx_, by_) = w["start"], w["end"]
+            ax.plot([ax_, bx_], [ay_, by_], color="#d62728", linewidth=1.4 if w["exterior"] else 0.9)
+        for o in (o for o in reference["openings"] if o["storey"] == k):
+            w = wall_by_id[o["wall"]]
+            d = np.subtract(w["end"], w["start"])
+            d = d / np.linalg.norm(d) * o["width"] / 2
+            c0, c1 = np.asarray(o["centre"]) - d, np.asarray(o["centre"]) + d
+            ax.plot([c0[0], c1[0]], [c0[1], c1[1]], color="#ff7f0e", linewidth=3.0, solid_capstyle="butt")
+        stations = np.array([s for s in reference["stations"]
+                             if st["elevation"] <= s[2] < st["elevation"] + st["height"]]).reshape(-1, 3)
+        ax.plot(stations[:, 0], stations[:, 1], "k+", markersize=7, markeredgewidth=1.2, zorder=5)
+        spaces = [s for s in reference["spaces"] if s["storey"] == k]
+        for s in spaces:
+            p = Polygon(s["polygon"]).representative_point()
+            ax.annotate(f"{s['id']}" + (" (corridor)" if s["kind"] == "corridor" else ""), (p.x, p.y),
+                        ha="center", va="center", fontsize=8,
+                        bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="0.3", lw=0.6, alpha=0.75), zorder=4)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_aspect("equal")
+        ax.set_title(f"storey {k}: {int(mine.sum()):,} of {int(((points['gt_storey'] == k)).sum()):,} points drawn, "
+                     f"{len(spaces)} spaces")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    counts = points["gt_class"].value_counts()
+    handles = [Line2D([], [], linestyle="", marker="o", markersize=6, color=colours[c],
+                      label=f"{CLASS_NAMES[int(c)]} ({int(counts.get(int(c), 0)):,})")
+               for c in (PointClass.CEILING, PointClass.FLOOR, PointClass.WALL, PointClass.CLUTTER, PointClass.OUTLIER)]
+    handles += [Line2D([], [], color="#d62728", label="wall centre-line"),
+                Line2D([], [], color="#ff7f0e", linewidth=3, label="door"),
+                Line2D([], [], linestyle="", marker="+", color="k", label="station")]
+    ncols = len(handles) if len(storeys) > 1 else (len(handles) + 1) // 2
+    fig.legend(handles=handles, loc="outside lower center", ncols=ncols, fontsize=8, frameon=False)
+    fig.suptitle(f"simulated scan, ground truth: {n:,} points", fontsize=11)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+
+
+def render_model_png(model, path, elev: float = 35.0, azim: float = -60.0) -> None:
+    """A 3D picture of a building model: walls as grey boxes, slabs and ceilings translucent.
+
+    Parameters
+    ----------
+    model : mapping
+        The building model of :mod:`orthobim.ifc` (storeys, walls, slabs; spaces and openings
+        are not drawn). Coordinates are drawn relative to the plan's minimum corner, so a
+        georeferenced model (x ~ 690000 m) keeps readable axes.
+    path : path-like
+        The PNG to write.
+    elev, azim : float
+        Camera elevation and azimuth, degrees.
+    """
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from orthobim.io import atomic_path
+
+    walls = list(model.get("walls") or [])
+    slabs = list(model.get("slabs") or [])
+    plan = [np.asarray([w["start"], w["end"]], dtype=np.float64) for w in walls]
+    plan += [np.asarray(s["polygon"], dtype=np.float64) for s in slabs]
+    # whole metres, so georeferenced axes read "x - 690000 (m)"
+    x0, y0 = np.floor(np.concatenate(plan).min(axis=0)) if plan else (0.0, 0.0)
+    z0 = min((float(s["elevation"] if s.get("elevation") is not None else s["floor"])
+              for s in model.get("storeys") or []), default=0.0)
+
+    faces, colours = [], []
+    for w in walls:
+        a = np.asarray(w["start"], dtype=np.float64) - (x0, y0)
+        b = np.asarray(w["end"], dtype=np.float64) - (x0, y0)
+        d = (b - a) / max(np.linalg.norm(b - a), 1e-9)
+        n = np.array([-d[1], d[0]]) * float(w["thickness"]) / 2
+        lo = float(w["base"]) - z0
+        hi = lo + float(w["height"])
+        ring = [a + n, b + n, b - n, a - n]
+        bottom = [(*p, lo) for p in ring]
+        top = [(*p, hi) for p in ring]
+        faces += [bottom, top] + [[bottom[i], bottom[(i + 1) % 4], top[(i + 1) % 4], top[i]] for i in range(4)]
+        # exterior walls translucent, or they hide every room behind the front facade
+        shade = (0.45, 0.45, 0.5, 0.45) if w.get("exterior") else (0.62, 0.62, 0.66, 0.95)
+        colours += [shade] * 6
+    for s in slabs:
+        ring = np.asarray(s["polygon"], dtype=np.float64) - (x0, y0)
+        colour = (0.85, 0.55, 0.3, 0.35) if s.get("kind") == "floor" else (0.3, 0.55, 0.85, 0.25)
+        for z in (float(s["bottom"]) - z0, float(s["top"]) - z0):
+            faces.append([(x, y, z) for x, y in ring])
+            colours.append(colour)
+
+    fig = plt.figure(figsize=(9, 7))
+    ax = fig.add_subplot(projection="3d")
+    if faces:
+        # autolim=False: the limits are set below; matplotlib's own autoscale overflows on some data
+        ax.add_collection3d(Poly3DCollection(faces, facecolors=colours, edgecolors=(0.2, 0.2, 0.2, 0.4),
+                                             linewidths=0.3), autolim=False)
+        pts = np.array([p for face in faces for p in face])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(lo[2], hi[2])
+        ax.set_box_aspect(np.maximum(hi - lo, 1e-3))  # true proportions: metres are metres on every axis
+    ax.view_init(elev=elev, azim=azim)
+    ax.zaxis.set_major_locator(plt.MaxNLocator(4))  # the z axis is short: few ticks, or they overlap
+    ax.set_xlabel(f"x - {x0:.0f} (m)" if x0 else "x (m)")
+    ax.set_ylabel(f"y - {y0:.0f} (m)" if y0 else "y (m)")
+    ax.set_zlabel(f"z - {z0:.2f} (m)" if z0 else "z (m)")
+    n_floor = sum(s.get("kind") == "floor" for s in slabs)
+    ax.set_title(f"{model.get('name') or 'model'}: {len(walls)} walls, {n_floor} floor slabs, "
+                 f"{len(slabs) - n_floor} ceilings, {len(model.get('spaces') or [])} spaces", fontsize=10)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)

@@ -131,6 +131,8 @@ def arrow_schema(df: pd.DataFrame) -> pa.Schema:
     for column in df.columns:
         if column in COLUMNS:
             fields.append(pa.field(column, COLUMNS[column], nullable=False))
+        elif pd.api.types.is_string_dtype(df[column]) or df[column].dtype == object:
+            fields.append(pa.field(column, pa.string()))
         else:
             fields.append(pa.field(column, pa.from_numpy_dtype(df[column].to_numpy().dtype)))
     return pa.schema(fields)

@@ -1,0 +1,39 @@
+"""Stage classify_points: every point of a feature table becomes ceiling, floor, wall or clutter."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from orthobim.classify import class_counts, classify, feature_matrix, load_classifier, undefined_features
+from orthobim.io import read_points, write_points
+from orthobim.pipeline import run_stage
+
+log = logging.getLogger("orthobim.classify_points")
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("features", help="feature table (Parquet)")
+    parser.add_argument("model", help="classifier model file (joblib, from train_classifier)")
+    parser.add_argument("out", help="the same table with a class column (Parquet)")
+    return parser.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    bundle = load_classifier(args.model)
+    points = read_points(args.features)
+    classified = classify(points, bundle)
+    n_undefined = int(undefined_features(feature_matrix(classified, bundle["features"])).sum())
+    counts = class_counts(classified["class"].to_numpy())
+    log.info(
+        "classified %d points: %s (%d with undefined features made clutter)",
+        len(classified), ", ".join(f"{name} {n}" for name, n in counts.items()), n_undefined,
+    )
+    write_points(args.out, classified)
+
+
+if __name__ == "__main__":
+    sys.exit(run_stage(main))

@@ -1,0 +1,69 @@
+"""Stage train_classifier: fit the decision tree (and Table 6's comparison models) on the training samples."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from orthobim.classify import MODELS, combine_training_tables, save_classifier, train_classifiers, training_features
+from orthobim.errors import EmptyInputError
+from orthobim.io import read_points, write_json
+from orthobim.pipeline import run_stage, stage_params
+from orthobim.plots import plot_confusion
+from orthobim.schema import CLASSES
+
+log = logging.getLogger("orthobim.train_classifier")
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("training", help="folder of training samples, NAME.parquet per dataset (from sample_training)")
+    parser.add_argument("model", help="the decision tree's model file to write (joblib)")
+    parser.add_argument("report", help="training report to write (JSON): split, class counts, every model's test scores")
+    parser.add_argument("picture", help="confusion matrices on the test part to write (PNG)")
+    return parser.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    p = stage_params("train_classifier")
+    seed = stage_params("seed")
+    # only the datasets listed now: a sample left behind by a dataset since removed is ignored
+    names = list(stage_params("sample_training.datasets"))
+    if not names:
+        raise EmptyInputError("sample_training.datasets in params.yaml is empty: list the labelled datasets to train on")
+    tables = {name: read_points(Path(args.training) / f"{name}.parquet", required=("gt_class",)) for name in names}
+    for name, table in tables.items():
+        log.info("read %s: %d rows", name, len(table))
+    table = combine_training_tables(tables)
+    features = training_features(table)
+    log.info("training on %d rows of %d datasets, features %s", len(table), len(tables), ", ".join(features))
+    models, report = train_classifiers(
+        table,
+        features,
+        criterion=p.criterion,
+        max_depth=p.max_depth,
+        test_size=p.test_size,
+        rng=np.random.default_rng(seed),
+        svm_max_train=p.svm_max_train,
+    )
+    save_classifier(args.model, models["decision_tree"], features)
+    write_json(args.report, report)
+    panels = {
+        f"{MODELS[key]}: OA {m['test']['overall_accuracy']:.2f}": m["test"]["confusion"]["matrix"]
+        for key, m in report["models"].items()
+    }
+    plot_confusion(panels, CLASSES, args.picture, title=f"held-out test part ({report['split']['n_test']:,} rows)")
+    tree = report["models"]["decision_tree"]
+    log.info(
+        "wrote %s: depth %d, %d leaves, test overall accuracy %.3f",
+        args.model, tree["depth"], tree["n_leaves"], tree["test"]["overall_accuracy"],
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(run_stage(main))

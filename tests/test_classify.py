@@ -1,0 +1,527 @@
+"""Point classification (section 3.3.1) and its scores (section 4.3): library and stages.
+
+The scene fixture is a furnished room sampled on its surfaces (floor z=0, ceiling z=3, four
+walls, desks, chairs and a cabinet built from boxes), with features from a small local-PCA
+implementation here rather than :mod:`orthobim.features`, so these tests check the classifier
+and do not move when the feature code changes.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import joblib
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.spatial import cKDTree
+from sklearn.metrics import accuracy_score, precision_recall_fscore_support
+
+from orthobim.classify import (
+    UNDEFINED_FEATURES_CLASS,
+    classify,
+    combine_training_tables,
+    load_classifier,
+    sample_training,
+    save_classifier,
+    train_classifiers,
+    training_features,
+)
+from orthobim.errors import EmptyInputError, ParamsError, ScanReadError, SchemaError
+from orthobim.evaluate import classification_metrics, has_ground_truth
+from orthobim.io import read_json, read_points, write_points
+from orthobim.plots import plot_confusion
+from orthobim.schema import CLASSES, PointClass
+
+ROOT = Path(__file__).resolve().parents[1]
+FEATURES = ["planarity", "verticality", "normal_z", "normal_change_rate"]
+CEILING, FLOOR, WALL, CLUTTER, OUTLIER, UNLABELLED = (
+    int(PointClass.CEILING), int(PointClass.FLOOR), int(PointClass.WALL),
+    int(PointClass.CLUTTER), int(PointClass.OUTLIER), int(PointClass.UNLABELLED),
+)
+
+# --- a furnished room ---------------------------------------------------------------------------
+
+
+def _plane(rng, origin, u, v, spacing):
+    """Jittered grid points on the parallelogram origin + a u + b v, a, b in [0, 1]."""
+    origin, u, v = (np.asarray(a, dtype=float) for a in (origin, u, v))
+    nu = max(int(round(np.linalg.norm(u) / spacing)), 1)
+    nv = max(int(round(np.linalg.norm(v) / spacing)), 1)
+    a, b = np.meshgrid((np.arange(nu) + 0.5) / nu, (np.arange(nv) + 0.5) / nv, indexing="ij")
+    a = a.ravel() + rng.uniform(-0.3, 0.3, a.size) / nu
+    b = b.ravel() + rng.uniform(-0.3, 0.3, b.size) / nv
+    return origin + a[:, None] * u + b[:, None] * v
+
+
+def _box(rng, lo, hi, spacing, bottom=False):
+    """Points on the top, four sides (and optionally the bottom) of an axis-aligned box."""
+    (x0, y0, z0), (x1, y1, z1) = lo, hi
+    dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
+    faces = [((x0, y0, z1), (dx, 0, 0), (0, dy, 0)),
+             ((x0, y0, z0), (dx, 0, 0), (0, 0, dz)), ((x0, y1, z0), (dx, 0, 0), (0, 0, dz)),
+             ((x0, y0, z0), (0, dy, 0), (0, 0, dz)), ((x1, y0, z0), (0, dy, 0), (0, 0, dz))]
+    if bottom:
+        faces.append(((x0, y0, z0), (dx, 0, 0), (0, dy, 0)))
+    return np.concatenate([_plane(rng, o, u, v, spacing) for o, u, v in faces])
+
+
+def _legs(rng, x0, y0, x1, y1, height, width, spacing):
+    # thin parts get a finer spacing, or a 5 cm leg would get no points at all
+    corners = [(x0, y0), (x1 - width, y0), (x0, y1 - width), (x1 - width, y1 - width)]
+    return [_box(rng, (x, y, 0.0), (x + width, y + width, height), spacing / 2) for x, y in corners]
+
+
+def _desk(rng, x, y, spacing, w=1.4, d=0.7, h=0.75):
+    return np.concatenate([_box(rng, (x, y, h - 0.04), (x + w, y + d, h), spacing, bottom=True),
+                           *_legs(rng, x, y, x + w, y + d, h - 0.04, 0.05, spacing)])
+
+
+def _chair(rng, x, y, spacing, s=0.45):
+    return np.concatenate([_box(rng, (x, y, 0.42), (x + s, y + s, 0.47), spacing, bottom=True),
+                           _box(rng, (x, y + s - 0.05, 0.47), (x + s, y + s, 0.9), spacing),
+                           *_legs(rng, x, y, x + s, y + s, 0.42, 0.04, spacing)])
+
+
+def furnished_room(seed, size=(8.0, 6.0, 3.0), spacing=0.06, noise=0.003):
+    """An 8 x 6 x 3 m room with two desks, three chairs and a cabinet: x, y, z, gt_class.
+
+    Also returns the scanner position (room centre, 1.5 m up), towards which normals point.
+    """
+    rng = np.random.default_rng(seed)
+    length, width, height = size
+    parts = [
+        (_plane(rng, (0, 0, 0), (length, 0, 0), (0, width, 0), spacing), FLOOR),
+        (_plane(rng, (0, 0, height), (length, 0, 0), (0, width, 0), spacing), CEILING),
+        (_plane(rng, (0, 0, 0), (length, 0, 0), (0, 0, height), spacing), WALL),
+        (_plane(rng, (0, width, 0), (length, 0, 0), (0, 0, height), spacing), WALL),
+        (_plane(rng, (0, 0, 0), (0, width, 0), (0, 0, height), spacing), WALL),
+        (_plane(rng, (length, 0, 0), (0, width, 0), (0, 0, height), spacing), WALL),
+        (_desk(rng, 1.5, 1.5, spacing), CLUTTER),
+        (_desk(rng, 4.5, 3.5, spacing), CLUTTER),
+        (_chair(rng, 2.0, 2.4, spacing), CLUTTER),
+        (_chair(rng, 5.0, 2.8, spacing), CLUTTER),
+        (_chair(rng, 6.5, 1.0, spacing), CLUTTER),
+        (_box(rng, (6.8, 4.5, 0.0), (7.6, 5.0, 1.2), spacing), CLUTTER),
+    ]
+    xyz = np.concatenate([p for p, _ in parts])
+    xyz += rng.normal(0.0, noise, xyz.shape)
+    gt = np.concatenate([np.full(len(p), c, dtype=np.int8) for p, c in parts])
+    table = pd.DataFrame({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2], "gt_class": gt})
+    return table, np.array([length / 2, width / 2, 1.5])
+
+
+def local_pca_features(xyz, viewpoint, radius=0.25, max_neighbours=64):
+    """The four features of section 3.3.1 from the covariance of each point's neighbourhood.
+
+    Eigenvalues l1 >= l2 >= l3; the normal is the l3 eigenvector turned towards ``viewpoint``;
+    planarity (l2 - l3) / l1 (Eq. 4), verticality 1 - |n_z|, normal_z the signed n_z, normal
+    change rate l3 / (l1 + l2 + l3) (CloudCompare's). NaN where fewer than 3 neighbours.
+    """
+    dist, idx = cKDTree(xyz).query(xyz, k=max_neighbours, distance_upper_bound=radius)
+    valid = np.isfinite(dist)
+    neighbours = xyz[np.where(valid, idx, 0)]
+    weight = valid[..., None].astype(float)
+    count = weight.sum(axis=1)
+    centred = (neighbours - (neighbours * weight).sum(axis=1)[:, None, :] / count[:, None, :]) * weight
+    evals, evecs = np.linalg.eigh(np.einsum("nki,nkj->nij", centred, centred) / count[..., None])
+    l3, l2, l1 = evals[:, 0], evals[:, 1], evals[:, 2]
+    normal = evecs[:, :, 0]
+    normal[np.einsum("ni,ni->n", normal, viewpoint - xyz) < 0] *= -1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        features = {
+            "nx": normal[:, 0], "ny": normal[:, 1], "nz": normal[:, 2],
+            "planarity": (l2 - l3) / l1,
+            "verticality": 1.0 - np.abs(normal[:, 2]),
+            "normal_z": normal[:, 2],
+            "normal_change_rate": l3 / (l1 + l2 + l3),
+        }
+    few = count[:, 0] < 3
+    return {k: np.where(few, np.nan, v).astype(np.float32) for k, v in features.items()}
+
+
+def room_with_features(seed):
+    table, viewpoint = furnished_room(seed)
+    return table.assign(**local_pca_features(table[["x", "y", "z"]].to_numpy(), viewpoint))
+
+
+@pytest.fixture(scope="module")
+def room():
+    """The furnished room with its features (about 55,000 points)."""
+    return room_with_features(7)
+
+
+@pytest.fixture(scope="module")
+def trained(room):
+    """The three models and their report, trained on a capped sample of the room."""
+    sample = sample_training(room, FEATURES, 3000, np.random.default_rng(1))
+    return train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(2), svm_max_train=2000)
+
+
+def _bundle(model, features=FEATURES):
+    return {"model": model, "features": list(features), "classes": list(CLASSES), "sklearn_version": "x"}
+
+
+# --- metrics --------------------------------------------------------------------------------------
+
+# Nine scored points, two outliers, one unlabelled point; rows true, columns predicted:
+#   ceiling [2 1 0 0], floor [0 2 0 0], wall [0 0 2 1], clutter [0 0 0 1]
+GT = [0, 0, 0, 1, 1, 2, 2, 2, 3, 4, 4, -1]
+PRED = [0, 0, 1, 1, 1, 2, 3, 2, 3, 2, 0, 1]
+
+
+def test_classification_metrics_match_hand_computed_values():
+    m = classification_metrics(np.array(GT, dtype=np.int8), np.array(PRED, dtype=np.int8))
+    assert m["confusion"]["matrix"] == [[2, 1, 0, 0], [0, 2, 0, 0], [0, 0, 2, 1], [0, 0, 0, 1]]
+    assert m["confusion"]["classes"] == ["ceiling", "floor", "wall", "clutter"]
+    assert (m["n_points"], m["n_scored"], m["n_ignored"], m["n_outliers"], m["n_unlabelled"]) == (12, 9, 3, 2, 1)
+    assert m["overall_accuracy"] == pytest.approx(7 / 9)
+    expected = {  # (precision, recall, f1, support)
+        "ceiling": (1.0, 2 / 3, 0.8, 3),
+        "floor": (2 / 3, 1.0, 0.8, 2),
+        "wall": (1.0, 2 / 3, 0.8, 3),
+        "clutter": (0.5, 1.0, 2 / 3, 1),
+    }
+    for name, (precision, recall, f1, support) in expected.items():
+        got = m["per_class"][name]
+        assert (got["precision"], got["recall"], got["f1"]) == pytest.approx((precision, recall, f1))
+        assert got["support"] == support
+    assert m["macro_f1"] == pytest.approx((0.8 * 3 + 2 / 3) / 4)
+    # and the same as scikit-learn's on the scored points
+    scored = np.array(GT) >= 0
+    scored &= np.array(GT) < 4
+    p, r, f, s = precision_recall_fscore_support(np.array(GT)[scored], np.array(PRED)[scored], labels=[0, 1, 2, 3])
+    assert [m["per_class"][c]["f1"] for c in CLASSES] == pytest.approx(f)
+    assert m["overall_accuracy"] == pytest.approx(accuracy_score(np.array(GT)[scored], np.array(PRED)[scored]))
+
+
+def test_outliers_are_counted_and_never_scored():
+    m = classification_metrics(GT, PRED)
+    assert m["outliers_predicted_as"] == {"ceiling": 1, "floor": 0, "wall": 1, "clutter": 0}
+    # whatever the outliers and the unlabelled point are predicted as, the scores stay the same
+    other = list(PRED)
+    other[9], other[10], other[11] = 3, 3, 3
+    m2 = classification_metrics(GT, other)
+    assert m2["confusion"] == m["confusion"] and m2["overall_accuracy"] == m["overall_accuracy"]
+    assert m2["outliers_predicted_as"] == {"ceiling": 0, "floor": 0, "wall": 0, "clutter": 2}
+
+
+def test_scores_with_a_zero_denominator_are_none_and_left_out_of_macro_f1():
+    # no floor in the ground truth and none predicted; clutter predicted once but never true
+    m = classification_metrics([0, 0, 2, 2], [0, 0, 2, 3])
+    assert m["per_class"]["floor"] == {"precision": None, "recall": None, "f1": None, "support": 0}
+    assert m["per_class"]["clutter"]["precision"] == 0.0 and m["per_class"]["clutter"]["recall"] is None
+    assert m["per_class"]["clutter"]["f1"] == 0.0
+    assert m["macro_f1"] == pytest.approx((1.0 + 2 / 3 + 0.0) / 3)
+    nothing = classification_metrics([4, -1], [0, 1])
+    assert nothing["n_scored"] == 0 and nothing["overall_accuracy"] is None and nothing["macro_f1"] is None
+
+
+def test_metrics_refuse_unclassified_points_and_mismatched_lengths():
+    with pytest.raises(SchemaError, match="classify_points"):
+        classification_metrics([0, 1], [0, -1])
+    with pytest.raises(ValueError, match="one of each"):
+        classification_metrics([0, 1, 2], [0, 1])
+
+
+def test_has_ground_truth():
+    assert has_ground_truth(pd.DataFrame({"gt_class": [-1, 4, 2]}))
+    assert not has_ground_truth(pd.DataFrame({"gt_class": [-1, 4]}))
+    assert not has_ground_truth(pd.DataFrame({"x": [0.0]}))
+
+
+# --- training samples -----------------------------------------------------------------------------
+
+
+def _labelled_table(counts, seed=0):
+    """Random features for the given number of points per gt code, plus a NaN row of each class."""
+    rng = np.random.default_rng(seed)
+    gt = np.concatenate([np.full(n, code, dtype=np.int8) for code, n in counts.items()])
+    table = pd.DataFrame({"x": rng.uniform(size=gt.size), "y": rng.uniform(size=gt.size), "z": rng.uniform(size=gt.size)})
+    for f in FEATURES:
+        table[f] = rng.uniform(size=gt.size).astype(np.float32)
+    table["gt_class"] = gt
+    table["storey"] = np.zeros(gt.size, dtype=np.int16)
+    nan_rows = table.groupby("gt_class").head(1).index
+    table.loc[nan_rows, "planarity"] = np.nan
+    return table
+
+
+def test_sample_training_caps_each_class_and_skips_outliers_unlabelled_and_nan():
+    table = _labelled_table({CEILING: 500, FLOOR: 80, WALL: 1000, CLUTTER: 300, OUTLIER: 400, UNLABELLED: 400})
+    sample = sample_training(table, FEATURES, 200, np.random.default_rng(3))
+    counts = sample["gt_class"].value_counts().to_dict()
+    assert counts == {CEILING: 200, FLOOR: 79, WALL: 200, CLUTTER: 200}  # floor: all but its NaN row
+    assert list(sample.columns) == ["x", "y", "z", *FEATURES, "gt_class"]
+    assert np.isfinite(sample[FEATURES].to_numpy()).all()
+    assert sample.index.equals(pd.RangeIndex(len(sample)))
+    # the rows are input rows, unchanged
+    merged = sample.merge(table, on=["x", "y", "z"], suffixes=("", "_in"))
+    assert len(merged) == len(sample) and (merged["gt_class"] == merged["gt_class_in"]).all()
+
+
+def test_sample_training_is_seeded():
+    table = _labelled_table({CEILING: 500, FLOOR: 500, WALL: 500, CLUTTER: 500})
+    a = sample_training(table, FEATURES, 100, np.random.default_rng(11))
+    b = sample_training(table, FEATURES, 100, np.random.default_rng(11))
+    c = sample_training(table, FEATURES, 100, np.random.default_rng(12))
+    pd.testing.assert_frame_equal(a, b)
+    assert not a[["x", "y", "z"]].equals(c[["x", "y", "z"]])
+
+
+def test_sample_training_refuses_a_dataset_without_ground_truth():
+    table = _labelled_table({CEILING: 10, WALL: 10})
+    with pytest.raises(SchemaError, match="no gt_class column.*sample_training.datasets"):
+        sample_training(table.drop(columns="gt_class"), FEATURES, 5, np.random.default_rng(0), name="demo")
+    unlabelled = table.assign(gt_class=np.full(len(table), UNLABELLED, dtype=np.int8))
+    with pytest.raises(EmptyInputError, match="demo has no point labelled"):
+        sample_training(unlabelled, FEATURES, 5, np.random.default_rng(0), name="demo")
+    with pytest.raises(SchemaError, match="no feature column normal_z"):
+        sample_training(table.drop(columns="normal_z"), FEATURES, 5, np.random.default_rng(0))
+
+
+def test_combine_training_tables_checks_that_features_agree():
+    a = sample_training(_labelled_table({CEILING: 20, WALL: 20}), FEATURES, 10, np.random.default_rng(0))
+    b = a.drop(columns="normal_change_rate")
+    combined = combine_training_tables({"a": a, "b2": a})
+    assert training_features(combined) == FEATURES
+    assert combined["dataset"].tolist() == ["a"] * len(a) + ["b2"] * len(a)
+    with pytest.raises(SchemaError, match="different features"):
+        combine_training_tables({"a": a, "b": b})
+
+
+# --- training and classifying a room ---------------------------------------------------------------
+
+
+def test_the_tree_separates_a_furnished_room(room, trained):
+    models, report = trained
+    tree = report["models"]["decision_tree"]
+    # held-out part of the capped sample
+    assert tree["test"]["overall_accuracy"] > 0.9
+    assert tree["depth"] <= 10 and tree["n_leaves"] > 4
+    assert sum(tree["feature_importances"].values()) == pytest.approx(1.0)
+    # every point of the room, with the room's own class mix (mostly walls, ceiling, floor)
+    classified = classify(room, _bundle(models["decision_tree"]))
+    scene = classification_metrics(room["gt_class"], classified["class"])
+    assert scene["overall_accuracy"] > 0.9
+    for name in ("ceiling", "floor", "wall"):
+        assert scene["per_class"][name]["f1"] > 0.9
+    assert scene["per_class"]["clutter"]["f1"] > 0.6
+
+
+def test_training_report_says_what_was_used(trained):
+    _, report = trained
+    assert report["features"] == FEATURES and report["classes"] == list(CLASSES)
+    assert report["split"]["stratified"] and report["split"]["n_test"] == pytest.approx(0.2 * report["n_used"], abs=1)
+    assert report["class_counts"]["used"] == {"ceiling": 3000, "floor": 3000, "wall": 3000, "clutter": 3000}
+    svm = report["models"]["svm"]
+    assert svm["subsampled"] and svm["n_train"] == 2000 and "subsample" in svm["note"]
+    for key in ("decision_tree", "gaussian_nb", "svm"):
+        model = report["models"][key]
+        assert model["class_weight"] in ("none", "balanced")
+        assert set(model["class_weight_validation_macro_f1"]) == {"none", "balanced"}
+        assert model["test"]["n_scored"] == report["split"]["n_test"]
+        assert report["overall_accuracy"][key] == model["test"]["overall_accuracy"]
+    json.dumps(report, allow_nan=False)  # JSON-ready
+
+
+def test_training_is_deterministic(room):
+    sample = sample_training(room, FEATURES, 500, np.random.default_rng(1))
+    _, a = train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(5), svm_max_train=300)
+    _, b = train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(5), svm_max_train=300)
+    assert a == b
+
+
+def test_training_needs_every_class_and_enough_rows():
+    table = _labelled_table({CEILING: 50, FLOOR: 6, WALL: 50, CLUTTER: 1})
+    # floor keeps 5 rows, clutter none: their one NaN row each is left out
+    with pytest.raises(EmptyInputError, match=r"floor \(5\), clutter \(0\): every class needs at least 10"):
+        train_classifiers(table, FEATURES, "entropy", 10, 0.2, np.random.default_rng(0))
+    table = _labelled_table({CEILING: 50, FLOOR: 50, WALL: 50, CLUTTER: 50})
+    with pytest.raises(EmptyInputError, match="SVM's subsample"):
+        train_classifiers(table, FEATURES, "entropy", 10, 0.2, np.random.default_rng(0), svm_max_train=3)
+    with pytest.raises(ParamsError, match="test_size must be a fraction"):
+        train_classifiers(table, FEATURES, "entropy", 10, 20, np.random.default_rng(0))
+
+
+# --- the model file and classify ---------------------------------------------------------------------
+
+
+def test_model_file_round_trip(tmp_path, room, trained):
+    models, _ = trained
+    path = tmp_path / "model" / "tree.joblib"
+    save_classifier(path, models["decision_tree"], FEATURES)
+    bundle = load_classifier(path)
+    assert set(bundle) == {"model", "features", "classes", "sklearn_version"}
+    assert bundle["features"] == FEATURES and bundle["classes"] == list(CLASSES)
+    np.testing.assert_array_equal(classify(room, bundle)["class"], classify(room, _bundle(models["decision_tree"]))["class"])
+    assert [p.name for p in path.parent.iterdir()] == ["tree.joblib"]  # no temporary file left
+
+
+def test_load_classifier_explains_a_missing_or_corrupt_file(tmp_path, trained):
+    with pytest.raises(ScanReadError, match="does not exist: run train_classifier"):
+        load_classifier(tmp_path / "none.joblib")
+    corrupt = tmp_path / "corrupt.joblib"
+    corrupt.write_bytes(b"\x80\x04 not a pickle at all")
+    with pytest.raises(ScanReadError, match="not a readable classifier file"):
+        load_classifier(corrupt)
+    foreign = tmp_path / "foreign.joblib"
+    joblib.dump({"model": trained[0]["decision_tree"]}, foreign)
+    with pytest.raises(ScanReadError, match="not an orthobim classifier file"):
+        load_classifier(foreign)
+    wrong = tmp_path / "wrong.joblib"
+    joblib.dump(_bundle(trained[0]["decision_tree"], FEATURES[:3]), wrong)
+    with pytest.raises(ScanReadError, match="not a fitted classifier of 3 features"):
+        load_classifier(wrong)
+
+
+def test_classify_names_a_missing_feature_column(room, trained):
+    with pytest.raises(SchemaError, match="no feature column normal_change_rate.*compute_features.features"):
+        classify(room.drop(columns="normal_change_rate"), _bundle(trained[0]["decision_tree"]))
+
+
+def test_classify_makes_points_with_undefined_features_clutter(room, trained):
+    bundle = _bundle(trained[0]["decision_tree"])
+    points = room.iloc[:1000].copy()
+    points.loc[points.index[:10], "planarity"] = np.nan
+    points.loc[points.index[10:15], "normal_z"] = np.inf
+    out = classify(points, bundle)
+    assert out["class"].dtype == np.int8 and len(out) == len(points)
+    assert (out["class"].iloc[:15] == int(UNDEFINED_FEATURES_CLASS)).all()
+    assert out["class"].between(0, 3).all()
+    np.testing.assert_array_equal(out["class"].iloc[15:], classify(room.iloc[15:1000], bundle)["class"])
+    assert (classify(points.assign(planarity=np.nan), bundle)["class"] == CLUTTER).all()
+    assert len(classify(points.iloc[:0], bundle)) == 0
+
+
+def test_classify_a_million_points_in_seconds(trained):
+    rng = np.random.default_rng(0)
+    points = pd.DataFrame({f: rng.uniform(-1, 1, 1_000_000).astype(np.float32) for f in FEATURES})
+    start = time.perf_counter()
+    out = classify(points, _bundle(trained[0]["decision_tree"]))
+    assert time.perf_counter() - start < 10.0
+    assert out["class"].between(0, 3).all()
+
+
+# --- the picture ------------------------------------------------------------------------------------
+
+
+def test_plot_confusion_writes_pngs(tmp_path):
+    matrix = [[5, 1, 0, 0], [0, 3, 0, 0], [0, 0, 0, 0], [1, 0, 2, 7]]  # wall row empty
+    for name, confusion in [("one", matrix), ("three", {"a": matrix, "b": matrix, "c": matrix}), ("none", None)]:
+        path = tmp_path / f"{name}.png"
+        plot_confusion(confusion, CLASSES, path, title=name)
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="expected \\(4, 4\\)"):
+        plot_confusion([[1, 2], [3, 4]], CLASSES, tmp_path / "bad.png", title="bad")
+    assert not (tmp_path / "bad.png").exists()
+
+
+# --- the stages ---------------------------------------------------------------------------------------
+
+PARAMS = """\
+seed: 5
+compute_features:
+  features: [planarity, verticality, normal_z, normal_change_rate]
+sample_training:
+  datasets: [room_a, room_b]
+  per_class: 1500
+train_classifier:
+  criterion: entropy
+  max_depth: 10
+  test_size: 0.2
+  svm_max_train: 1000
+classify_points: {}
+"""
+
+
+def run_stage(cwd, stage, *args):
+    return subprocess.run(
+        [sys.executable, str(ROOT / "stages" / f"{stage}.py"), *map(str, args)],
+        cwd=cwd, capture_output=True, text=True, timeout=300,
+    )
+
+
+@pytest.fixture(scope="module")
+def pipeline(tmp_path_factory, room):
+    """The four stages run on two labelled rooms (trained on) and one without ground truth."""
+    work = tmp_path_factory.mktemp("stages")
+    (work / "params.yaml").write_text(PARAMS)
+    write_points(work / "room_a.parquet", room)
+    write_points(work / "room_b.parquet", room_with_features(8))
+    unseen = room_with_features(9)
+    write_points(work / "unseen.parquet", unseen)
+    write_points(work / "bare.parquet", unseen.drop(columns="gt_class"))
+    runs = {}
+    for name in ("room_a", "room_b"):
+        runs[f"sample_{name}"] = run_stage(work, "sample_training", "--name", name, f"{name}.parquet", f"training/{name}.parquet")
+    runs["train"] = run_stage(work, "train_classifier", "training", "model/tree.joblib", "metrics/classifier.json", "model/confusion.png")
+    for name in ("room_a", "unseen"):
+        runs[f"classify_{name}"] = run_stage(work, "classify_points", f"{name}.parquet", "model/tree.joblib", f"classified/{name}.parquet")
+    # a scan without ground truth: the classified unseen room without its gt_class (saves a run)
+    if runs["classify_unseen"].returncode == 0:
+        write_points(work / "classified" / "bare.parquet", read_points(work / "classified" / "unseen.parquet").drop(columns="gt_class"))
+    for name in ("room_a", "unseen", "bare"):
+        runs[f"evaluate_{name}"] = run_stage(
+            work, "evaluate", "--name", name, f"classified/{name}.parquet", f"metrics/{name}.json", f"plots/{name}.png"
+        )
+    return work, runs
+
+
+def test_stages_run_end_to_end(pipeline):
+    work, runs = pipeline
+    for key, run in runs.items():
+        assert run.returncode == 0, f"{key}: {run.stderr}"
+    sample = read_points(work / "training" / "room_a.parquet")
+    assert set(sample["dataset"]) == {"room_a"} and sample["gt_class"].value_counts().max() == 1500
+    assert "sampled 6000 of" in runs["sample_room_a"].stderr
+    report = read_json(work / "metrics" / "classifier.json")
+    assert report["datasets"].keys() == {"room_a", "room_b"}
+    assert report["models"]["decision_tree"]["test"]["overall_accuracy"] > 0.9
+    assert report["models"]["svm"]["n_train"] == 1000
+    assert load_classifier(work / "model" / "tree.joblib")["features"] == FEATURES
+    assert (work / "model" / "confusion.png").stat().st_size > 0
+    classified = read_points(work / "classified" / "unseen.parquet")
+    assert classified["class"].dtype == np.int8 and "classified" in runs["classify_unseen"].stderr
+    unseen = read_json(work / "metrics" / "unseen.json")
+    assert unseen["has_ground_truth"] and unseen["trained_on"] is False and "warning" not in unseen
+    assert unseen["overall_accuracy"] > 0.9  # a room the tree never saw
+
+
+def test_sample_training_is_seeded_per_dataset(pipeline):
+    work, _ = pipeline
+    again = run_stage(work, "sample_training", "--name", "room_a", "room_a.parquet", "again.parquet")
+    assert again.returncode == 0, again.stderr
+    pd.testing.assert_frame_equal(read_points(work / "again.parquet"), read_points(work / "training" / "room_a.parquet"))
+
+
+def test_evaluate_flags_a_dataset_the_tree_was_trained_on(pipeline):
+    work, runs = pipeline
+    result = read_json(work / "metrics" / "room_a.json")
+    assert result["trained_on"] is True and "optimistic" in result["warning"]
+    assert result["overall_accuracy"] > 0.9 and result["n_scored"] > 0  # the scores are still written
+    assert "optimistic" in runs["evaluate_room_a"].stderr
+
+
+def test_evaluate_without_ground_truth_writes_that_and_a_picture(pipeline):
+    work, _ = pipeline
+    assert read_json(work / "metrics" / "bare.json") == {"dataset": "bare", "has_ground_truth": False, "trained_on": False}
+    assert (work / "plots" / "bare.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_sample_training_stage_refuses_a_dataset_without_ground_truth(pipeline):
+    work, _ = pipeline
+    run = run_stage(work, "sample_training", "--name", "bare", "bare.parquet", "training2/bare.parquet")
+    assert run.returncode == 2
+    assert "error: bare has no gt_class column" in run.stderr and "Traceback" not in run.stderr
+    assert not (work / "training2" / "bare.parquet").exists()
+
+
+def test_classify_points_stage_explains_a_missing_model(pipeline):
+    work, _ = pipeline
+    run = run_stage(work, "classify_points", "unseen.parquet", "model/none.joblib", "out.parquet")
+    assert run.returncode == 2 and "run train_classifier first" in run.stderr and "Traceback" not in run.stderr
