@@ -121,4 +121,9 @@ export_ifc: {}
 
 # Section 4: evaluation against ground truth, where a dataset has it.
 evaluate:
-  buffers: [0.05, 0.10, 0.20] # wall matching buffers
+  buffers: [0.05, 0.10, 0.20] # wall matching buffers around the reference centre-lines
+  match_angle_deg: 5.0        # a matched wall is parallel to its reference within this
+  min_coverage: 0.0           # and covers at least this fraction of it (0: any piece inside the buffer)
+  merge_angle_deg: 1.0        # collinear pieces of a wall are merged before matching, in both models
+  merge_offset_fraction: 0.25 # within this fraction of the thinner wall's thickness across
+  merge_gap: 0.02             # and this gap along

@@ -13,8 +13,10 @@ import logging
 import sys
 from dataclasses import dataclass
 
-from orthobim.evaluate import classification_metrics, has_ground_truth
-from orthobim.io import read_points, write_json
+from pathlib import Path
+
+from orthobim.evaluate import classification_metrics, evaluate_model, has_ground_truth, space_metrics
+from orthobim.io import read_json, read_points, write_json
 from orthobim.pipeline import run_stage, stage_params
 from orthobim.plots import plot_confusion
 from orthobim.schema import CLASSES
@@ -64,7 +66,76 @@ def run_classification(args, context):
     plot_confusion(metrics["confusion"]["matrix"], CLASSES, args.confusion_png, title=title)
 
 
-SECTIONS = ((add_classification_arguments, run_classification),)
+# --- spaces (section 4.3, Table 7) -----------------------------------------------------------
+
+
+def add_spaces_arguments(parser):
+    parser.add_argument("--spaces-json", help="space parsing scores to write (JSON); needs space and gt_space")
+
+
+def run_spaces(args, context):
+    if not args.spaces_json:
+        return
+    points = read_points(args.classified, required=("x", "y", "z", "space"))
+    result = {"dataset": context.name, "has_ground_truth": "gt_space" in points and bool((points["gt_space"] >= 0).any())}
+    if result["has_ground_truth"]:
+        result.update(space_metrics(points["gt_space"], points["space"], points.get("gt_storey"), points.get("storey")))
+        log.info(
+            "%s: %d spaces (truth %d), Rand Index %.4f, adjusted %.4f",
+            context.name, result["n_spaces"], result["n_spaces_truth"], result["rand_index"], result["adjusted_rand_index"],
+        )
+    else:
+        result["n_spaces"] = int(points.loc[points["space"] >= 0, "space"].nunique())
+    write_json(args.spaces_json, result)
+
+
+# --- the fitted model (section 4.4, Tables 9-11) ----------------------------------------------
+
+
+def add_model_arguments(parser):
+    parser.add_argument("--model", help="the fitted model (JSON from fit_model)")
+    parser.add_argument("--raw", help="the dataset's raw folder; its reference.json, if any, is the ground truth")
+    parser.add_argument("--model-json", help="model scores to write (JSON)")
+
+
+def run_model(args, context):
+    if not args.model_json:
+        return
+    model = read_json(args.model)
+    result = {"dataset": context.name, "n_walls": len(model["walls"]), "n_spaces": len(model["spaces"])}
+    reference_file = Path(args.raw) / "reference.json" if args.raw else None
+    result["has_reference"] = bool(reference_file and reference_file.is_file())
+    if result["has_reference"]:
+        p = stage_params("evaluate")
+        scores = evaluate_model(
+            read_json(reference_file),
+            model,
+            buffers=tuple(p.buffers),
+            match_angle_deg=p.match_angle_deg,
+            min_coverage=p.min_coverage,
+            merge_angle_deg=p.merge_angle_deg,
+            merge_offset_fraction=p.merge_offset_fraction,
+            merge_gap=p.merge_gap,
+        )
+        result.update(scores)
+        for row in scores["walls"]:
+            log.info(
+                "%s: %2.0f cm buffer: matching %.3f (%d of %d), displacement %s, length %s, thickness %s, height %s",
+                context.name, 100 * row["buffer"], row["matching"], row["n_matched"], row["n_reference"],
+                *(_cm(row[k]) for k in ("displacement", "length", "thickness", "height")),
+            )
+    write_json(args.model_json, result)
+
+
+def _cm(value):
+    return "n/a" if value is None else f"{100 * value:.1f} cm"
+
+
+SECTIONS = (
+    (add_classification_arguments, run_classification),
+    (add_spaces_arguments, run_spaces),
+    (add_model_arguments, run_model),
+)
 
 
 def parse_args(argv):

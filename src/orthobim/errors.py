@@ -27,3 +27,7 @@ class ParamsError(OrthobimError):
 
 class DatasetError(OrthobimError):
     """A dataset name is unknown, already taken, or not a valid name."""
+
+
+class ModelError(OrthobimError):
+    """A building model lacks a key, or holds a value of the wrong shape or type."""

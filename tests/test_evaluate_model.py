@@ -16,10 +16,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from orthobim.errors import ParamsError
+from orthobim.errors import ModelError, ParamsError
 from orthobim.io import dumps_json
-from orthobim.model_eval import (
-    ModelError,
+from orthobim.evaluate.model import (
     evaluate_model,
     merge_collinear_walls,
     space_ious,

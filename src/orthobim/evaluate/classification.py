@@ -1,14 +1,5 @@
-"""Scores of the pipeline's results against ground truth (section 4 of the paper).
-
-The module is organised by section, in pipeline order; each section's functions take plain
-arrays or tables and return JSON-ready dicts (Python ints and floats, ``None`` where a score is
-undefined), so a stage can write them with :func:`orthobim.io.write_json` unchanged.
-
-- **Ground truth**: whether a table has any to score against.
-- **Classification** (section 4.3, Tables 1, 4 and 5): per-point precision, recall, F1 and
-  overall accuracy of the four classes.
-
-Later sections (spaces, the fitted model) go below, each under its own heading.
+"""Classification scores (section 4.3, Tables 1, 4 and 5): per-point precision, recall, F1
+and overall accuracy of the four classes, and whether a table has ground truth to score.
 """
 
 from __future__ import annotations

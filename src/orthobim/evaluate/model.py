@@ -43,7 +43,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from orthobim.errors import OrthobimError, ParamsError
+from orthobim.errors import ModelError, ParamsError
 
 log = logging.getLogger("orthobim.evaluate")
 
@@ -54,11 +54,6 @@ _EDGE_EPS = 1e-9
 DEFAULT_BUFFERS = (0.05, 0.10, 0.20)
 ASSIGNMENTS = ("hungarian", "greedy")
 
-
-class ModelError(OrthobimError):
-    """A building model dict lacks a key, or holds a value of the wrong shape or type."""
-
-    # Lives here until model_eval is folded into evaluate.py; then it belongs in errors.py.
 
 
 # --------------------------------------------------------------------------------------------

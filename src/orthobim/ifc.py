@@ -1,0 +1,1036 @@
+"""The fitted building model as IFC4: a semantic, parametric LOD 200 model (paper section 3.4).
+
+:func:`write_ifc` turns the building-model dict written by ``fit_model`` (storeys, walls, spaces,
+slabs, openings; see :func:`check_model`) into an IFC4 file built with ``ifcopenshell.api``;
+:func:`validate_ifc` checks a file against the schema, EXPRESS rules included.
+
+What is written, and why
+------------------------
+* **Spatial structure.** One IfcProject (metres, square and cubic metres, radians), one IfcSite,
+  one IfcBuilding, one IfcBuildingStorey per storey, aggregated in that order. A storey's
+  ``Elevation`` is its floor-top z relative to the building's 0.00 (see georeferencing below);
+  the scan-frame value is kept in the ``Orthobim_Storey`` pset.
+* **Walls** are IfcWall, PredefinedType STANDARD (IFC4's "extruded vertically with a constant
+  thickness along the wall path", exactly the paper's wall box). Each has an ``Axis``
+  representation (its centre-line from (0, 0) to (length, 0) in the wall's own frame) and a
+  ``Body``: an IfcRectangleProfileDef of length x thickness centred on the axis, extruded by the
+  wall's height (SweptSolid). The wall's placement is its start point at its base, x along the
+  wall. Openings become IfcOpeningElement voids (IfcRelVoidsElement), boxes a little thicker than
+  the wall so that every viewer's boolean cuts clean through.
+* **Floors** are IfcSlab FLOOR. **Ceilings** are IfcCovering CEILING, linked to the space they
+  close by IfcRelCoversSpaces. A scanner sees only the underside of what is above a room, and
+  ``fit_model`` gives one ceiling per space at the room's own ceiling height, below a plenum;
+  that is a ceiling finish of the space (what Revit maps to Ceilings and FM room books count as
+  ceiling area), not a second structural slab. Writing it as IfcSlab would double the floor slab
+  of the storey above in every quantity take-off. A ceiling that belongs to no space is a slab
+  over the whole storey: on the top storey the roof (IfcSlab ROOF, as the simulator's reference
+  model has it), elsewhere a storey-wide IfcCovering CEILING.
+* **Spaces** are IfcSpace (PredefinedType SPACE), their footprint extruded from floor to ceiling,
+  aggregated to their storey; ``Name`` is the space id (the room number) and ``LongName`` reads
+  "Room 3" or "Corridor 5".
+* **Space boundaries.** One IfcRelSpaceBoundary (Name "1stLevel", PHYSICAL) per side of a wall
+  that faces a space: EXTERNAL when the other side is outside (space id -1), INTERNAL otherwise;
+  and one per floor slab and ceiling and the space it names (NOTDEFINED: what lies beyond a
+  floor or ceiling is not scanned). A storey-wide slab bounds every space of its storey it
+  overlaps; a roof only those with no ceiling of their own. IFC4 makes ``ConnectionGeometry`` optional; it is written anyway, as
+  an IfcCurveBoundedPlane in the space's coordinates (the wall face on the space's side, clipped
+  to the space; the floor or ceiling face), normal pointing away from the space, because energy
+  and FM tools use the surfaces and not only the logical link.
+* **Property sets.** Pset_WallCommon.IsExternal (LoadBearing is unknown from a scan, so it is
+  left out rather than guessed); ``Orthobim_Fit`` per wall with the fitted Length, Thickness,
+  Height, Base, FaceHeightA/B, Residual and SupportPoints; ``Orthobim_Space`` and
+  ``Orthobim_Storey`` with scan-frame heights; and the standard base quantities
+  (Qto_WallBaseQuantities, Qto_SpaceBaseQuantities, Qto_SlabBaseQuantities,
+  Qto_CoveringBaseQuantities, Qto_BuildingStoreyBaseQuantities) that take-off tools read.
+
+Georeferencing
+--------------
+Scans may be georeferenced (x ~ 690000, y ~ 5335000, z ~ 500 m). Many viewers convert placements
+to 32-bit floats, which keep only about half a metre at 5 * 10^6 m, so no placement carries the
+large numbers. Instead the file has a *local engineering frame*:
+
+* origin east and north: the minimum corner of the model's plan, each rounded to the nearest
+  whole metre (so a model already near (0, 0) keeps the identity, and the offsets are readable);
+* origin height: the lowest storey's floor-top z, rounded to the millimetre, because BIM tools
+  expect the ground floor at 0.00;
+* optionally a rotation (``rotation``, radians, counter-clockwise from grid east to the local x
+  axis), e.g. :func:`dominant_direction` to give rotated buildings axis-aligned walls;
+
+or an ``origin`` given by the caller. Every element is placed in this frame, and the frame is
+recorded as IfcMapConversion (Eastings, Northings, OrthogonalHeight, XAxisAbscissa = cos,
+XAxisOrdinate = sin, Scale 1) from the 3D Model context to an IfcProjectedCRS named by
+``model["crs"]`` (e.g. "EPSG:25832"), or, when the scan's CRS is unknown, by the placeholder
+:data:`PLACEHOLDER_CRS`, which is deliberately not an EPSG code. IfcSite.RefElevation and
+IfcBuilding.ElevationOfRefHeight are the origin height. A reader that applies the map conversion
+gets the scan's coordinates back:
+
+    E = Eastings + cos(r) x - sin(r) y,  N = Northings + sin(r) x + cos(r) y,  H = OrthogonalHeight + z
+
+True north is not written: the scan knows grid north only.
+
+Heights in the model are absolute z in the scan frame (storey elevation, wall base, space floor
+and ceiling, slab top and bottom); a wall's height and face heights and an opening's height and
+sill are measured up from the element's base, as in the simulator's reference model. Storeys may
+come as separate_levels writes them (``floor`` for the elevation, no ``height``), see
+:func:`storey_table`; slabs without ids get ids from storey, space and kind, see :func:`slab_ids`.
+
+Determinism
+-----------
+Every GlobalId is ``ifcopenshell.guid.compress(uuid5(NAMESPACE, f"{dataset}/{kind}/{id}").hex)``
+(:func:`stable_guid`), relationships and property sets keyed by what they relate; the header
+time stamp is fixed (:data:`FIXED_TIMESTAMP`) and no IfcOwnerHistory is written (optional in
+IFC4, and it holds wall-clock times). ``ifcopenshell.api`` builds some lists from Python sets,
+so those are put back in creation order before writing. The same model and dataset name give the
+same bytes, so ``dvc repro`` on an unchanged tree changes nothing.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import uuid
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from orthobim import __version__
+from orthobim.errors import EmptyInputError, ModelError, ScanReadError
+from orthobim.io import atomic_path
+
+#: Namespace of every GlobalId this module writes: ``uuid5(NAMESPACE_URL, "orthobim:ifc")``, fixed
+#: for good, since changing it changes every GlobalId of every model ever exported.
+NAMESPACE = uuid.UUID("0fec7c25-dd52-543f-a4b4-fec6b9f444fa")
+
+#: The header time stamp of every file: a fixed instant, so that the same model gives the same bytes.
+FIXED_TIMESTAMP = "1970-01-01T00:00:00"
+
+#: IfcProjectedCRS.Name when the model has no ``crs``: not an EPSG code, so no reader mistakes the
+#: local scan frame for a real map projection.
+PLACEHOLDER_CRS = "orthobim:unknown-scan-crs"
+
+#: How far (metres) an opening's box reaches beyond each face of its wall, so boolean cuts are clean.
+OPENING_OVERCUT = 0.05
+
+_MIN_LENGTH = 1e-3  # metres: shorter walls and thinner elements are fitting failures, not walls
+
+
+# ---------------------------------------------------------------------------------------------
+# Identifiers and the local frame
+# ---------------------------------------------------------------------------------------------
+
+
+def stable_guid(dataset: str, kind: str, key: Any) -> str:
+    """The IFC GlobalId of element ``key`` of ``kind`` in ``dataset``: a compressed UUID5.
+
+    Examples
+    --------
+    >>> stable_guid("demo", "wall", "w0-3") == stable_guid("demo", "wall", "w0-3")
+    True
+    >>> len(stable_guid("demo", "wall", "w0-3"))
+    22
+    """
+    import ifcopenshell.guid
+
+    return ifcopenshell.guid.compress(uuid.uuid5(NAMESPACE, f"{dataset}/{kind}/{key}").hex)
+
+
+@dataclass(frozen=True)
+class LocalFrame:
+    """The local engineering frame of an IFC file within the scan's (map) frame.
+
+    Attributes
+    ----------
+    eastings, northings, height : float
+        The local origin in scan coordinates, metres.
+    rotation : float
+        Angle from the scan's x axis (grid east) to the local x axis, counter-clockwise, radians.
+    """
+
+    eastings: float
+    northings: float
+    height: float
+    rotation: float = 0.0
+
+    def to_local(self, xyz) -> np.ndarray:
+        """Scan coordinates, shape (..., 2) or (..., 3), metres, to local coordinates."""
+        p = np.asarray(xyz, dtype=np.float64)
+        c, s = math.cos(self.rotation), math.sin(self.rotation)
+        dx, dy = p[..., 0] - self.eastings, p[..., 1] - self.northings
+        out = [c * dx + s * dy, -s * dx + c * dy]
+        if p.shape[-1] == 3:
+            out.append(p[..., 2] - self.height)
+        return np.stack(out, axis=-1)
+
+    def to_map(self, xyz) -> np.ndarray:
+        """Local coordinates, shape (..., 2) or (..., 3), metres, back to scan coordinates."""
+        p = np.asarray(xyz, dtype=np.float64)
+        c, s = math.cos(self.rotation), math.sin(self.rotation)
+        out = [self.eastings + c * p[..., 0] - s * p[..., 1], self.northings + s * p[..., 0] + c * p[..., 1]]
+        if p.shape[-1] == 3:
+            out.append(p[..., 2] + self.height)
+        return np.stack(out, axis=-1)
+
+
+def _plan_points(model: Mapping) -> np.ndarray:
+    parts = []
+    for wall in model["walls"]:
+        parts.append([wall["start"], wall["end"]])
+    for item in list(model.get("spaces") or []) + list(model.get("slabs") or []):
+        parts.append(item["polygon"])
+    return np.concatenate([np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in parts])
+
+
+def local_frame(
+    model: Mapping, origin: Sequence[float] | None = None, rotation: float = 0.0
+) -> LocalFrame:
+    """The local frame :func:`write_ifc` uses for ``model`` (see the module docstring).
+
+    Parameters
+    ----------
+    model : mapping
+        A building model that passed :func:`check_model`.
+    origin : sequence of 3 floats, optional
+        Local origin (east, north, height) in scan coordinates, metres. Default: the plan's
+        minimum corner rounded to the nearest metre, at the lowest storey's floor (to the mm).
+    rotation : float
+        Angle of the local x axis from the scan's x axis, counter-clockwise, radians.
+
+    Examples
+    --------
+    >>> m = {"storeys": [{"id": 0, "elevation": 500.2374, "height": 3.0}],
+    ...      "walls": [{"start": [690000.4, 5335000.6], "end": [690010.0, 5335000.6]}]}
+    >>> local_frame(m)
+    LocalFrame(eastings=690000.0, northings=5335001.0, height=500.237, rotation=0.0)
+    """
+    if not math.isfinite(rotation):
+        raise ModelError(f"rotation must be a finite angle in radians, not {rotation}")
+    if origin is not None:
+        values = [float(v) for v in origin]
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise ModelError(f"origin must be three finite numbers (east, north, height in metres), not {origin!r}")
+        return LocalFrame(values[0], values[1], values[2], float(rotation))
+    low = _plan_points(model).min(axis=0)
+    height = storey_table(model)[0]["elevation"]
+    # +0.0 turns a rounded -0.0 into 0.0, which would otherwise be written as "-0." in the file
+    return LocalFrame(float(round(low[0])) + 0.0, float(round(low[1])) + 0.0, round(height, 3) + 0.0, float(rotation))
+
+
+def dominant_direction(model: Mapping) -> float:
+    """The building's Manhattan direction: the length-weighted mean wall angle modulo 90 degrees.
+
+    Returns
+    -------
+    float
+        Radians in (-pi/4, pi/4]; pass it as ``rotation`` to give walls local axis-aligned axes.
+
+    Examples
+    --------
+    A wall at 30 degrees and one at 120 degrees share one Manhattan direction:
+
+    >>> walls = [{"start": [0, 0], "end": [math.sqrt(3), 1]}, {"start": [0, 0], "end": [-1, math.sqrt(3)]}]
+    >>> round(math.degrees(dominant_direction({"walls": walls})), 6)
+    30.0
+    """
+    sums = np.zeros(2)
+    for wall in model["walls"]:
+        d = np.asarray(wall["end"], dtype=np.float64) - np.asarray(wall["start"], dtype=np.float64)
+        angle = 4.0 * math.atan2(d[1], d[0])  # x4: the four Manhattan directions become one
+        length = float(np.hypot(*d))
+        sums += length * np.array([math.cos(angle), math.sin(angle)])
+    if not np.any(sums):
+        return 0.0
+    result = math.atan2(sums[1], sums[0]) / 4.0
+    return math.pi / 4 if math.isclose(result, -math.pi / 4) else result
+
+
+# ---------------------------------------------------------------------------------------------
+# Checking the model
+# ---------------------------------------------------------------------------------------------
+
+
+def _need(item: Mapping, key: str, where: str):
+    if not isinstance(item, Mapping) or key not in item:
+        raise ModelError(f"{where} has no '{key}': the building model is incomplete; rerun fit_model")
+    return item[key]
+
+
+def _number(item: Mapping, key: str, where: str, positive: bool = False) -> float:
+    value = _need(item, key, where)
+    if value is None:
+        raise ModelError(f"{where} has {key}=null: the building model must give it (rerun fit_model)")
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ModelError(f"{where} has {key}={value!r}, which is not a number") from None
+    if not math.isfinite(value):
+        raise ModelError(f"{where} has {key}={value}: fitting diverged there; rerun fit_model")
+    if positive and value < _MIN_LENGTH:
+        raise ModelError(f"{where} has {key}={value} m, below {_MIN_LENGTH} m: is the unit metres?")
+    return value
+
+
+def _point(item: Mapping, key: str, where: str) -> np.ndarray:
+    value = np.asarray(_need(item, key, where), dtype=np.float64)
+    if value.shape != (2,) or not np.all(np.isfinite(value)):
+        raise ModelError(f"{where} has {key}={item[key]!r}; expected [x, y] in metres")
+    return value
+
+
+def _polygon(item: Mapping, where: str):
+    import shapely.geometry
+    import shapely.validation
+
+    ring = np.asarray(_need(item, "polygon", where), dtype=np.float64)
+    if ring.ndim != 2 or ring.shape[1] != 2 or len(ring) < 3 or not np.all(np.isfinite(ring)):
+        raise ModelError(f"{where} has no valid polygon (need at least 3 [x, y] points in metres)")
+    poly = shapely.geometry.Polygon(ring)
+    if not poly.is_valid or poly.area < _MIN_LENGTH**2:
+        reason = shapely.validation.explain_validity(poly) if not poly.is_valid else "zero area"
+        raise ModelError(f"{where} has an invalid polygon ({reason}); fix the footprint it came from")
+    return poly
+
+
+def _unique_ids(items: Sequence[Mapping], what: str) -> dict:
+    out = {}
+    for k, item in enumerate(items):
+        key = _need(item, "id", f"{what} #{k}")
+        if key in out:
+            raise ModelError(f"two {what}s have id {key!r}: ids must be unique (they name the IFC GlobalIds)")
+        out[key] = item
+    return out
+
+
+def storey_table(model: Mapping) -> list[dict]:
+    """The model's storeys as ``{id, elevation, height}``, lowest first.
+
+    ``elevation`` may be given as ``floor`` (as separate_levels writes it). A missing ``height``
+    (floor to floor, metres) is the distance to the next storey's elevation, and for the top
+    storey the distance up to the highest wall, slab or ceiling on it.
+
+    Examples
+    --------
+    >>> storey_table({"storeys": [{"id": 1, "floor": 3.5}, {"id": 0, "floor": 0.0, "ceiling": 3.0}],
+    ...               "walls": [{"storey": 1, "base": 3.5, "height": 3.0}]})
+    [{'id': 0, 'elevation': 0.0, 'height': 3.5}, {'id': 1, 'elevation': 3.5, 'height': 3.0}]
+    """
+    rows = []
+    for k, s in enumerate(model.get("storeys") or []):
+        where = f"storey {s.get('id', k) if isinstance(s, Mapping) else k}"
+        key = "elevation" if isinstance(s, Mapping) and s.get("elevation") is not None else "floor"
+        rows.append({"id": _need(s, "id", where), "elevation": _number(s, key, where), "_row": s})
+    rows.sort(key=lambda r: r["elevation"])
+    for k, r in enumerate(rows):
+        s = r.pop("_row")
+        if s.get("height") is not None:
+            r["height"] = _number(s, "height", f"storey {r['id']}", positive=True)
+        elif k + 1 < len(rows):
+            r["height"] = rows[k + 1]["elevation"] - r["elevation"]
+        else:
+            tops = [float(s["ceiling"])] if s.get("ceiling") is not None else []
+            tops += [float(w["base"]) + float(w["height"]) for w in model.get("walls") or [] if w.get("storey") == r["id"]]
+            tops += [float(x["top"]) for x in model.get("slabs") or [] if x.get("storey") == r["id"] and x.get("top") is not None]
+            tops += [float(x["ceiling"]) for x in model.get("spaces") or [] if x.get("storey") == r["id"]]
+            r["height"] = max(tops, default=r["elevation"]) - r["elevation"]
+        if not r["height"] >= _MIN_LENGTH:
+            raise ModelError(f"storey {r['id']} has no height (nothing stands on it, or storeys share an elevation)")
+    return rows
+
+
+def slab_ids(model: Mapping) -> list:
+    """Every slab's id: its own, or ``s{storey}-{space or 'all'}-{kind}`` (numbered if repeated).
+
+    The simulator's reference model has slabs without ids; this keeps their GlobalIds stable.
+    """
+    ids, seen = [], {}
+    for s in model.get("slabs") or []:
+        if s.get("id") is not None:
+            ids.append(s["id"])
+            continue
+        base = f"s{s.get('storey')}-{'all' if s.get('space') is None else s['space']}-{s.get('kind')}"
+        seen[base] = seen.get(base, 0) + 1
+        ids.append(base if seen[base] == 1 else f"{base}-{seen[base]}")
+    return ids
+
+
+def check_model(model: Mapping, name: str = "model") -> None:
+    """Refuse a building model that cannot become a valid IFC file, saying what is wrong.
+
+    The model is the JSON written by ``fit_model``::
+
+        {"name": str, "crs": null or "EPSG:xxxx",
+         "storeys": [{"id", "elevation" (floor-top z, m; or "floor"), "height" (m, optional)}],
+         "walls": [{"id", "storey", "start": [x, y], "end": [x, y] (centre-line, m),
+                    "thickness", "height", "base" (z, m), "spaces": [a, b] (-1: outside),
+                    "exterior", "face_heights": [a, b], "residual" (m), "n_points"}],
+         "spaces": [{"id", "storey", "kind", "polygon": [[x, y], ...], "floor", "ceiling", "area"}],
+         "slabs": [{"id" (optional), "storey", "kind": "floor"|"ceiling", "space" (or null),
+                    "polygon", "top", "bottom"}],
+         "openings": [{"wall", "centre": [x, y], "width", "height", "sill" (above wall base, m)}]}
+
+    ``residual``, ``n_points``, ``face_heights``, ``exterior``, ``area``, ``crs``, ``spaces``,
+    ``slabs`` and ``openings`` may be missing.
+
+    Raises
+    ------
+    EmptyInputError
+        If the model has no walls (or no storeys).
+    ModelError
+        If an element lacks a key, holds a non-finite or non-positive size, names a storey,
+        space or wall the model does not have, or has an invalid polygon.
+    """
+    if not isinstance(model, Mapping):
+        raise ModelError(f"{name} is not a building model (a JSON object with storeys, walls, spaces, slabs)")
+    walls = model.get("walls") or []
+    if not walls:
+        raise EmptyInputError(
+            f"{name} has no walls: fit_model found none, so there is no building to export; "
+            "check that wall points survived classification and space parsing"
+        )
+    storeys = _unique_ids(model.get("storeys") or [], "storey")
+    if not storeys:
+        raise EmptyInputError(f"{name} has walls but no storeys: rerun separate_levels and fit_model")
+    spaces = _unique_ids(model.get("spaces") or [], "space")
+    for key, space in spaces.items():
+        where = f"space {key}"
+        if _need(space, "storey", where) not in storeys:
+            raise ModelError(f"{where} is on storey {space['storey']}, which the model does not list")
+        _polygon(space, where)
+        if _number(space, "ceiling", where) - _number(space, "floor", where) < _MIN_LENGTH:
+            raise ModelError(f"{where} has its ceiling ({space['ceiling']}) not above its floor ({space['floor']})")
+    walls_by_id = _unique_ids(walls, "wall")
+    for key, wall in walls_by_id.items():
+        where = f"wall {key}"
+        if _need(wall, "storey", where) not in storeys:
+            raise ModelError(f"{where} is on storey {wall['storey']}, which the model does not list")
+        if np.hypot(*(_point(wall, "end", where) - _point(wall, "start", where))) < _MIN_LENGTH:
+            raise ModelError(f"{where} has start == end: a wall needs a length; drop it in fit_model")
+        for size in ("thickness", "height"):
+            _number(wall, size, where, positive=True)
+        _number(wall, "base", where)
+        for sid in wall.get("spaces") or []:
+            if sid != -1 and sid not in spaces:
+                raise ModelError(f"{where} bounds space {sid}, which the model does not list (use -1 for outside)")
+    for sid, slab in zip(slab_ids(model), model.get("slabs") or []):
+        where = f"slab {sid}"
+        if _need(slab, "storey", where) not in storeys:
+            raise ModelError(f"{where} is on storey {slab['storey']}, which the model does not list")
+        if _need(slab, "kind", where) not in ("floor", "ceiling"):
+            raise ModelError(f"{where} has kind {slab['kind']!r}; expected 'floor' or 'ceiling'")
+        if slab.get("space") is not None and slab["space"] not in spaces:
+            raise ModelError(f"{where} belongs to space {slab['space']}, which the model does not list")
+        _polygon(slab, where)
+        if _number(slab, "top", where) - _number(slab, "bottom", where) < _MIN_LENGTH:
+            raise ModelError(f"{where} has top ({slab['top']}) not above bottom ({slab['bottom']}): give it a thickness")
+    _unique_ids([{"id": sid} for sid in slab_ids(model)], "slab")
+    storey_table(model)  # elevations and heights
+    for k, opening in enumerate(model.get("openings") or []):
+        where = f"opening #{k}"
+        if _need(opening, "wall", where) not in walls_by_id:
+            raise ModelError(f"{where} is in wall {opening['wall']!r}, which the model does not list")
+        _point(opening, "centre", where)
+        for size in ("width", "height"):
+            _number(opening, size, where, positive=True)
+        _number(opening, "sill", where)
+
+
+# ---------------------------------------------------------------------------------------------
+# Building the file
+# ---------------------------------------------------------------------------------------------
+
+
+def _typed(f, measure: str, value: float):
+    return f.create_entity(measure, float(value))
+
+
+def _add_pset(f, element, name: str, values: Mapping[str, Any]) -> None:
+    """A property set; values that are None are left out rather than written as unknown."""
+    import ifcopenshell.api.pset
+
+    values = {k: v for k, v in values.items() if v is not None}
+    if not values:
+        return
+    pset = ifcopenshell.api.pset.add_pset(f, product=element, name=name)
+    ifcopenshell.api.pset.edit_pset(f, pset=pset, properties=values)
+
+
+def _add_qto(f, element, name: str, values: Mapping[str, float]) -> None:
+    import ifcopenshell.api.pset
+
+    qto = ifcopenshell.api.pset.add_qto(f, product=element, name=name)
+    ifcopenshell.api.pset.edit_qto(f, qto=qto, properties={k: float(v) for k, v in values.items()})
+
+
+def _matrix(origin, x_axis) -> np.ndarray:
+    """A 4x4 placement: ``origin`` (3,), local x along the horizontal ``x_axis`` (2,), z up."""
+    m = np.eye(4)
+    c, s = float(x_axis[0]), float(x_axis[1])
+    m[:3, 0] = (c, s, 0.0)
+    m[:3, 1] = (-s, c, 0.0)
+    m[:3, 3] = origin
+    return m
+
+
+def _ring(poly) -> list[tuple[float, float]]:
+    """The exterior of ``poly`` counter-clockwise and explicitly closed, as IFC profiles want."""
+    import shapely.geometry.polygon
+
+    coords = list(shapely.geometry.polygon.orient(poly, sign=1.0).exterior.coords)
+    return [(float(x), float(y)) for x, y in coords]
+
+
+def _prism_representation(f, body, poly, depth: float):
+    import ifcopenshell.api.geometry
+
+    return ifcopenshell.api.geometry.add_slab_representation(f, context=body, depth=depth, polyline=_ring(poly))
+
+
+def _wall_footprint(start, end, thickness):
+    """The wall's plan rectangle (shapely), centre-line from ``start`` to ``end``."""
+    import shapely.geometry
+
+    d = (end - start) / np.linalg.norm(end - start)
+    n = np.array([-d[1], d[0]]) * thickness / 2
+    return shapely.geometry.Polygon([start + n, end + n, end - n, start - n])
+
+
+def _other_walls(tree, footprints, index, storeys):
+    """The union of the footprints of walls on wall ``index``'s storey that touch it, or None."""
+    import shapely
+
+    near = [int(i) for i in tree.query(footprints[index], predicate="intersects")
+            if int(i) != index and storeys[int(i)] == storeys[index]]
+    return shapely.union_all([footprints[i] for i in sorted(near)]) if near else None
+
+
+def _wall_face(start, end, thickness, space_poly, side_hint, others):
+    """The wall face a space sees, as (p0, p1, outward normal) in plan, or None.
+
+    ``side_hint`` (+1 left, -1 right, 0 unknown) decides the side when the geometry cannot, as
+    for a stub wall with the same space on both sides. ``others`` is the union of the other
+    walls' footprints on the storey: where they cover the face, it bounds no space.
+    """
+    import shapely.geometry
+
+    d = (end - start) / np.linalg.norm(end - start)
+    left = np.array([-d[1], d[0]])
+    if side_hint == 0:
+        mid = (start + end) / 2
+        probe = thickness / 2 + 0.05
+        dl = space_poly.distance(shapely.geometry.Point(mid + probe * left))
+        dr = space_poly.distance(shapely.geometry.Point(mid - probe * left))
+        side = 1.0 if dl <= dr else -1.0
+    else:
+        side = float(side_hint)
+    offset = side * thickness / 2 * left
+    face = shapely.geometry.LineString([start + offset, end + offset])
+    # Polygons may run to the centre-line (shared walls are replaced by their middle line), so
+    # the face is clipped to the space grown by half a thickness, with square corners.
+    clipped = face.intersection(space_poly.buffer(thickness / 2 + 0.02, join_style="mitre"))
+    if others is not None:
+        clipped = clipped.difference(others)
+    pieces = [g for g in getattr(clipped, "geoms", [clipped]) if g.geom_type == "LineString" and not g.is_empty]
+    if not pieces:
+        return None
+    longest = max(pieces, key=lambda g: g.length)  # a face split by a wall end: its main part
+    if longest.length < _MIN_LENGTH:
+        return None
+    u = (np.asarray(longest.coords, dtype=np.float64) - start) @ d
+    p0, p1 = start + offset + u.min() * d, start + offset + u.max() * d
+    return p0, p1, -side * left
+
+
+def _local_polygon(poly_map, frame: LocalFrame):
+    import shapely.geometry
+
+    return shapely.geometry.Polygon(frame.to_local(np.asarray(poly_map.exterior.coords)))
+
+
+def _box_representation(f, body, length: float, width: float, height: float, centre_x: float):
+    """A SweptSolid box: a length x width rectangle centred at (centre_x, 0), extruded up by height."""
+    import ifcopenshell.api.geometry
+
+    profile = f.create_entity(
+        "IfcRectangleProfileDef",
+        ProfileType="AREA",
+        Position=f.createIfcAxis2Placement2D(f.createIfcCartesianPoint((float(centre_x), 0.0))),
+        XDim=float(length),
+        YDim=float(width),
+    )
+    return ifcopenshell.api.geometry.add_profile_representation(
+        f, context=body, profile=profile, depth=float(height), cardinal_point=None
+    )
+
+
+def _optional(f, measure: str, value):
+    return None if value is None else _typed(f, measure, value)
+
+
+class _Writer:
+    """Builds one IFC file from one checked model; only :func:`build_ifc` makes and uses it.
+
+    Each ``add_*`` method writes one family of elements; they run in the order of
+    :func:`build_ifc`, since walls need storeys and spaces, and openings need walls.
+    """
+
+    def __init__(self, f, model: Mapping, dataset: str, frame: LocalFrame):
+        import ifcopenshell.api
+        import ifcopenshell.api.aggregate
+        import ifcopenshell.api.boundary
+        import ifcopenshell.api.context
+        import ifcopenshell.api.feature
+        import ifcopenshell.api.geometry
+        import ifcopenshell.api.georeference
+        import ifcopenshell.api.root
+        import ifcopenshell.api.spatial
+        import ifcopenshell.api.unit
+
+        self.f, self.model, self.dataset, self.frame = f, model, dataset, frame
+        self.api = ifcopenshell.api
+        self.keyed: set[int] = set()  # step ids of entities whose GlobalId is already stable
+        self.storeys: dict[Any, Any] = {}
+        self.spaces: dict[Any, tuple] = {}  # id -> (IfcSpace, local polygon, model row)
+        self.walls: dict[Any, tuple] = {}  # id -> (IfcWall, local start, direction, length, row)
+        # spaces with a ceiling of their own: a roof over them does not bound them directly
+        self.ceiled = {x["space"] for x in model.get("slabs") or [] if x["kind"] == "ceiling" and x.get("space") is not None}
+
+    # -- helpers ---------------------------------------------------------------------------
+
+    def guid(self, element, kind: str, key) -> None:
+        element.GlobalId = stable_guid(self.dataset, kind, key)
+        self.keyed.add(element.id())
+
+    def create(self, ifc_class: str, kind: str, key, name=None, predefined_type=None):
+        element = self.api.root.create_entity(self.f, ifc_class=ifc_class, name=name, predefined_type=predefined_type)
+        self.guid(element, kind, key)
+        return element
+
+    def place(self, element, origin=(0.0, 0.0, 0.0), x_axis=(1.0, 0.0)) -> None:
+        """Place ``element`` at local ``origin`` (3,), x along ``x_axis`` (2,), relative to its parent."""
+        self.api.geometry.edit_object_placement(self.f, product=element, matrix=_matrix(origin, x_axis))
+
+    def represent(self, element, representation) -> None:
+        self.api.geometry.assign_representation(self.f, product=element, representation=representation)
+
+    def boundary(self, space, element, key: str, internal_or_external: str):
+        rel = self.create("IfcRelSpaceBoundary", "boundary", key, name="1stLevel")
+        rel.RelatingSpace = space
+        rel.RelatedBuildingElement = element
+        rel.PhysicalOrVirtualBoundary = "PHYSICAL"
+        rel.InternalOrExternalBoundary = internal_or_external
+        return rel
+
+    # -- the file, in build order ----------------------------------------------------------
+
+    def add_project(self) -> None:
+        f, api, frame, model = self.f, self.api, self.frame, self.model
+        title = str(model.get("name") or self.dataset)
+        project = self.create("IfcProject", "project", "", name=title)
+        units = [api.unit.add_si_unit(f, unit_type=t) for t in ("LENGTHUNIT", "AREAUNIT", "VOLUMEUNIT", "PLANEANGLEUNIT")]
+        api.unit.assign_unit(f, units=units)
+        model3d = api.context.add_context(f, context_type="Model")
+        self.body = api.context.add_context(
+            f, context_type="Model", context_identifier="Body", target_view="MODEL_VIEW", parent=model3d)
+        plan = api.context.add_context(f, context_type="Plan")
+        self.axis = api.context.add_context(
+            f, context_type="Plan", context_identifier="Axis", target_view="GRAPH_VIEW", parent=plan)
+
+        # add_georeferencing ties the map conversion to the 3D Model context made above
+        name = str(model.get("crs") or PLACEHOLDER_CRS)
+        api.georeference.add_georeferencing(f, name=name)
+        crs = {"Name": name, "MapUnit": units[0]}
+        if not model.get("crs"):
+            crs["Description"] = "The scan's own frame; its CRS was not given (set the model's crs, e.g. EPSG:25832)"
+        api.georeference.edit_georeferencing(f, projected_crs=crs, coordinate_operation={
+            "Eastings": frame.eastings, "Northings": frame.northings, "OrthogonalHeight": frame.height,
+            "XAxisAbscissa": math.cos(frame.rotation), "XAxisOrdinate": math.sin(frame.rotation), "Scale": 1.0,
+        })
+
+        site = self.create("IfcSite", "site", "", name="Site")
+        site.RefElevation = frame.height
+        self.building = self.create("IfcBuilding", "building", "", name=title)
+        self.building.ElevationOfRefHeight = frame.height
+        api.aggregate.assign_object(f, products=[site], relating_object=project)
+        api.aggregate.assign_object(f, products=[self.building], relating_object=site)
+        self.place(site)
+        self.place(self.building)
+
+    def add_storey(self, s: Mapping) -> None:
+        f = self.f
+        storey = self.create("IfcBuildingStorey", "storey", s["id"], name=f"Storey {s['id']}")
+        elevation = float(s["elevation"]) - self.frame.height
+        storey.Elevation = elevation
+        self.api.aggregate.assign_object(f, products=[storey], relating_object=self.building)
+        self.place(storey, (0.0, 0.0, elevation))
+        _add_qto(f, storey, "Qto_BuildingStoreyBaseQuantities", {"GrossHeight": float(s["height"])})
+        _add_pset(f, storey, "Orthobim_Storey", {
+            "Elevation": _typed(f, "IfcLengthMeasure", s["elevation"]),
+            "Height": _typed(f, "IfcPositiveLengthMeasure", s["height"]),
+        })
+        self.storeys[s["id"]] = storey
+
+    def add_space(self, sp: Mapping) -> None:
+        f = self.f
+        kind = str(sp.get("kind") or "room")
+        space = self.create("IfcSpace", "space", sp["id"], name=str(sp["id"]), predefined_type="SPACE")
+        space.LongName = f"{kind.capitalize()} {sp['id']}"
+        self.api.aggregate.assign_object(f, products=[space], relating_object=self.storeys[sp["storey"]])
+        poly = _local_polygon(_polygon(sp, f"space {sp['id']}"), self.frame)
+        floor, ceiling = float(sp["floor"]), float(sp["ceiling"])
+        self.place(space, (0.0, 0.0, floor - self.frame.height))
+        self.represent(space, _prism_representation(f, self.body, poly, ceiling - floor))
+        area = float(sp["area"]) if sp.get("area") is not None else poly.area
+        _add_qto(f, space, "Qto_SpaceBaseQuantities", {
+            "NetFloorArea": area, "GrossPerimeter": poly.length, "Height": ceiling - floor,
+            "GrossVolume": poly.area * (ceiling - floor),
+        })
+        _add_pset(f, space, "Pset_SpaceCommon", {"IsExternal": False})
+        _add_pset(f, space, "Orthobim_Space", {
+            "Kind": kind, "Area": _typed(f, "IfcAreaMeasure", area),
+            "Floor": _typed(f, "IfcLengthMeasure", floor), "Ceiling": _typed(f, "IfcLengthMeasure", ceiling),
+        })
+        self.spaces[sp["id"]] = (space, poly, sp)
+
+    def add_walls(self) -> None:
+        import shapely
+
+        rows = self.model["walls"]
+        ends = [self.frame.to_local(np.asarray([w["start"], w["end"]], dtype=np.float64)) for w in rows]
+        footprints = [_wall_footprint(a, b, float(w["thickness"])) for (a, b), w in zip(ends, rows)]
+        tree = shapely.STRtree(footprints)
+        storeys = [w["storey"] for w in rows]
+        for index, (w, (start, end)) in enumerate(zip(rows, ends)):
+            wall = self.add_wall(w, start, end)
+            others = _other_walls(tree, footprints, index, storeys)
+            sides = (list(w.get("spaces") or []) + [-1, -1])[:2]
+            for side, sid in enumerate(sides):
+                if sid != -1:
+                    self.add_wall_boundary(wall, w, start, end, side, sides, others)
+
+    def add_wall(self, w: Mapping, start, end):
+        f = self.f
+        length = float(np.linalg.norm(end - start))
+        direction = (end - start) / length
+        thickness, height, base = float(w["thickness"]), float(w["height"]), float(w["base"])
+        wall = self.create("IfcWall", "wall", w["id"], name=str(w["id"]), predefined_type="STANDARD")
+        wall.Tag = str(w["id"])
+        self.api.spatial.assign_container(f, products=[wall], relating_structure=self.storeys[w["storey"]])
+        self.place(wall, (start[0], start[1], base - self.frame.height), direction)
+        self.represent(wall, self.api.geometry.add_axis_representation(
+            f, context=self.axis, axis=[(0.0, 0.0), (length, 0.0)]))
+        self.represent(wall, _box_representation(f, self.body, length, thickness, height, centre_x=length / 2))
+
+        exterior = bool(w.get("exterior", False)) or -1 in list(w.get("spaces") or [])[:2]
+        faces = list(w.get("face_heights") or []) + [None, None]
+        _add_pset(f, wall, "Pset_WallCommon", {"IsExternal": exterior})
+        _add_qto(f, wall, "Qto_WallBaseQuantities", {
+            "Length": length, "Width": thickness, "Height": height,
+            "GrossSideArea": length * height, "GrossVolume": length * thickness * height,
+        })
+        _add_pset(f, wall, "Orthobim_Fit", {
+            "Length": _typed(f, "IfcPositiveLengthMeasure", length),
+            "Thickness": _typed(f, "IfcPositiveLengthMeasure", thickness),
+            "Height": _typed(f, "IfcPositiveLengthMeasure", height),
+            "Base": _typed(f, "IfcLengthMeasure", base),
+            "FaceHeightA": _optional(f, "IfcLengthMeasure", faces[0]),
+            "FaceHeightB": _optional(f, "IfcLengthMeasure", faces[1]),
+            "Residual": _optional(f, "IfcLengthMeasure", w.get("residual")),
+            "SupportPoints": int(w["n_points"]) if w.get("n_points") is not None else None,
+        })
+        self.walls[w["id"]] = (wall, start, direction, length, w)
+        return wall
+
+    def add_wall_boundary(self, wall, w: Mapping, start, end, side: int, sides: list, others) -> None:
+        """The boundary between ``wall`` and the space on its ``side`` (0 or 1 of ``w["spaces"]``)."""
+        sid, other = sides[side], sides[1 - side]
+        space, poly, row = self.spaces[sid]
+        rel = self.boundary(space, wall, f"{sid}/wall/{w['id']}/{side}", "EXTERNAL" if other == -1 else "INTERNAL")
+        hint = (1 if side == 0 else -1) if other == sid else 0
+        found = _wall_face(start, end, float(w["thickness"]), poly, hint, others)
+        floor = float(row["floor"])
+        z0 = max(0.0, float(w["base"]) - floor)  # in the space's frame: 0 at its floor
+        z1 = min(float(row["ceiling"]) - floor, float(w["base"]) + float(w["height"]) - floor)
+        if found is None or z1 - z0 < _MIN_LENGTH:
+            return  # a logical boundary only; IFC4 allows it
+        p0, p1, normal = found
+        along = np.array([-normal[1], normal[0]])  # z x normal, so the plane's y axis is up
+        if (p1 - p0) @ along < 0:
+            p0, p1 = p1, p0
+        width = float(np.linalg.norm(p1 - p0))
+        self.api.boundary.assign_connection_geometry(
+            self.f, rel_space_boundary=rel,
+            outer_boundary=[(0.0, 0.0), (width, 0.0), (width, z1 - z0), (0.0, z1 - z0)],
+            location=(float(p0[0]), float(p0[1]), z0),
+            axis=(float(normal[0]), float(normal[1]), 0.0),
+            ref_direction=(float(along[0]), float(along[1]), 0.0),
+        )
+
+    def add_openings(self) -> None:
+        by_wall: dict[Any, list] = {}
+        for o in self.model.get("openings") or []:
+            by_wall.setdefault(o["wall"], []).append(o)
+        for wall_id, items in by_wall.items():
+            wall, start, direction, length, w = self.walls[wall_id]
+            thickness = float(w["thickness"])
+            placed = []
+            for o in items:
+                centre = self.frame.to_local(np.asarray(o["centre"], dtype=np.float64))
+                u = float((centre - start) @ direction)
+                off = abs(float((centre - start) @ np.array([-direction[1], direction[0]])))
+                if off > max(thickness, 0.1) or u < 0 or u > length:
+                    raise ModelError(
+                        f"an opening at {list(o['centre'])} lies {off:.2f} m off wall {wall_id!r}'s centre-line "
+                        f"or beyond its ends: is it assigned to the right wall?"
+                    )
+                placed.append((u, o))
+            # numbered along the wall, so an opening's GlobalId survives edits to other walls
+            for k, (u, o) in enumerate(sorted(placed, key=lambda t: t[0])):
+                opening = self.create("IfcOpeningElement", "opening", f"{wall_id}/{k}",
+                                      name=f"{wall_id}/opening {k}", predefined_type="OPENING")
+                self.api.feature.add_feature(self.f, feature=opening, element=wall)  # placed relative to the wall
+                at = start + u * direction
+                self.place(opening, (at[0], at[1], float(w["base"]) + float(o["sill"]) - self.frame.height), direction)
+                self.represent(opening, _box_representation(
+                    self.f, self.body, float(o["width"]), thickness + 2 * OPENING_OVERCUT, float(o["height"]), 0.0))
+
+    def add_slab(self, sid, s: Mapping, top_storey) -> None:
+        """A floor slab (IfcSlab FLOOR), a space's ceiling (IfcCovering CEILING), or the roof.
+
+        A ceiling that belongs to no space is the slab over a whole storey: on the top storey
+        that is the roof (IfcSlab ROOF, as the simulator writes it), elsewhere a storey-wide
+        IfcCovering CEILING.
+        """
+        f = self.f
+        kind, space_id = s["kind"], s.get("space")
+        if kind == "floor":
+            element = self.create("IfcSlab", "slab", sid, name=str(sid), predefined_type="FLOOR")
+        elif space_id is None and s["storey"] == top_storey:
+            element = self.create("IfcSlab", "slab", sid, name=str(sid), predefined_type="ROOF")
+        else:
+            element = self.create("IfcCovering", "covering", sid, name=str(sid), predefined_type="CEILING")
+        self.api.spatial.assign_container(f, products=[element], relating_structure=self.storeys[s["storey"]])
+        poly = _local_polygon(_polygon(s, f"slab {sid}"), self.frame)
+        top, bottom = float(s["top"]), float(s["bottom"])
+        self.place(element, (0.0, 0.0, bottom - self.frame.height))
+        self.represent(element, _prism_representation(f, self.body, poly, top - bottom))
+        if element.is_a("IfcSlab"):
+            _add_qto(f, element, "Qto_SlabBaseQuantities", {
+                "Width": top - bottom, "GrossArea": poly.area, "Perimeter": poly.length,
+                "GrossVolume": poly.area * (top - bottom),
+            })
+        else:
+            _add_qto(f, element, "Qto_CoveringBaseQuantities", {"Width": top - bottom, "GrossArea": poly.area})
+        _add_pset(f, element, "Orthobim_Slab", {
+            "Top": _typed(f, "IfcLengthMeasure", top), "Bottom": _typed(f, "IfcLengthMeasure", bottom),
+        })
+        if space_id is not None:
+            space = self.spaces[space_id][0]
+            if element.is_a("IfcCovering"):
+                covers = self.create("IfcRelCoversSpaces", "covers", f"{space_id}/{sid}")
+                covers.RelatingSpace = space
+                covers.RelatedCoverings = [element]
+            bounded = [space_id]
+        else:
+            # A storey-wide slab bounds every space of its storey it lies under or over, unless
+            # (for a ceiling or roof) the space has a ceiling of its own in between.
+            bounded = [
+                key for key, (_, space_poly, row) in self.spaces.items()
+                if row["storey"] == s["storey"] and (kind == "floor" or key not in self.ceiled)
+                and space_poly.intersection(poly).area >= _MIN_LENGTH**2
+            ]
+        for key in bounded:
+            self.add_slab_boundary(element, sid, kind, poly, top if kind == "floor" else bottom, key)
+
+    def add_slab_boundary(self, element, sid, kind: str, poly, z_face: float, space_id) -> None:
+        """The boundary between a floor (or ceiling) and the space above (or below) it."""
+        space, space_poly, row = self.spaces[space_id]
+        rel = self.boundary(space, element, f"{space_id}/{kind}/{sid}", "NOTDEFINED")
+        face = space_poly.intersection(poly)
+        if face.is_empty:
+            return
+        face = max(getattr(face, "geoms", [face]), key=lambda g: g.area)
+        if face.geom_type != "Polygon" or face.area < _MIN_LENGTH**2:
+            return
+        is_floor = kind == "floor"
+        # Normal away from the space (down under a floor, up above a ceiling) with the plane's
+        # x along local x: its y axis is then local -y for a floor and +y for a ceiling.
+        flip = -1.0 if is_floor else 1.0
+        self.api.boundary.assign_connection_geometry(
+            self.f, rel_space_boundary=rel,
+            outer_boundary=[(x, flip * y) for x, y in _ring(face)[:-1]],
+            location=(0.0, 0.0, z_face - float(row["floor"])), axis=(0.0, 0.0, flip), ref_direction=(1.0, 0.0, 0.0),
+        )
+
+    def stabilise(self) -> None:
+        """Key every GlobalId the API drew at random, and undo the API's set-ordered lists."""
+        f = self.f
+        for rel in f.by_type("IfcRelationship"):
+            for attr in ("RelatedObjects", "RelatedElements", "RelatedCoverings"):
+                if getattr(rel, attr, None):
+                    setattr(rel, attr, sorted(getattr(rel, attr), key=lambda e: e.id()))
+        for ua in f.by_type("IfcUnitAssignment"):
+            ua.Units = sorted(ua.Units, key=lambda e: e.id())
+
+        def key_of(e) -> tuple[str, str]:
+            if e.is_a("IfcRelAggregates"):
+                return "aggregates", e.RelatingObject.GlobalId
+            if e.is_a("IfcRelContainedInSpatialStructure"):
+                return "contains", e.RelatingStructure.GlobalId
+            if e.is_a("IfcRelVoidsElement"):
+                return "voids", e.RelatedOpeningElement.GlobalId
+            if e.is_a("IfcRelDefinesByProperties"):
+                return "defines", f"{e.RelatingPropertyDefinition.Name}/{e.RelatedObjects[0].GlobalId}"
+            if e.is_a("IfcPropertySetDefinition"):
+                return "pset", f"{e.Name}/{e.DefinesOccurrence[0].RelatedObjects[0].GlobalId}"
+            return e.is_a(), f"#{e.id()}"  # not expected; deterministic all the same
+
+        # relationships first: their keys use the GlobalIds of what they relate
+        pending = [e for e in f.by_type("IfcRoot") if e.id() not in self.keyed]
+        pending.sort(key=lambda e: (e.is_a("IfcPropertySetDefinition"), e.id()))
+        for e in pending:
+            self.guid(e, *key_of(e))
+        guids = [e.GlobalId for e in f.by_type("IfcRoot")]
+        if len(set(guids)) != len(guids):
+            raise ModelError("two IFC objects got the same GlobalId: element ids must be unique per kind")
+
+
+def build_ifc(
+    model: Mapping,
+    dataset: str,
+    *,
+    origin: Sequence[float] | None = None,
+    rotation: float = 0.0,
+    file_name: str = "model.ifc",
+    timestamp: str = FIXED_TIMESTAMP,
+):
+    """Build the IFC4 file of a building model in memory (see the module docstring).
+
+    Parameters
+    ----------
+    model : mapping
+        The building model (see :func:`check_model`); checked first.
+    dataset : str
+        Dataset name; with each element's id it determines the element's GlobalId.
+    origin, rotation
+        The local frame, see :func:`local_frame`.
+    file_name : str
+        Written to the header's FILE_NAME.
+    timestamp : str
+        The header's time stamp, ISO 8601.
+
+    Returns
+    -------
+    ifcopenshell.file
+    """
+    import ifcopenshell.api.project
+
+    check_model(model)
+    if not dataset or not isinstance(dataset, str):
+        raise ModelError("a dataset name is needed: it seeds every GlobalId (pass --name NAME)")
+    frame = local_frame(model, origin, rotation)
+    f = ifcopenshell.api.project.create_file(version="IFC4")
+    f.header.file_name.name = file_name
+    f.header.file_name.time_stamp = timestamp
+    f.header.file_name.originating_system = f"orthobim {__version__}"
+    f.header.file_name.authorization = ""
+
+    writer = _Writer(f, model, dataset, frame)
+    writer.add_project()
+    storeys = storey_table(model)
+    for storey in storeys:
+        writer.add_storey(storey)
+    for space in model.get("spaces") or []:
+        writer.add_space(space)
+    writer.add_walls()
+    writer.add_openings()
+    for sid, slab in zip(slab_ids(model), model.get("slabs") or []):
+        writer.add_slab(sid, slab, top_storey=storeys[-1]["id"])
+    writer.stabilise()
+    return f
+
+
+# ---------------------------------------------------------------------------------------------
+# Writing and validating
+# ---------------------------------------------------------------------------------------------
+
+
+def write_ifc(
+    model: Mapping,
+    path: str | os.PathLike,
+    dataset: str,
+    *,
+    origin: Sequence[float] | None = None,
+    rotation: float = 0.0,
+    timestamp: str = FIXED_TIMESTAMP,
+) -> dict[str, int]:
+    """Write a building model as an IFC4 file, atomically (temporary file, then rename).
+
+    Parameters
+    ----------
+    model : mapping
+        The building model written by ``fit_model`` (see :func:`check_model`).
+    path : path-like
+        The ``.ifc`` file to write; nothing is written if the model is refused.
+    dataset : str
+        Dataset name; seeds every GlobalId, so keep it stable between runs.
+    origin : sequence of 3 floats, optional
+        Local origin (east, north, height) in scan coordinates, metres; default: see
+        :func:`local_frame`.
+    rotation : float
+        Local x axis from the scan's x axis, counter-clockwise, radians (see
+        :func:`dominant_direction`).
+    timestamp : str
+        Header time stamp, ISO 8601; fixed by default so the same model gives the same bytes.
+
+    Returns
+    -------
+    dict of str to int
+        How many storeys, walls, openings, slabs, coverings, spaces and boundaries were written.
+
+    Raises
+    ------
+    EmptyInputError, ModelError
+        See :func:`check_model`.
+    """
+    f = build_ifc(model, dataset, origin=origin, rotation=rotation, file_name=Path(path).name, timestamp=timestamp)
+    with atomic_path(path) as tmp:
+        f.write(str(tmp), format=".ifc")
+    return count_elements(f)
+
+
+def count_elements(f) -> dict[str, int]:
+    """How many storeys, walls, openings, slabs, coverings, spaces and space boundaries ``f`` holds."""
+    classes = {
+        "storeys": "IfcBuildingStorey", "walls": "IfcWall", "openings": "IfcOpeningElement",
+        "slabs": "IfcSlab", "coverings": "IfcCovering", "spaces": "IfcSpace", "boundaries": "IfcRelSpaceBoundary",
+    }
+    return {key: len(f.by_type(cls)) for key, cls in classes.items()}
+
+
+def validate_ifc(path: str | os.PathLike, express_rules: bool = True) -> list[str]:
+    """Validate an IFC file against its schema, EXPRESS WHERE rules and functions included.
+
+    Parameters
+    ----------
+    path : path-like
+        The IFC file.
+    express_rules : bool
+        Also run the schema's WHERE rules and global rules. They take a few seconds even for a
+        small file (ifcopenshell compiles the whole rule set on every call); without them only
+        types, cardinalities and inverses are checked, in milliseconds.
+
+    Returns
+    -------
+    list of str
+        One message per problem; empty for a valid file.
+    """
+    import ifcopenshell.validate
+
+    path = Path(path)
+    if not path.is_file():
+        raise ScanReadError(f"{path} does not exist: run export_ifc first")
+    logger = ifcopenshell.validate.json_logger()
+    ifcopenshell.validate.validate(str(path), logger, express_rules=express_rules)
+    return [str(s["message"]) for s in logger.statements if s.get("level") in ("error", "critical", "warning")]

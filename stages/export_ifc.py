@@ -1,0 +1,47 @@
+"""Stage export_ifc: the fitted building model as an IFC4 LOD 200 file (paper section 3.4)."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from orthobim.io import read_json
+from orthobim.ifc import check_model, validate_ifc, write_ifc
+from orthobim.pipeline import run_stage
+from orthobim.plots import render_model_png
+
+log = logging.getLogger("orthobim.export_ifc")
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("model", help="building model written by fit_model (JSON)")
+    parser.add_argument("out_ifc", help="the IFC4 file to write")
+    parser.add_argument("--name", required=True, help="dataset name; seeds every IFC GlobalId")
+    parser.add_argument("--picture", help="also write a 3D picture of the model here (PNG)")
+    return parser.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    model = read_json(args.model)
+    check_model(model, name=args.model)  # refuses a model with no walls, naming the file
+    counts = write_ifc(model, args.out_ifc, args.name)
+    log.info(
+        "%s: %d storeys, %d walls (%d openings), %d slabs (floors and roof), %d ceilings, %d spaces, %d space boundaries",
+        args.out_ifc, counts["storeys"], counts["walls"], counts["openings"], counts["slabs"],
+        counts["coverings"], counts["spaces"], counts["boundaries"],
+    )
+    problems = validate_ifc(args.out_ifc)
+    if problems:
+        # The file is still written: a viewer can show it, and the messages say what to fix.
+        log.warning("%s fails IFC4 validation (%d problems); first: %s", args.out_ifc, len(problems), problems[0])
+    else:
+        log.info("%s is valid IFC4 (schema and EXPRESS rules)", args.out_ifc)
+    if args.picture:
+        render_model_png(model, args.picture)
+
+
+if __name__ == "__main__":
+    sys.exit(run_stage(main))
