@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml scripts/setup.sh
 	./scripts/setup.sh
 
 bench: setup
-	$(VENV)/bin/python benchmarks/run.py
+	$(VENV)/bin/python benchmarks/bench_preprocess.py
 
 clean-venv:
 	rm -rf $(VENV)

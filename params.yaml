@@ -62,6 +62,7 @@ separate_levels:
   radius: 0.25                # Table 14 (3): neighbourhood for normals and verticality
   max_verticality: 0.1        # horizontal candidates: verticality = 1 - |n_z| below this
   segment_distance: 0.25      # connected components of horizontal candidates
+  segment_step: 0.05          # largest height step between linked candidates (keeps slabs' two faces apart)
   min_segment_points: 5000    # paper: at least 5,000 points per horizontal segment
 
 # Section 3.3.1: semantic enrichment.
@@ -93,7 +94,8 @@ parse_spaces:
 # Section 3.4: geometry provision.
 extract_footprints:
   grid_size: 0.25             # Table 14 (9): 0.25, 0.5 or 1
-  min_cell_points: 3          # a grid cell with fewer ceiling points is empty
+  min_cell_points: 3          # a grid cell with fewer points is empty
+  clean_cells: 1              # closing then opening of the occupied cells, radius in cells
 
 place_floorplan:
   xtol: 0.0001                # Table 8

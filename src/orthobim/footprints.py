@@ -16,7 +16,7 @@ from shapely.geometry import Polygon, box
 from orthobim.errors import EmptyInputError
 
 
-def grid_footprint(xy: np.ndarray, grid_size: float, min_cell_points: int = 1) -> Polygon:
+def grid_footprint(xy: np.ndarray, grid_size: float, min_cell_points: int = 1, clean_cells: int = 0) -> Polygon:
     """The bounding box of ``xy`` minus its empty grid cells.
 
     Parameters
@@ -27,12 +27,18 @@ def grid_footprint(xy: np.ndarray, grid_size: float, min_cell_points: int = 1) -
         Cell size (0.25, 0.5 or 1 m in the paper).
     min_cell_points : int
         A cell with fewer points than this counts as empty.
+    clean_cells : int
+        Radius, in cells, of a morphological closing then opening of the occupied cells:
+        the closing fills gaps between a far scan's rings, the opening cuts off thin
+        protrusions (floor and jambs seen through a doorway). Rectilinear shapes larger than
+        the radius, such as an L-shaped room's notch, pass through both unchanged.
 
     Returns
     -------
     shapely Polygon
         Rectilinear, without holes (a room has none: an unscanned patch inside it is still
-        the room), the largest 4-connected group of occupied cells, clipped to the box.
+        the room), the largest 4-connected group of occupied cells, clipped to the box of the
+        points in those cells.
 
     >>> import numpy as np
     >>> g = np.mgrid[0:4:0.05, 0:2:0.05].reshape(2, -1).T
@@ -47,14 +53,26 @@ def grid_footprint(xy: np.ndarray, grid_size: float, min_cell_points: int = 1) -
     cell = np.minimum(((xy - lo) / grid_size).astype(int), shape - 1)
     counts = np.zeros(shape, dtype=np.int64)
     np.add.at(counts, (cell[:, 0], cell[:, 1]), 1)
-    occupied = ndimage.binary_fill_holes(counts >= min_cell_points)
+    occupied = counts >= min_cell_points
+    if clean_cells > 0:
+        se = np.ones((2 * clean_cells + 1,) * 2, dtype=bool)
+        pad = clean_cells + 1  # closing near the border must not be clipped by the array's edge
+        padded = np.pad(occupied, pad)
+        padded = ndimage.binary_opening(ndimage.binary_closing(padded, se), se)
+        occupied = padded[pad:-pad, pad:-pad]
+    occupied = ndimage.binary_fill_holes(occupied)
     labels, n = ndimage.label(occupied)
+    if n == 0:
+        raise EmptyInputError(f"a space's {len(xy)} points fill no grid cell of {grid_size} m: lower min_cell_points")
     if n > 1:
         sizes = ndimage.sum(occupied, labels, index=np.arange(1, n + 1))
         occupied = labels == (1 + int(np.argmax(sizes)))
+    # the box of the points in the kept cells: a protrusion cut off above no longer widens it
+    kept = occupied[cell[:, 0], cell[:, 1]]
+    klo, khi = xy[kept].min(axis=0), xy[kept].max(axis=0)
     ii, jj = np.nonzero(occupied)
     cells = shapely.box(lo[0] + ii * grid_size, lo[1] + jj * grid_size, lo[0] + (ii + 1) * grid_size, lo[1] + (jj + 1) * grid_size)
-    shape_poly = shapely.union_all(cells).intersection(box(lo[0], lo[1], hi[0], hi[1]))
+    shape_poly = shapely.union_all(cells).intersection(box(klo[0], klo[1], khi[0], khi[1]))
     if shape_poly.geom_type != "Polygon":  # cells touching only at a corner
         shape_poly = max(shape_poly.geoms, key=lambda g: g.area)
     return Polygon(shapely.simplify(shape_poly, 1e-9).exterior)
@@ -82,9 +100,15 @@ def rectilinear_edges(polygon: Polygon) -> list[dict]:
 
 
 def extract_footprints(
-    local_xy: np.ndarray, cls: np.ndarray, space: np.ndarray, storey: np.ndarray, grid_size: float, min_cell_points: int
+    local_xy: np.ndarray,
+    cls: np.ndarray,
+    space: np.ndarray,
+    storey: np.ndarray,
+    grid_size: float,
+    min_cell_points: int,
+    clean_cells: int,
 ) -> dict[int, dict]:
-    """The footprint of every space, from its ceiling points.
+    """The footprint of every space, from its ceiling, floor and wall points.
 
     Parameters
     ----------
@@ -92,7 +116,7 @@ def extract_footprints(
         Points in the Manhattan frame, metres.
     cls, space, storey : ndarray of shape (n,)
         Predicted class, space and storey of each point.
-    grid_size, min_cell_points
+    grid_size, min_cell_points, clean_cells
         See :func:`grid_footprint`.
 
     Returns
@@ -100,25 +124,22 @@ def extract_footprints(
     dict
         Space id to ``{"storey", "polygon" (local), "n_points"}``.
 
-    The ceiling is used because it ends exactly at the walls' faces and cannot pass through a
-    doorway, where floor and jamb points would push the box out by half a wall. A space with
-    too little ceiling (fewer points than a few full cells) falls back to its floor and walls.
+    Clutter is left out (a desk says little about where a room ends). The walls matter: far
+    from the scanner the ceiling is seen at grazing incidence and its returns thin out, while
+    the walls there still close the room's outline, so the hole left inside is filled.
     """
     from orthobim.schema import PointClass
 
     structural = np.isin(cls, (PointClass.CEILING, PointClass.FLOOR, PointClass.WALL))
-    ceiling = cls == PointClass.CEILING
     out = {}
     for s in np.unique(space[space >= 0]):
-        mine = (space == s) & ceiling
-        if mine.sum() < 4 * max(min_cell_points, 1) * 4:
-            mine = (space == s) & structural
+        mine = (space == s) & structural
         if mine.sum() < 3:
             continue
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
         out[int(s)] = {
             "storey": int(st),
-            "polygon": grid_footprint(local_xy[mine], grid_size, min_cell_points),
+            "polygon": grid_footprint(local_xy[mine], grid_size, min_cell_points, clean_cells),
             "n_points": int(mine.sum()),
         }
     return out

@@ -1,0 +1,268 @@
+# The orthobim pipeline. Every path lives here; every value lives in params.yaml.
+# Per-dataset stages run `foreach` dataset in params.yaml: `dvc repro` builds them all,
+# `dvc repro compute_features@demo` one stage of one dataset (and what it needs).
+# Products of dataset NAME land in data/NAME/, its metrics in metrics/NAME/.
+
+stages:
+  # The scanner simulator: a synthetic building with exact ground truth in data/raw/NAME/.
+  synthesize:
+    foreach: ${synthesize.buildings}
+    do:
+      cmd: python stages/synthesize.py --name ${key} --out data/raw/${key} --preview data/${key}/scan_truth.png
+      deps:
+        - stages/synthesize.py
+        - src/orthobim/synth
+        - src/orthobim/plots.py
+      params:
+        - synthesize.layout
+        - synthesize.scanner
+        - synthesize.buildings.${key}
+      outs:
+        - data/raw/${key}
+      plots:
+        - data/${key}/scan_truth.png
+
+  # Any scan format to the canonical point table (float64 metres, ground truth if any).
+  ingest:
+    foreach: ${datasets}
+    do:
+      cmd: python stages/ingest.py --name ${key} data/raw/${key} data/${key}/points.parquet metrics/${key}/ingest.json
+      deps:
+        - stages/ingest.py
+        - src/orthobim/readers.py
+        - data/raw/${key}
+      params:
+        - datasets.${key}
+      outs:
+        - data/${key}/points.parquet
+      metrics:
+        - metrics/${key}/ingest.json:
+            cache: false
+
+  subsample:
+    foreach: ${datasets}
+    do:
+      cmd: python stages/subsample.py data/${key}/points.parquet data/${key}/subsampled.parquet metrics/${key}/subsample.json
+      deps:
+        - stages/subsample.py
+        - src/orthobim/preprocess.py
+        - data/${key}/points.parquet
+      params:
+        - subsample
+      outs:
+        - data/${key}/subsampled.parquet
+      metrics:
+        - metrics/${key}/subsample.json:
+            cache: false
+
+  remove_noise:
+    foreach: ${datasets}
+    do:
+      cmd: python stages/remove_noise.py data/${key}/subsampled.parquet data/${key}/denoised.parquet metrics/${key}/remove_noise.json
+      deps:
+        - stages/remove_noise.py
+        - src/orthobim/preprocess.py
+        - data/${key}/subsampled.parquet
+      params:
+        - remove_noise
+      outs:
+        - data/${key}/denoised.parquet
+      metrics:
+        - metrics/${key}/remove_noise.json:
+            cache: false
+
+  separate_levels:
+    foreach: ${datasets}
+    do:
+      cmd: python stages/separate_levels.py data/${key}/denoised.parquet data/${key}/levels.parquet data/${key}/storeys.json
+      deps:
+        - stages/separate_levels.py
+        - src/orthobim/levels.py
+        - src/orthobim/features.py
+        - data/${key}/denoised.parquet
+      params:
+        - separate_levels
+      outs:
+        - data/${key}/levels.parquet
+        - data/${key}/storeys.json
+
+  compute_features:
+    foreach: ${datasets}
+    do:
+      cmd: python stages/compute_features.py data/${key}/levels.parquet data/${key}/storeys.json data/${key}/features.parquet
+      deps:
+        - stages/compute_features.py
+        - src/orthobim/features.py
+        - data/${key}/levels.parquet
+        - data/${key}/storeys.json
+      params:
+        - compute_features
+      outs:
+        - data/${key}/features.parquet
+
+  # The classifier's training pool: one balanced sample per labelled training dataset.
+  sample_training:
+    foreach: ${sample_training.datasets}
+    do:
+      cmd: python stages/sample_training.py --name ${item} data/${item}/features.parquet data/training/${item}.parquet
+      deps:
+        - stages/sample_training.py
+        - src/orthobim/classify.py
+        - data/${item}/features.parquet
+      params:
+        - seed
+        - sample_training.per_class
+        - compute_features.features
+      outs:
+        - data/training/${item}.parquet
+
+  train_classifier:
+    cmd: python stages/train_classifier.py data/training data/classifier/tree.joblib metrics/train/classifier.json data/classifier/confusion.png
+    deps:
+      - stages/train_classifier.py
+      - src/orthobim/classify.py
+      - src/orthobim/evaluate
+      - src/orthobim/plots.py
+      - data/training
+    params:
+      - seed
+      - train_classifier
+      - sample_training.datasets
+    outs:
+      - data/classifier/tree.joblib
+    metrics:
+      - metrics/train/classifier.json:
+          cache: false
+    plots:
+      - data/classifier/confusion.png
+
+  classify_points:
+    foreach: ${datasets}
+    do:
+      cmd: python stages/classify_points.py data/${key}/features.parquet data/classifier/tree.joblib data/${key}/classified.parquet
+      deps:
+        - stages/classify_points.py
+        - src/orthobim/classify.py
+        - data/${key}/features.parquet
+        - data/classifier/tree.joblib
+      outs:
+        - data/${key}/classified.parquet
+
+  # Section 3.3.2: every point's space (Algorithm 1) and the room adjacency graph.
+  parse_spaces:
+    foreach: ${datasets}
+    do:
+      cmd: >-
+        python stages/parse_spaces.py data/${key}/classified.parquet
+        data/${key}/spaces.parquet data/${key}/adjacency.json data/${key}/spaces.png
+      deps:
+        - stages/parse_spaces.py
+        - src/orthobim/spaces.py
+        - src/orthobim/plots.py
+        - data/${key}/classified.parquet
+      params:
+        - parse_spaces
+      outs:
+        - data/${key}/spaces.parquet
+        - data/${key}/adjacency.json
+      plots:
+        - data/${key}/spaces.png
+
+  # Section 3.4: geometry provision.
+  extract_footprints:
+    foreach: ${datasets}
+    do:
+      cmd: python stages/extract_footprints.py data/${key}/spaces.parquet data/${key}/footprints.geojson
+      deps:
+        - stages/extract_footprints.py
+        - src/orthobim/frame.py
+        - src/orthobim/footprints.py
+        - src/orthobim/model.py
+        - data/${key}/spaces.parquet
+      params:
+        - extract_footprints
+      outs:
+        - data/${key}/footprints.geojson
+
+  place_floorplan:
+    foreach: ${datasets}
+    do:
+      cmd: >-
+        python stages/place_floorplan.py data/${key}/spaces.parquet data/${key}/footprints.geojson
+        data/${key}/adjacency.json data/${key}/floorplan.geojson metrics/${key}/floorplan.json
+      deps:
+        - stages/place_floorplan.py
+        - src/orthobim/floorplan.py
+        - src/orthobim/model.py
+        - data/${key}/spaces.parquet
+        - data/${key}/footprints.geojson
+        - data/${key}/adjacency.json
+      params:
+        - seed
+        - place_floorplan
+      outs:
+        - data/${key}/floorplan.geojson
+      metrics:
+        - metrics/${key}/floorplan.json:
+            cache: false
+
+  fit_model:
+    foreach: ${datasets}
+    do:
+      cmd: >-
+        python stages/fit_model.py --name ${key} data/${key}/spaces.parquet data/${key}/floorplan.geojson
+        data/${key}/storeys.json data/${key}/model.json data/${key}/model.geojson
+      deps:
+        - stages/fit_model.py
+        - src/orthobim/fitting.py
+        - src/orthobim/model.py
+        - data/${key}/spaces.parquet
+        - data/${key}/floorplan.geojson
+        - data/${key}/storeys.json
+      params:
+        - fit_model
+      outs:
+        - data/${key}/model.json
+        - data/${key}/model.geojson
+
+  export_ifc:
+    foreach: ${datasets}
+    do:
+      cmd: python stages/export_ifc.py data/${key}/model.json data/${key}/model.ifc --name ${key} --picture data/${key}/model_3d.png
+      deps:
+        - stages/export_ifc.py
+        - src/orthobim/ifc.py
+        - src/orthobim/plots.py
+        - data/${key}/model.json
+      outs:
+        - data/${key}/model.ifc
+      plots:
+        - data/${key}/model_3d.png
+
+  evaluate:
+    foreach: ${datasets}
+    do:
+      cmd: >-
+        python stages/evaluate.py --name ${key}
+        data/${key}/spaces.parquet metrics/${key}/classification.json data/${key}/confusion.png
+        --spaces-json metrics/${key}/spaces.json
+        --model data/${key}/model.json --raw data/raw/${key} --model-json metrics/${key}/model.json
+      deps:
+        - stages/evaluate.py
+        - src/orthobim/evaluate
+        - src/orthobim/plots.py
+        - data/${key}/spaces.parquet
+        - data/${key}/model.json
+        - data/raw/${key}
+      params:
+        - sample_training.datasets
+        - evaluate
+      metrics:
+        - metrics/${key}/classification.json:
+            cache: false
+        - metrics/${key}/spaces.json:
+            cache: false
+        - metrics/${key}/model.json:
+            cache: false
+      plots:
+        - data/${key}/confusion.png

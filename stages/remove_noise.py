@@ -1,0 +1,43 @@
+"""Stage remove_noise: connected-component noise removal (section 3.2; params group ``remove_noise``).
+
+Usage: ``python stages/remove_noise.py IN OUT REPORT_JSON``
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from orthobim.io import read_points, write_json, write_points
+from orthobim.pipeline import run_stage, stage_params
+from orthobim.preprocess import remove_noise
+
+log = logging.getLogger("orthobim.remove_noise")
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("points", help="input point table (Parquet)")
+    parser.add_argument("out", help="point table without noise (Parquet)")
+    parser.add_argument("report", help="component counts (JSON)")
+    return parser.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    p = stage_params("remove_noise")
+    points = read_points(args.points)
+    log.info("%d points, linking distance %s m", len(points), p.distance)
+    kept, report = remove_noise(points, distance=p.distance, min_points=p.min_points)
+    log.info(
+        "%d components; kept %d of them (%d points), dropped %d points in %d components (largest %d)",
+        report["n_components"], len(report["kept_sizes"]), report["n_out"],
+        report["n_dropped"], report["n_dropped_components"], report["largest_dropped"],
+    )
+    write_points(args.out, kept)
+    write_json(args.report, report)
+
+
+if __name__ == "__main__":
+    sys.exit(run_stage(main))

@@ -1,0 +1,39 @@
+"""Stage subsample: grid subsampling of a scan (section 3.2; params group ``subsample``).
+
+Usage: ``python stages/subsample.py IN OUT REPORT_JSON``
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from orthobim.io import read_points, write_json, write_points
+from orthobim.pipeline import run_stage, stage_params
+from orthobim.preprocess import subsample
+
+log = logging.getLogger("orthobim.subsample")
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("points", help="input point table (Parquet)")
+    parser.add_argument("out", help="subsampled point table (Parquet)")
+    parser.add_argument("report", help="counts (JSON)")
+    return parser.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    p = stage_params("subsample")
+    points = read_points(args.points)
+    log.info("%d points, grid of %s m", len(points), p.cell)
+    kept = subsample(points, cell=p.cell)
+    log.info("kept %d points (%.1f%%)", len(kept), 100 * len(kept) / len(points))
+    write_points(args.out, kept)
+    write_json(args.report, {"n_in": len(points), "n_out": len(kept), "cell": p.cell})
+
+
+if __name__ == "__main__":
+    sys.exit(run_stage(main))

@@ -1,0 +1,174 @@
+"""Geometric features on clouds whose answers are known: planes, a line, a box room."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from orthobim.errors import EmptyInputError, ParamsError, SchemaError
+from orthobim.features import KNOWN_FEATURES, compute_features, orient_normals
+
+DEFAULT = ["planarity", "verticality", "normal_z", "normal_change_rate"]
+
+
+def _grid(n0, n1, step=0.05):
+    u, v = np.meshgrid(np.arange(n0) * step, np.arange(n1) * step, indexing="ij")
+    return u.ravel(), v.ravel()
+
+
+def table(xyz, **extra):
+    return pd.DataFrame({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2], **extra})
+
+
+def floor_and_ceiling(offset=(0.0, 0.0, 0.0)):
+    u, v = _grid(40, 40)
+    rng = np.random.default_rng(3)
+    floor = np.c_[u, v, np.zeros(len(u))]
+    ceiling = np.c_[u, v, np.full(len(u), 3.0)]
+    xyz = np.r_[floor, ceiling] + rng.normal(0, 0.002, (2 * len(u), 3)) + np.asarray(offset)
+    return xyz, len(u)
+
+
+def test_horizontal_plane_is_planar_and_not_vertical():
+    xyz, n = floor_and_ceiling()
+    out = compute_features(table(xyz[:n]), 0.25, DEFAULT, viewpoints=[1.0, 1.0, 1.5])
+    assert out["planarity"].median() > 0.9
+    assert out["verticality"].max() < 0.02
+    assert out["normal_change_rate"].median() < 0.01
+    assert out["normal_z"].min() > 0.98
+
+
+def test_vertical_plane_has_verticality_one():
+    u, v = _grid(40, 40)
+    wall = np.c_[np.zeros(len(u)), u, v]
+    out = compute_features(table(wall), 0.25, DEFAULT, viewpoints=[1.0, 1.0, 1.0])
+    assert out["verticality"].min() > 0.99
+    assert np.abs(out["normal_z"]).max() < 0.01
+    assert out["planarity"].median() > 0.9
+    # oriented toward the viewpoint at x = +1
+    assert out["nx"].min() > 0.99
+
+
+def test_floor_points_up_and_ceiling_down_toward_a_viewpoint_between():
+    xyz, n = floor_and_ceiling()
+    out = compute_features(table(xyz), 0.25, DEFAULT, viewpoints=[1.0, 1.0, 1.5])
+    assert out["normal_z"][:n].min() > 0.98
+    assert out["normal_z"][n:].max() < -0.98
+    assert np.array_equal(out["normal_z"].to_numpy(), out["nz"].to_numpy())
+
+
+def test_far_floor_points_still_point_up():
+    # 30 m from the viewpoint, a floor normal tilted by noise must not flip
+    u, v = _grid(600, 20)
+    rng = np.random.default_rng(0)
+    floor = np.c_[u, v, rng.normal(0, 0.01, len(u))]
+    out = compute_features(table(floor), 0.25, ["normal_z"], viewpoints=[0.0, 0.5, 1.5])
+    assert out["normal_z"].min() > 0
+
+
+def test_orientation_follows_each_points_storey_viewpoint():
+    # Two floors: with per-storey viewpoints both point up; with one viewpoint between them
+    # the upper floor would point down.
+    u, v = _grid(30, 30)
+    xyz = np.r_[np.c_[u, v, np.zeros(len(u))], np.c_[u, v, np.full(len(u), 3.3)]]
+    storey = np.r_[np.zeros(len(u)), np.ones(len(u))].astype(np.int16)
+    points = table(xyz, storey=storey)
+    storeys = [
+        {"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [0.7, 0.7, 1.5]},
+        {"id": 1, "floor": 3.3, "ceiling": 6.3, "viewpoint": [0.7, 0.7, 4.8]},
+    ]
+    out = compute_features(points, 0.25, ["normal_z", "height_above_floor", "relative_height"], storeys=storeys)
+    assert out["normal_z"].min() > 0.98
+    assert np.abs(out["height_above_floor"]).max() < 1e-5
+    assert np.abs(out["relative_height"]).max() < 1e-5
+    single = compute_features(points, 0.25, ["normal_z"], viewpoints=[0.7, 0.7, 1.5])
+    assert single["normal_z"][storey == 1].max() < -0.98
+
+
+def test_huge_offsets_give_the_same_features():
+    offset = (690000.0, 5_300_000.0, 500.0)
+    near, _ = floor_and_ceiling()
+    far, _ = floor_and_ceiling(offset)
+    a = compute_features(table(near), 0.25, DEFAULT, viewpoints=[1.0, 1.0, 1.5])
+    b = compute_features(table(far), 0.25, DEFAULT, viewpoints=np.add([1.0, 1.0, 1.5], offset))
+    for column in DEFAULT:
+        assert np.allclose(a[column], b[column], atol=1e-4), column
+
+
+def test_a_line_has_low_planarity_and_high_linearity():
+    line = np.c_[np.arange(100) * 0.02, np.zeros(100), np.zeros(100)]
+    line += np.random.default_rng(1).normal(0, 0.001, line.shape)
+    out = compute_features(table(line), 0.25, ["planarity", "linearity", "sphericity"])
+    assert out["planarity"].max() < 0.1
+    assert out["linearity"].min() > 0.9
+
+
+def test_isotropic_blob_has_high_change_rate():
+    blob = np.random.default_rng(2).uniform(-0.5, 0.5, (3000, 3))
+    out = compute_features(table(blob), 0.25, ["normal_change_rate", "sphericity", "omnivariance", "eigenentropy"])
+    assert out["normal_change_rate"].median() > 0.2
+    assert out["sphericity"].median() > 0.5
+    assert out["omnivariance"].median() > 0.25
+    assert out["eigenentropy"].median() > 1.0
+
+
+def test_isolated_points_get_defined_values():
+    xyz = np.array([[0.0, 0, 0], [10.0, 0, 0], [10.01, 0, 0], [20.0, 0, 0]])
+    out = compute_features(table(xyz), 0.25, list(KNOWN_FEATURES)[:9])
+    assert not out.isna().any().any()
+    assert (out[["nx", "ny", "nz"]].to_numpy() == 0).all()
+    assert (out["verticality"] == 1).all() and (out["normal_z"] == 0).all()
+    assert (out["planarity"] == 0).all() and (out["sphericity"] == 1).all()
+    assert out["normal_change_rate"].to_numpy() == pytest.approx(1 / 3)
+    assert out["neighbour_count"].tolist() == [1, 2, 2, 1]
+
+
+def test_neighbour_count_on_a_grid():
+    u, v = _grid(21, 21, step=0.1)
+    xyz = np.c_[u, v, np.zeros(len(u))]
+    out = compute_features(table(xyz), 0.1001, ["neighbour_count"])
+    centre = (np.abs(xyz[:, 0] - 1.0) < 1e-9) & (np.abs(xyz[:, 1] - 1.0) < 1e-9)
+    assert out["neighbour_count"][centre].item() == 5
+    assert out["neighbour_count"].dtype == np.int32
+
+
+def test_columns_are_float32_and_others_kept():
+    xyz, _ = floor_and_ceiling()
+    points = table(xyz, gt_class=np.ones(len(xyz), dtype=np.int8))
+    out = compute_features(points, 0.25, DEFAULT)
+    for column in ["nx", "ny", "nz", *DEFAULT]:
+        assert out[column].dtype == np.float32
+    assert (out["gt_class"] == 1).all()
+    assert list(out.columns[: len(points.columns)]) == list(points.columns)
+    assert "nx" not in points.columns  # the input is not modified
+
+
+def test_unknown_feature_lists_the_known_ones():
+    xyz, _ = floor_and_ceiling()
+    with pytest.raises(ParamsError, match="known: planarity"):
+        compute_features(table(xyz), 0.25, ["planarity", "curvature"])
+
+
+def test_storey_features_need_the_storey_table():
+    xyz, _ = floor_and_ceiling()
+    with pytest.raises(ParamsError, match="storey table"):
+        compute_features(table(xyz), 0.25, ["height_above_floor"])
+
+
+def test_per_storey_viewpoints_need_the_storey_column():
+    xyz, _ = floor_and_ceiling()
+    with pytest.raises(SchemaError, match="storey column"):
+        compute_features(table(xyz), 0.25, DEFAULT, viewpoints={0: [0, 0, 1], 1: [0, 0, 4]})
+
+
+def test_empty_table_is_refused():
+    with pytest.raises(EmptyInputError):
+        compute_features(table(np.zeros((0, 3))), 0.25, DEFAULT)
+
+
+def test_orient_normals_keeps_zero_normals_zero():
+    normals = np.array([[0.0, 0, 0], [0, 0, 1.0], [1.0, 0, 0]])
+    xyz = np.array([[0.0, 0, 0], [0, 0, 5.0], [2.0, 0, 1.0]])
+    out = orient_normals(normals, xyz, np.array([0.0, 0.0, 1.0]))
+    assert out.tolist() == [[0, 0, 0], [0, 0, -1], [-1, 0, 0]]
