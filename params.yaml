@@ -96,6 +96,7 @@ extract_footprints:
   grid_size: 0.25             # Table 14 (9): 0.25, 0.5 or 1
   min_cell_points: 3          # a grid cell with fewer points is empty
   clean_cells: 1              # closing then opening of the occupied cells, radius in cells
+  notch_support: 0.5          # a notch is kept only if walls bound this much of it (0: keep all, as the paper)
 
 place_floorplan:
   xtol: 0.0001                # Table 8
@@ -113,7 +114,9 @@ fit_model:
   xtol: 0.0001                # Table 8
   ftol: 0.0001
   max_iter: 50
-  exterior_thickness: null    # null: the smallest shared-wall thickness, as the paper does
+  exterior_thickness: null    # null: measured at openings' reveals, else the smallest shared wall (the paper)
+  max_thickness: 0.6          # the thickest wall looked for in reveals
+  min_reveal_points: 40       # reveal points needed to measure an exterior wall
   search: 0.45                # half-width of the band searched for a wall's face points
   end_margin: 0.3             # wall ends left out of the face fit (the perpendicular walls are there)
   min_face_points: 30         # a face needs this many points to count as seen

@@ -41,6 +41,7 @@ def main(argv=None):
         grid_size=p.grid_size,
         min_cell_points=p.min_cell_points,
         clean_cells=p.clean_cells,
+        notch_support=p.notch_support,
     )
     log.info("%d footprints at a %.2f m grid", len(footprints), p.grid_size)
     write_json(args.out, footprints_to_geojson(footprints, frame))

@@ -45,6 +45,8 @@ def main(argv=None):
         search=p.search,
         end_margin=p.end_margin,
         min_face_points=p.min_face_points,
+        max_thickness=p.max_thickness,
+        min_reveal_points=p.min_reveal_points,
         slab_thickness=p.slab_thickness,
     )
     walls, spaces, slabs = model_to_world(walls, spaces, slabs, frame)

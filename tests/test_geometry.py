@@ -17,7 +17,7 @@ ROOMS = {0: (0.0, 0.0, 3.9, 3.0, 2.8), 1: (4.1, 0.0, 8.0, 3.0, 3.0), 2: (0.0, 3.
 PLAN = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, sample_points=5000, max_wall_gap=0.6,
             min_overlap=0.3, snap_tolerance=0.05, exterior_thickness=0.3)
 FIT = dict(xtol=1e-4, ftol=1e-4, max_iter=50, exterior_thickness=None, search=0.45, end_margin=0.3,
-           min_face_points=30, slab_thickness=0.25)
+           min_face_points=30, max_thickness=0.6, min_reveal_points=40, slab_thickness=0.25)
 
 
 def _scene(seed=1):
@@ -31,7 +31,7 @@ def _scene(seed=1):
 def _build(df, frame, method="least_squares", seed=0):
     xyz = frame.to_local(df[["x", "y", "z"]].to_numpy())
     cls, space, storey = df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy()
-    fps = extract_footprints(xyz[:, :2], cls, space, storey, grid_size=0.25, min_cell_points=3, clean_cells=1)
+    fps = extract_footprints(xyz[:, :2], cls, space, storey, grid_size=0.25, min_cell_points=3, clean_cells=1, notch_support=0.5)
     plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, [(0, 1), (0, 2), (1, 2)], np.random.default_rng(seed), **PLAN)
     walls, spaces, slabs, report = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 3.0}],
                                              z0=frame.origin[2], method=method, **FIT)
@@ -67,7 +67,7 @@ def test_grid_footprint_keeps_an_l_shape():
 def test_facing_edges_of_adjacent_rooms_are_paired_with_the_wall_between():
     df = _scene()
     xy = df[["x", "y"]].to_numpy()
-    fps = extract_footprints(xy, df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3, 1)
+    fps = extract_footprints(xy, df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3, 1, 0.5)
     pairs = facing_pairs({s: f["polygon"] for s, f in fps.items()}, [(0, 1)], max_gap=0.6, min_overlap=0.3)
     assert len(pairs) == 1
     assert pairs[0]["centre"] == pytest.approx(4.0, abs=0.02) and pairs[0]["gap"] == pytest.approx(0.2, abs=0.03)
@@ -121,3 +121,29 @@ def test_plan_round_trips_through_geojson():
     back_frame, back = plans_from_geojson(plans_to_geojson(plans, frame, {}))
     assert back_frame == frame
     assert back[0].walls == plans[0].walls and back[0].lines == plans[0].lines
+
+
+def test_exterior_thickness_is_measured_at_a_window_reveal():
+    from orthobim.schema import PointClass
+
+    df = _scene()
+    rng = np.random.default_rng(7)
+    # a 1.2 m window in room 0's outer wall (face y = 0): its jambs and sill span the 0.35 m wall
+    n = 3000
+    depth = rng.uniform(0.0, 0.35, n)
+    jamb_x = np.where(rng.random(n) < 0.5, 1.0, 2.2)
+    z = rng.uniform(0.9, 2.1, n)
+    sill = rng.random(n) < 0.3
+    x = np.where(sill, rng.uniform(1.0, 2.2, n), jamb_x)
+    z = np.where(sill, 0.9, z)
+    window = pd.DataFrame({"x": x, "y": -depth, "z": z, "gt_class": np.int8(PointClass.WALL), "gt_space": np.int32(0)})
+    window["class"], window["space"], window["storey"] = window["gt_class"], window["gt_space"], np.int16(0)
+    plans, walls, spaces, slabs, report = _build(pd.concat([df, window], ignore_index=True), Frame(0.0, (0.0, 0.0, 0.0)))
+    assert report["storeys"][0]["exterior_source"] == "reveals"
+    assert report["storeys"][0]["exterior_thickness"] == pytest.approx(0.35, abs=0.01)
+    outer = [w for w in walls if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
+    assert outer["thickness_source"] == "reveals"
+    assert outer["start"][1] == pytest.approx(-0.175, abs=0.01)
+    # walls without openings take the median of the measured ones
+    top = [w for w in walls if w["spaces"] == [2, -1] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
+    assert top["thickness"] == pytest.approx(0.35, abs=0.01) and top["start"][1] == pytest.approx(5.175, abs=0.01)

@@ -70,11 +70,43 @@ def face_points(
     return faces
 
 
+def face_position(u: np.ndarray, window: float = 0.05, rounds: int = 2) -> float:
+    """Where a face is: the median of its points, re-taken within ``window`` of itself.
+
+    A plain median is pulled outward by the few points beyond a face (window reveals, a
+    bookshelf's back) and inward by clutter against it; trimming to the points near the first
+    estimate leaves only the face's own returns.
+    """
+    f = float(np.median(u))
+    for _ in range(rounds):
+        near = u[np.abs(u - f) <= window]
+        if len(near) == 0:
+            break
+        f = float(np.median(near))
+    return f
+
+
+def reveal_thickness(u: np.ndarray, face: float, outward: int, max_thickness: float, min_points: int,
+                     noise: float = 0.02, quantile: float = 0.98) -> float | None:
+    """An exterior wall's thickness from the reveals of its openings, or None if too few.
+
+    Seen from inside, a wall shows one face; but the jambs, sill and head of a window or an
+    outside door span its whole depth. The points beyond the inner face (by more than
+    ``noise``) and within ``max_thickness`` of it are those reveals; their far end is the
+    outer face.
+    """
+    depth = (u - face) * outward
+    reveal = depth[(depth > noise) & (depth <= max_thickness)]
+    if len(reveal) < min_points:
+        return None
+    return float(np.quantile(reveal, quantile))
+
+
 def fit_line(
     faces_by_wall: list[dict[int, np.ndarray]],
     coord0: float,
     thickness0: list[float],
-    exterior_thickness: float,
+    exterior_thickness: list[float],
     method: str,
     xtol: float,
     ftol: float,
@@ -82,6 +114,17 @@ def fit_line(
     min_face_points: int,
 ) -> tuple[float, list[float], list[dict]]:
     """The coordinate of one line and the thickness of each of its walls.
+
+    Parameters
+    ----------
+    faces_by_wall : list of dict
+        Per wall on the line, side (-1, +1) to the perpendicular coordinates of its face points.
+    coord0 : float
+        The line's coordinate in the plan.
+    thickness0 : list of float
+        The walls' thickness in the plan (kept for a wall with no face seen).
+    exterior_thickness : list of float
+        Per wall, the thickness to give it if only one of its faces is seen.
 
     Returns
     -------
@@ -91,27 +134,28 @@ def fit_line(
         Per wall: face positions, support counts, RMS residual.
     """
     faces_by_wall = [{k: v for k, v in f.items() if len(v) >= min_face_points} for f in faces_by_wall]
+    medians = [{k: face_position(v) for k, v in faces.items()} for faces in faces_by_wall]
     centres, weights = [], []
-    medians = []
-    for faces in faces_by_wall:
-        med = {k: float(np.median(v)) for k, v in faces.items()}
-        medians.append(med)
+    for faces, med in zip(faces_by_wall, medians):
         if -1 in med and 1 in med and med[1] > med[-1]:
             centres.append(0.5 * (med[-1] + med[1]))
             weights.append(len(faces[-1]) + len(faces[1]))
     if centres:
         coord = float(np.average(centres, weights=weights))
     else:
-        one_sided = [(m[k] - k * exterior_thickness / 2.0, len(f[k])) for m, f in zip(medians, faces_by_wall) for k in m]
+        one_sided = [
+            (m[k] - k * t_ext / 2.0, len(f[k]))
+            for m, f, t_ext in zip(medians, faces_by_wall, exterior_thickness)
+            for k in m
+        ]
         coord = float(np.average([c for c, _ in one_sided], weights=[w for _, w in one_sided])) if one_sided else coord0
     thickness = []
-    for med, t0 in zip(medians, thickness0):
+    for med, t0, t_ext in zip(medians, thickness0, exterior_thickness):
         if -1 in med and 1 in med and med[1] > med[-1]:
             thickness.append(med[1] - med[-1])
         elif med:
-            k, f = next(iter(med.items()))
-            seen = 2.0 * abs(coord - f)
-            thickness.append(seen if centres else exterior_thickness)
+            _, f = next(iter(med.items()))
+            thickness.append(2.0 * abs(coord - f) if centres else t_ext)
         else:
             thickness.append(t0)
 
@@ -124,8 +168,9 @@ def fit_line(
     for faces, t in zip(faces_by_wall, thickness):
         res = [v - (coord + k * t / 2.0) for k, v in faces.items()]
         r = np.concatenate(res) if res else np.empty(0)
+        r = r[np.abs(r) <= 0.05]  # the face's own returns, as face_position counts them
         report.append({
-            "faces": {int(k): float(np.median(v)) for k, v in faces.items()},
+            "faces": {int(k): face_position(v) for k, v in faces.items()},
             "n_points": int(len(r)),
             "residual": float(np.sqrt(np.mean(r * r))) if len(r) else None,
         })
@@ -190,6 +235,8 @@ def fit_plan(
     search: float,
     end_margin: float,
     min_face_points: int,
+    max_thickness: float,
+    min_reveal_points: int,
 ) -> dict:
     """Fit one storey's plan to its points; returns the fitted lines and walls (local frame).
 
@@ -202,14 +249,20 @@ def fit_plan(
     points : DataFrame
         The same points with z, ``class`` and ``space``.
     exterior_thickness : float or None
-        Thickness of walls seen from one side; None takes the smallest fitted shared-wall
-        thickness of the storey, as the paper does.
+        Thickness of walls seen from one side. None measures it: from the reveals of the
+        wall's own openings where it has some, else the median of the other exterior walls'
+        reveals, else the smallest fitted shared-wall thickness, as the paper does.
+    max_thickness : float
+        The thickest wall looked for in reveals, metres.
+    min_reveal_points : int
+        Reveal points needed to measure a wall's thickness from them.
 
     Returns
     -------
     dict
-        ``lines`` (with fitted ``coord``), ``walls`` (with ``thickness``, ``n_points``,
-        ``residual``, ``faces``), ``exterior_thickness`` (the value used).
+        ``lines`` (with fitted ``coord``), ``walls`` (with ``thickness``, ``thickness_source``,
+        ``n_points``, ``residual``, ``faces``), ``exterior_thickness`` (the model-wide value)
+        and ``exterior_source``.
     """
     is_wall = points["class"].to_numpy() == PointClass.WALL
     wall_xy = local_xy[is_wall]
@@ -218,25 +271,42 @@ def fit_plan(
     for i, w in enumerate(plan.walls):
         by_line.setdefault(w["line"], []).append(i)
 
-    def faces_of(line_index, walls):
+    faces = {}
+    for line_index, walls in by_line.items():
         axis = plan.lines[line_index]["axis"]
         u, s = (wall_xy[:, 1], wall_xy[:, 0]) if axis == 0 else (wall_xy[:, 0], wall_xy[:, 1])
-        return [face_points(plan, plan.walls[i], u, s, wall_space, search, end_margin) for i in walls]
+        for i in walls:
+            faces[i] = face_points(plan, plan.walls[i], u, s, wall_space, search, end_margin)
 
-    # shared lines first: their thicknesses give the exterior thickness when none is given
-    shared_t = []
+    # exterior walls with openings: their reveals tell their thickness
+    measured = {}
+    for i, f in faces.items():
+        seen = {k: v for k, v in f.items() if len(v) >= min_face_points}
+        if len(seen) == 1:
+            (side, u_face), = seen.items()
+            t = reveal_thickness(u_face, face_position(u_face), -side, max_thickness, min_reveal_points)
+            if t is not None:
+                measured[i] = t
+
+    # shared lines first: their thicknesses give the paper's exterior thickness if nothing else does
+    shared_t: list[float] = []
     fitted: dict[int, tuple[float, list[float], list[dict]]] = {}
     order = sorted(by_line, key=lambda k: all(plan.walls[i]["exterior"] for i in by_line[k]))
+    source = "params" if exterior_thickness is not None else ("reveals" if measured else "smallest_shared")
     for line_index in order:
         walls = by_line[line_index]
-        t_ext = exterior_thickness
-        if t_ext is None:
-            t_ext = min(shared_t) if shared_t else float(np.median([plan.walls[i]["thickness"] for i in walls]))
+        if exterior_thickness is not None:
+            default = exterior_thickness
+        elif measured:
+            default = float(np.median(list(measured.values())))
+        else:
+            default = min(shared_t) if shared_t else float(np.median([plan.walls[i]["thickness"] for i in walls]))
+        per_wall = [default if exterior_thickness is not None else measured.get(i, default) for i in walls]
         coord, thickness, report = fit_line(
-            faces_of(line_index, walls),
+            [faces[i] for i in walls],
             plan.lines[line_index]["coord"],
             [plan.walls[i]["thickness"] for i in walls],
-            t_ext,
+            per_wall,
             method,
             xtol,
             ftol,
@@ -244,16 +314,29 @@ def fit_plan(
             min_face_points,
         )
         fitted[line_index] = (coord, thickness, report)
-        shared_t += [t for i, t, r in zip(walls, thickness, report) if len(r["faces"]) == 2]
+        shared_t += [t for t, r in zip(thickness, report) if len(r["faces"]) == 2]
 
-    t_exterior = exterior_thickness if exterior_thickness is not None else (min(shared_t) if shared_t else None)
+    if exterior_thickness is not None:
+        t_exterior = exterior_thickness
+    elif measured:
+        t_exterior = float(np.median(list(measured.values())))
+    else:
+        t_exterior = min(shared_t) if shared_t else None
     lines = [dict(line) for line in plan.lines]
     walls = [dict(w) for w in plan.walls]
     for line_index, (coord, thickness, report) in fitted.items():
         lines[line_index]["coord"] = coord
         for i, t, r in zip(by_line[line_index], thickness, report):
-            walls[i].update(thickness=float(t), n_points=r["n_points"], residual=r["residual"], faces=r["faces"])
-    return {"lines": lines, "walls": walls, "exterior_thickness": t_exterior}
+            if len(r["faces"]) == 2:
+                how = "faces"
+            elif len(r["faces"]) == 1:
+                how = "reveals" if (i in measured and exterior_thickness is None) else source
+            else:
+                how = "plan"
+            walls[i].update(thickness=float(t), thickness_source=how, n_points=r["n_points"], residual=r["residual"],
+                            faces=r["faces"])
+    return {"lines": lines, "walls": walls, "exterior_thickness": t_exterior, "exterior_source": source,
+            "n_reveal_walls": len(measured)}
 
 
 def _wall_box(a: np.ndarray, b: np.ndarray, thickness: float):
@@ -289,6 +372,7 @@ def assemble_storey(plan: Plan, fit: dict, elevations: dict[int, dict], storey_f
         ]
         walls.append({
             **{k: w[k] for k in ("id", "spaces", "exterior", "thickness")},
+            "thickness_source": w.get("thickness_source", "plan"),
             "storey": plan.storey,
             "start": a.tolist(),
             "end": b.tolist(),
@@ -361,6 +445,8 @@ def fit_model(
     search: float,
     end_margin: float,
     min_face_points: int,
+    max_thickness: float,
+    min_reveal_points: int,
     slab_thickness: float,
 ) -> tuple[list, list, list, dict]:
     """Fit every storey's plan; returns local walls, spaces, slabs and a report.
@@ -374,7 +460,8 @@ def fit_model(
         sel = storey == plan.storey
         pts = pd.DataFrame({"z": local_xyz[sel, 2], "class": cls[sel], "space": space[sel]})
         fit = fit_plan(
-            plan, local_xyz[sel, :2], pts, exterior_thickness, method, xtol, ftol, max_iter, search, end_margin, min_face_points
+            plan, local_xyz[sel, :2], pts, exterior_thickness, method, xtol, ftol, max_iter, search, end_margin,
+            min_face_points, max_thickness, min_reveal_points,
         )
         elevations = space_elevations(pts)
         info = table.get(plan.storey, {})
@@ -392,6 +479,8 @@ def fit_model(
         report["storeys"][int(plan.storey)] = {
             "walls": len(w),
             "exterior_thickness": fit["exterior_thickness"],
+            "exterior_source": fit["exterior_source"],
+            "walls_with_reveals": fit["n_reveal_walls"],
             "mean_residual": float(np.nanmean([x["residual"] for x in w if x.get("residual") is not None])) if w else None,
             "unsupported_walls": sum(1 for x in w if not x.get("n_points")),
         }

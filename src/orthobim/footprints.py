@@ -78,6 +78,50 @@ def grid_footprint(xy: np.ndarray, grid_size: float, min_cell_points: int = 1, c
     return Polygon(shapely.simplify(shape_poly, 1e-9).exterior)
 
 
+def fill_unsupported_notches(
+    polygon: Polygon, wall_xy: np.ndarray, band: float, min_support: float, step: float = 0.1
+) -> tuple[Polygon, int]:
+    """Fill the notches of a footprint that no wall bounds: unscanned corners, not room shape.
+
+    The grid removes cells that hold no points; where a corner was hidden (furniture in the
+    way, the ceiling seen at grazing incidence far from the scanner) that cuts a false notch.
+    A real notch, as of an L-shaped room, is bounded by walls, which the scan sees. So each
+    notch (a piece of the bounding box outside the polygon) is kept only if wall points lie
+    within ``band`` of at least ``min_support`` of its inner boundary, sampled every ``step``.
+
+    Returns
+    -------
+    Polygon, int
+        The footprint with unsupported notches filled, and how many were filled.
+    """
+    if len(wall_xy) == 0 or min_support <= 0:
+        return polygon, 0
+    from scipy.spatial import cKDTree
+
+    bbox = box(*polygon.bounds)
+    notches = bbox.difference(polygon)
+    pieces = [g for g in getattr(notches, "geoms", [notches]) if not g.is_empty and g.area > 0]
+    if not pieces:
+        return polygon, 0
+    tree = cKDTree(wall_xy)
+    outline = bbox.exterior.buffer(1e-6)
+    filled = 0
+    out = polygon
+    for notch in pieces:
+        inner = notch.exterior.difference(outline)  # the notch's edges inside the box
+        if inner.is_empty or inner.length <= 0:
+            continue
+        n = max(int(np.ceil(inner.length / step)), 1)
+        samples = np.array([inner.interpolate((k + 0.5) / n, normalized=True).coords[0] for k in range(n)])
+        support = np.isfinite(tree.query(samples, k=1, distance_upper_bound=band)[0]).mean()
+        if support < min_support:
+            out = out.union(notch)
+            filled += 1
+    if filled:
+        out = Polygon(shapely.simplify(out, 1e-9).exterior) if out.geom_type == "Polygon" else polygon
+    return out, filled
+
+
 def rectilinear_edges(polygon: Polygon) -> list[dict]:
     """The edges of a rectilinear polygon with their axis, coordinate, extent and outward side.
 
@@ -107,6 +151,7 @@ def extract_footprints(
     grid_size: float,
     min_cell_points: int,
     clean_cells: int,
+    notch_support: float,
 ) -> dict[int, dict]:
     """The footprint of every space, from its ceiling, floor and wall points.
 
@@ -118,6 +163,8 @@ def extract_footprints(
         Predicted class, space and storey of each point.
     grid_size, min_cell_points, clean_cells
         See :func:`grid_footprint`.
+    notch_support : float
+        See :func:`fill_unsupported_notches` (``min_support``); 0 keeps every notch, as the paper.
 
     Returns
     -------
@@ -131,15 +178,19 @@ def extract_footprints(
     from orthobim.schema import PointClass
 
     structural = np.isin(cls, (PointClass.CEILING, PointClass.FLOOR, PointClass.WALL))
+    is_wall = cls == PointClass.WALL
     out = {}
     for s in np.unique(space[space >= 0]):
         mine = (space == s) & structural
         if mine.sum() < 3:
             continue
+        polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, clean_cells)
+        polygon, filled = fill_unsupported_notches(polygon, local_xy[(space == s) & is_wall], 0.75 * grid_size, notch_support)
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
         out[int(s)] = {
             "storey": int(st),
-            "polygon": grid_footprint(local_xy[mine], grid_size, min_cell_points, clean_cells),
+            "polygon": polygon,
             "n_points": int(mine.sum()),
+            "filled_notches": filled,
         }
     return out
