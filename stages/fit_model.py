@@ -48,6 +48,7 @@ def main(argv=None):
         max_thickness=p.max_thickness,
         min_reveal_points=p.min_reveal_points,
         slab_thickness=p.slab_thickness,
+        min_wall_length=p.min_wall_length,
     )
     walls, spaces, slabs = model_to_world(walls, spaces, slabs, frame)
     model = {

@@ -17,7 +17,7 @@ ROOMS = {0: (0.0, 0.0, 3.9, 3.0, 2.8), 1: (4.1, 0.0, 8.0, 3.0, 3.0), 2: (0.0, 3.
 PLAN = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, sample_points=5000, max_wall_gap=0.6,
             min_overlap=0.3, snap_tolerance=0.05, exterior_thickness=0.3)
 FIT = dict(xtol=1e-4, ftol=1e-4, max_iter=50, exterior_thickness=None, search=0.45, end_margin=0.3,
-           min_face_points=30, max_thickness=0.6, min_reveal_points=40, slab_thickness=0.25)
+           min_face_points=30, max_thickness=0.6, min_reveal_points=40, slab_thickness=0.25, min_wall_length=0.1)
 
 
 def _scene(seed=1):

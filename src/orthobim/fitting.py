@@ -345,8 +345,13 @@ def _wall_box(a: np.ndarray, b: np.ndarray, thickness: float):
     return LineString([a, b]).buffer(thickness / 2.0, cap_style="flat")
 
 
-def assemble_storey(plan: Plan, fit: dict, elevations: dict[int, dict], storey_floor: float, storey_ceiling: float):
+def assemble_storey(
+    plan: Plan, fit: dict, elevations: dict[int, dict], storey_floor: float, storey_ceiling: float, min_wall_length: float
+):
     """The storey's walls, spaces and slabs in the local frame, from its fitted lines.
+
+    A wall shorter than ``min_wall_length`` is left out: two lines of the plan that the fit
+    put in one place leave such a sliver between them.
 
     Returns
     -------
@@ -360,7 +365,7 @@ def assemble_storey(plan: Plan, fit: dict, elevations: dict[int, dict], storey_f
     walls, boxes = [], []
     for w in fitted.walls:
         a, b = fitted.wall_segment(w)
-        if np.linalg.norm(b - a) < 1e-6:
+        if np.linalg.norm(b - a) < min_wall_length:
             continue
         sides = [elevations.get(s, {}) if s >= 0 else {} for s in w["spaces"]]
         floors = [e["floor"] for e in sides if e.get("floor") is not None]
@@ -448,6 +453,7 @@ def fit_model(
     max_thickness: float,
     min_reveal_points: int,
     slab_thickness: float,
+    min_wall_length: float,
 ) -> tuple[list, list, list, dict]:
     """Fit every storey's plan; returns local walls, spaces, slabs and a report.
 
@@ -467,7 +473,7 @@ def fit_model(
         info = table.get(plan.storey, {})
         floor = float(info.get("floor", np.nanmedian(local_xyz[sel, 2]) + z0)) - z0
         ceiling = float(info.get("ceiling", np.nanmax(local_xyz[sel, 2]) + z0)) - z0
-        w, s, sl = assemble_storey(plan, fit, elevations, floor, ceiling)
+        w, s, sl = assemble_storey(plan, fit, elevations, floor, ceiling, min_wall_length)
         for slab in sl:
             if slab["kind"] == "floor":
                 slab["bottom"] = slab["top"] - slab_thickness
