@@ -121,6 +121,7 @@ fit_model:
   end_margin: 0.3             # wall ends left out of the face fit (the perpendicular walls are there)
   min_face_points: 30         # a face needs this many points to count as seen
   slab_thickness: 0.25        # slabs are seen from one side only
+  min_wall_length: 0.1        # shorter walls are slivers between two lines the fit merged
 
 export_ifc: {}
 
