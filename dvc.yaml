@@ -113,6 +113,7 @@ stages:
         - seed
         - sample_training.per_class
         - compute_features.features
+        - compute_features.extra_features
       outs:
         - data/training/${item}.parquet
 

@@ -68,7 +68,13 @@ separate_levels:
 # Section 3.3.1: semantic enrichment.
 compute_features:
   radius: 0.25                # Table 14 (4)
-  features: [planarity, verticality, normal_z, normal_change_rate]
+  features: [planarity, verticality, normal_z, normal_change_rate]   # the paper's four
+  # Ours on top (set to [] to reproduce the paper): height in the storey, and how high and low
+  # the vertical surfaces in the point's XY column reach, which tells furniture from walls.
+  # Also known: linearity, sphericity, omnivariance, eigenentropy, neighbour_count.
+  extra_features: [height_above_floor, relative_height, column_top, column_bottom]
+  column_cell: 0.125          # XY cell of the column features
+  column_min_verticality: 0.8 # a point is on a vertical surface above this verticality
 
 sample_training:
   datasets: [train_1, train_2, train_3]

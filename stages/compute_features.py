@@ -36,10 +36,18 @@ def main(argv=None):
     levels = read_json(args.storeys)
     if not isinstance(levels, dict) or "storeys" not in levels:
         raise ScanReadError(f"{args.storeys} has no storey table; rerun separate_levels")
+    names = list(p.features) + list(p.extra_features)
     log.info("%d points, %d storeys, radius %s m, features %s", len(points), len(levels["storeys"]), p.radius,
-             ", ".join(p.features))
-    out = compute_features(points, radius=p.radius, features=list(p.features), storeys=levels["storeys"])
-    log.info("wrote %d points with %d feature columns", len(out), len(p.features))
+             ", ".join(names))
+    out = compute_features(
+        points,
+        radius=p.radius,
+        features=names,
+        storeys=levels["storeys"],
+        column_cell=p.column_cell,
+        column_min_verticality=p.column_min_verticality,
+    )
+    log.info("wrote %d points with %d feature columns", len(out), len(names))
     write_points(args.out, out)
 
 

@@ -28,7 +28,7 @@ def main(argv=None):
     args = parse_args(argv)
     per_class = stage_params("sample_training.per_class")
     seed = stage_params("seed")
-    features = stage_params("compute_features.features")
+    features = list(stage_params("compute_features.features")) + list(stage_params("compute_features.extra_features"))
     points = read_points(args.features)
     # One stream per dataset, derived from the seed and the name: adding or removing a training
     # dataset leaves the samples of the others unchanged.

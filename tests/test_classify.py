@@ -427,6 +427,7 @@ PARAMS = """\
 seed: 5
 compute_features:
   features: [planarity, verticality, normal_z, normal_change_rate]
+  extra_features: []
 sample_training:
   datasets: [room_a, room_b]
   per_class: 1500

@@ -172,3 +172,26 @@ def test_orient_normals_keeps_zero_normals_zero():
     xyz = np.array([[0.0, 0, 0], [0, 0, 5.0], [2.0, 0, 1.0]])
     out = orient_normals(normals, xyz, np.array([0.0, 0.0, 1.0]))
     assert out.tolist() == [[0, 0, 0], [0, 0, -1], [-1, 0, 0]]
+
+
+def test_column_features_tell_furniture_from_the_wall_behind_it():
+    """A 1.8 m bookshelf 0.4 m in front of a wall: its face stops well below the ceiling."""
+    rng = np.random.default_rng(4)
+    from conftest import sample_room
+
+    room = sample_room(rng, 0.0, 0.0, 4.0, 3.0, 3.0, space=0)
+    u, v = np.meshgrid(np.arange(1.0, 2.0, 0.03), np.arange(0.0, 1.8, 0.03))
+    shelf = pd.DataFrame({"x": u.ravel(), "y": np.full(u.size, 2.6), "z": v.ravel(), "gt_class": 3, "gt_space": 0})
+    pts = pd.concat([room, shelf], ignore_index=True)
+    pts["storey"] = np.int16(0)
+    storeys = [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [2.0, 1.5, 1.5]}]
+    out = compute_features(pts, 0.25, ["column_top", "column_bottom"], storeys=storeys, column_cell=0.125,
+                           column_min_verticality=0.8)
+    wall = (out["gt_class"] == 2) & (out["y"] == 3.0) & out["z"].between(0.5, 2.5) & out["x"].between(1.2, 1.8)
+    face = (out["gt_class"] == 3) & out["z"].between(0.5, 1.5) & out["x"].between(1.2, 1.8)
+    # the wall reaches the ceiling, less the corner where its normals tilt
+    assert out.loc[wall, "column_top"].median() > 0.9
+    assert out.loc[face, "column_top"].median() == pytest.approx(1.8 / 3.0, abs=0.03)
+    assert out.loc[face, "column_bottom"].median() == pytest.approx(0.0, abs=0.03)
+    with pytest.raises(ParamsError, match="column_cell"):
+        compute_features(pts, 0.25, ["column_top"], storeys=storeys, column_cell=0.0)

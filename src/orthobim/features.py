@@ -79,10 +79,15 @@ KNOWN_FEATURES: dict[str, str] = {
     "neighbour_count": "points within the radius, the point included",
     "height_above_floor": "z minus the storey's floor elevation, metres",
     "relative_height": "(z - floor) / (ceiling - floor) of the point's storey",
+    "column_top": "relative height of the highest vertical surface point in the point's XY column",
+    "column_bottom": "relative height of the lowest vertical surface point in the point's XY column",
 }
 
 #: Features that need the storey table (floor and ceiling elevations).
-STOREY_FEATURES = ("height_above_floor", "relative_height")
+STOREY_FEATURES = ("height_above_floor", "relative_height", "column_top", "column_bottom")
+
+#: Features that need the verticality of every point (they look at vertical surfaces only).
+COLUMN_FEATURES = ("column_top", "column_bottom")
 
 # Points per eigen-decomposition batch: large enough to amortise numpy's per-call overhead,
 # small enough that the batch's temporaries stay at a few tens of megabytes.
@@ -216,6 +221,8 @@ def compute_features(
     features: Sequence[str],
     viewpoints=None,
     storeys: Sequence[Mapping] | None = None,
+    column_cell: float = 0.125,
+    column_min_verticality: float = 0.8,
 ) -> pd.DataFrame:
     """Add normals and geometric features (section 3.3.1) to a point table.
 
@@ -237,7 +244,17 @@ def compute_features(
     storeys : sequence of dict, optional
         The storey table from :func:`orthobim.levels.separate_levels`: dicts with ``id``,
         ``floor``, ``ceiling`` (metres) and ``viewpoint`` (``[x, y, z]``, metres). Needed by
-        ``height_above_floor`` and ``relative_height``.
+        ``height_above_floor``, ``relative_height`` and the column features.
+    column_cell : float, metres
+        Side of the XY cells of ``column_top`` and ``column_bottom``.
+    column_min_verticality : float
+        A point counts as on a vertical surface for the column features above this verticality.
+
+    The column features look up, in the point's XY cell of its storey, how high and how low
+    the vertical surfaces there reach, as a fraction of the storey's height. A wall runs from
+    floor to ceiling; a desk, a chair or a bookshelf stops well below the ceiling. It is the
+    context that a 0.25 m sphere cannot see, and what tells furniture against a wall from the
+    wall behind it. A point with no vertical surface in its cell takes its own height.
 
     Returns
     -------
@@ -277,6 +294,11 @@ def compute_features(
     view = _viewpoints_per_point(points, viewpoints, storeys, centre)
     floors_ceilings = _storey_heights(points, storeys) if any(f in STOREY_FEATURES for f in names) else None
 
+    if any(f in COLUMN_FEATURES for f in names) and not (column_cell > 0 and 0 <= column_min_verticality <= 1):
+        raise ParamsError(
+            f"compute_features: column_cell must be > 0 and column_min_verticality in [0, 1], "
+            f"not {column_cell!r} and {column_min_verticality!r}"
+        )
     geometry = local_geometry(rel, radius)
     lam, valid = geometry.eigenvalues, geometry.valid
     normals = orient_normals(geometry.normals, rel, view)
@@ -323,11 +345,31 @@ def compute_features(
         elif name == "relative_height":
             floor, ceiling = floors_ceilings
             column = ((xyz[:, 2] - floor) / (ceiling - floor)).astype(np.float32)
+        elif name in COLUMN_FEATURES:
+            top, bottom = _columns(points, xyz, normals, floors_ceilings, column_cell, column_min_verticality)
+            column = (top if name == "column_top" else bottom).astype(np.float32)
         else:  # pragma: no cover - _feature_names already refused it
             raise ParamsError(f"unknown feature {name}")
         out[name] = column
     log.debug("compute_features: %d points, %d without enough neighbours", len(out), int((~valid).sum()))
     return out
+
+
+def _columns(points, xyz, normals, floors_ceilings, cell, min_verticality):
+    """Highest and lowest relative height of vertical-surface points in each point's XY column."""
+    floor, ceiling = floors_ceilings
+    height = (xyz[:, 2] - floor) / (ceiling - floor)
+    storey = points["storey"].to_numpy().astype(np.int64) if "storey" in points else np.zeros(len(points), np.int64)
+    ij = np.floor((xyz[:, :2] - xyz[:, :2].min(axis=0)) / cell).astype(np.int64)
+    span = ij.max(axis=0) + 1
+    key = (storey - storey.min()) * span[0] * span[1] + ij[:, 0] * span[1] + ij[:, 1]
+    vertical = (1.0 - np.abs(normals[:, 2])) > min_verticality
+    cells = pd.DataFrame({"key": key[vertical], "h": height[vertical]}).groupby("key")["h"].agg(["min", "max"])
+    lookup = pd.Index(cells.index).get_indexer(key)
+    found = lookup >= 0
+    top = np.where(found, cells["max"].to_numpy()[np.maximum(lookup, 0)], height)
+    bottom = np.where(found, cells["min"].to_numpy()[np.maximum(lookup, 0)], height)
+    return np.maximum(top, height), np.minimum(bottom, height)
 
 
 def _radius(radius) -> float:
