@@ -212,11 +212,12 @@ stages:
     do:
       cmd: >-
         python stages/fit_model.py --name ${key} data/${key}/spaces.parquet data/${key}/floorplan.geojson
-        data/${key}/storeys.json data/${key}/model.json data/${key}/model.geojson
+        data/${key}/storeys.json data/${key}/model.json data/${key}/model.geojson --picture data/${key}/plan.png
       deps:
         - stages/fit_model.py
         - src/orthobim/fitting.py
         - src/orthobim/model.py
+        - src/orthobim/plots.py
         - data/${key}/spaces.parquet
         - data/${key}/floorplan.geojson
         - data/${key}/storeys.json
@@ -225,6 +226,8 @@ stages:
       outs:
         - data/${key}/model.json
         - data/${key}/model.geojson
+      plots:
+        - data/${key}/plan.png
 
   export_ifc:
     foreach: ${datasets}

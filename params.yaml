@@ -30,6 +30,14 @@ synthesize:
     corridor_bend_probability: 0.35  # chance that a storey's corridor bends into an L at one end
     door_width: 0.9
     door_height: 2.1
+    # Windows: holes through the exterior walls, glass not modelled (rays through them are lost);
+    # their reveals are the only points that show an exterior wall's thickness. One size per wall,
+    # evenly spaced, 0.3 m clear of wall faces and other openings, head >= 0.2 m below the ceiling.
+    window_width: [1.0, 2.0]
+    window_height: [1.2, 1.6]   # cut shorter where the head would come within 0.2 m of the ceiling
+    window_sill: [0.8, 1.0]     # sill above the floor
+    windows_per_metre: 0.25     # per metre of exterior wall, and one at least in each room's (0: no windows)
+    entrance_doors: 2           # door_width x door_height doors in the ground floor corridor's exterior walls
     clutter_per_m2: 0.12      # desks, chairs, cabinets, bookshelves per square metre of floor
   scanner:
     angular_step: 0.6         # between rays, azimuth and elevation

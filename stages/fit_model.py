@@ -9,6 +9,7 @@ from orthobim.fitting import fit_model
 from orthobim.io import read_json, read_points, write_json
 from orthobim.model import model_to_geojson, model_to_world, plans_from_geojson
 from orthobim.pipeline import run_stage, stage_params
+from orthobim.plots import plot_plan
 
 
 def parse_args(argv):
@@ -19,6 +20,7 @@ def parse_args(argv):
     parser.add_argument("--name", required=True, help="dataset name")
     parser.add_argument("out_model", help="the model with every parameter and its fit (JSON)")
     parser.add_argument("out_geojson", help="the model's walls and spaces (GeoJSON)")
+    parser.add_argument("--picture", required=True, help="top-down picture of the model over the points (PNG)")
     return parser.parse_args(argv)
 
 
@@ -62,6 +64,7 @@ def main(argv=None):
     }
     write_json(args.out_model, model)
     write_json(args.out_geojson, model_to_geojson(model))
+    plot_plan(points, model, args.picture)
 
 
 if __name__ == "__main__":

@@ -40,6 +40,11 @@ LAYOUT = {
     "corridor_bend_probability": 0.35,
     "door_width": 0.9,
     "door_height": 2.1,
+    "window_width": [1.0, 2.0],
+    "window_height": [1.2, 1.6],
+    "window_sill": [0.8, 1.0],
+    "windows_per_metre": 0.25,
+    "entrance_doors": 2,
     "clutter_per_m2": 0.12,
 }
 SCANNER = {
@@ -151,7 +156,11 @@ def test_ceiling_points_lie_on_their_spaces_ceiling(two):
 
 
 def _on_wall_surface(points, w, openings):
-    """Which points lie on the surface of wall ``w``'s solid (faces, ends, jambs, lintels)."""
+    """Which points lie on the surface of wall ``w``'s solid (faces, ends, jambs, sills, heads).
+
+    Returns three masks: on any surface, on one of the two long faces, and on an opening's
+    reveals (jambs, sill, head) but not on a long face.
+    """
     u, v, h = _wall_coords(points, w)
     _, d, _, length = _wall_frame(w)
     t = w["thickness"]
@@ -160,12 +169,18 @@ def _on_wall_surface(points, w, openings):
     u0, u1 = (fp @ d).min(), (fp @ d).max()
     inside = (u > u0 - TOL) & (u < u1 + TOL) & (np.abs(v) < t / 2 + TOL) & (h > -TOL) & (h < w["height"] + TOL)
     surface = (np.abs(np.abs(v) - t / 2) < TOL) | (np.abs(u - u0) < TOL) | (np.abs(u - u1) < TOL)
+    reveal = np.zeros(len(u), dtype=bool)
     for o in openings:
         c = (np.asarray(o["centre"]) - np.asarray(w["start"])) @ d
-        jamb = (np.abs(np.abs(u - c) - o["width"] / 2) < TOL) & (h < o["sill"] + o["height"] + TOL)
-        lintel = (np.abs(u - c) < o["width"] / 2 + TOL) & (np.abs(h - o["sill"] - o["height"]) < TOL)
-        surface |= jamb | lintel
-    return inside & surface, inside & (np.abs(np.abs(v) - t / 2) < TOL)
+        jamb = ((np.abs(np.abs(u - c) - o["width"] / 2) < TOL) & (h > o["sill"] - TOL)
+                & (h < o["sill"] + o["height"] + TOL))
+        across = np.abs(u - c) < o["width"] / 2 + TOL
+        head = across & (np.abs(h - o["sill"] - o["height"]) < TOL)
+        sill = across & (np.abs(h - o["sill"]) < TOL) & (o["sill"] > 0)
+        surface |= jamb | head | sill
+        reveal |= jamb | head | sill
+    face = np.abs(np.abs(v) - t / 2) < TOL
+    return inside & surface, inside & face, inside & reveal & ~face
 
 
 @pytest.mark.parametrize("scene_name", ["tiny", "two"])
@@ -175,15 +190,19 @@ def test_wall_points_lie_on_wall_faces(scene_name, request):
     wall = pts[pts["gt_class"] == PointClass.WALL]
     on_surface = np.zeros(len(wall), dtype=bool)
     on_face = np.zeros(len(wall), dtype=bool)
+    on_reveal = np.zeros(len(wall), dtype=bool)
     for w in scene.reference["walls"]:
         mine = wall["gt_storey"].to_numpy() == w["storey"]
         openings = [o for o in scene.reference["openings"] if o["wall"] == w["id"]]
-        surf, face = _on_wall_surface(wall, w, openings)
+        surf, face, reveal = _on_wall_surface(wall, w, openings)
         on_surface |= surf & mine
         on_face |= face & mine
+        on_reveal |= reveal & mine
     assert on_surface.all(), f"{(~on_surface).sum()} wall points off every wall"
-    # almost all of them at thickness / 2 from a centre-line: the long faces
-    assert on_face.mean() > 0.97
+    # almost all of them at thickness / 2 from a centre-line (the long faces) or on the reveals
+    # of doors and windows; the rest on wall ends
+    assert (on_face | on_reveal).mean() > 0.97
+    assert 0.005 < on_reveal.mean() < 0.1
 
 
 def test_clutter_points_are_inside_rooms(two):
@@ -263,6 +282,130 @@ def test_a_shared_walls_two_faces_carry_its_two_spaces(two):
 
 
 # --------------------------------------------------------------------------------------------
+# openings in the exterior walls: windows, entrance doors, and their reveals
+
+#: A finer angular grid than the other scenes', so that reveals a few decimetres deep get
+#: points right to their outer edge.
+FINE_SCANNER = {**SCANNER, "angular_step": 1.0}
+
+
+@pytest.fixture(scope="module")
+def fine():
+    return synthesize(TINY, LAYOUT, FINE_SCANNER)
+
+
+def _offset(o, w):
+    """An opening's centre as a distance along its wall from the wall's start (metres)."""
+    start, d, _, _ = _wall_frame(w)
+    return float((np.asarray(o["centre"]) - start) @ d)
+
+
+def _reveal_points(points, w, o):
+    """Wall points in the hole of opening ``o`` through wall ``w``.
+
+    Returns ``u`` (along the wall from the opening's centre), ``h`` (above the wall's base) and
+    ``depth`` (from the face on the wall's left, which for an exterior wall is the inside one),
+    metres; the inner face's own points at the hole's edge have depth 0.
+    """
+    pts = points[(points["gt_class"] == PointClass.WALL) & (points["gt_storey"] == w["storey"])]
+    u, v, h = _wall_coords(pts, w)
+    u = u - _offset(o, w)
+    t = w["thickness"]
+    hole = ((np.abs(u) < o["width"] / 2 + TOL) & (h > o["sill"] - TOL) & (h < o["sill"] + o["height"] + TOL)
+            & (np.abs(v) < t / 2 + TOL))
+    return u[hole], h[hole], t / 2 - v[hole]
+
+
+def test_window_reveals_show_the_exterior_walls_thickness(fine):
+    """The deepest reveal point of a wall with windows lies at the wall's outer face."""
+    pts = _scan_points(fine)
+    checked = 0
+    for w in (w for w in fine.reference["walls"] if w["exterior"]):
+        openings = [o for o in fine.reference["openings"] if o["wall"] == w["id"]]
+        if not openings:
+            continue
+        depth = np.concatenate([_reveal_points(pts, w, o)[2] for o in openings])
+        # nothing beyond either face: a reveal is no deeper than the wall
+        assert depth.size == 0 or (depth.min() > -TOL and depth.max() < w["thickness"] + TOL)
+        if len(depth) >= 200:
+            assert depth.max() == pytest.approx(w["thickness"], abs=0.02), w["id"]
+            checked += 1
+    assert checked >= 5
+    assert any(o["kind"] == "window" for o in fine.reference["openings"])
+
+
+def test_reveal_points_sit_on_the_reference_openings(fine):
+    """Jamb points lie at the reference opening's centre +- width / 2, sill points at its sill."""
+    pts = _scan_points(fine)
+    walls = {w["id"]: w for w in fine.reference["walls"]}
+    checked = 0
+    for o in fine.reference["openings"]:
+        w = walls[o["wall"]]
+        if not w["exterior"]:
+            continue
+        u, h, depth = _reveal_points(pts, w, o)
+        within = (depth > 0.02) & (depth < w["thickness"] - 0.02)
+        jamb = within & (h > o["sill"] + 0.02) & (h < o["sill"] + o["height"] - 0.02)
+        left, right = jamb & (u < 0), jamb & (u > 0)
+        if left.sum() < 5 or right.sum() < 5:
+            continue
+        # every jamb point on a jamb, and the two jambs centred on the reference's centre
+        assert np.abs(np.abs(u[jamb]) - o["width"] / 2).max() < TOL
+        assert abs(0.5 * (u[left].mean() + u[right].mean())) < 0.01
+        assert u[right].mean() - u[left].mean() == pytest.approx(o["width"], abs=0.01)
+        low = within & (h < o["sill"] + 0.02) & (np.abs(u) < o["width"] / 2 - 0.02)
+        if o["kind"] == "window":
+            assert low.sum() > 0 and np.abs(h[low] - o["sill"]).max() < TOL
+        checked += 1
+    assert checked >= 8
+
+
+@pytest.mark.parametrize("scene_name", ["tiny", "two", "fine"])
+def test_no_point_lies_inside_a_solid_wall(scene_name, request):
+    scene = request.getfixturevalue(scene_name)
+    pts = _scan_points(scene)
+    inside = np.zeros(len(pts), dtype=bool)
+    for w in scene.reference["walls"]:
+        u, v, h = _wall_coords(pts, w)
+        _, d, _, _ = _wall_frame(w)
+        fp = np.asarray(w["footprint"]) - np.asarray(w["start"])
+        u0, u1 = (fp @ d).min(), (fp @ d).max()
+        solid = ((u > u0 + TOL) & (u < u1 - TOL) & (np.abs(v) < w["thickness"] / 2 - TOL)
+                 & (h > TOL) & (h < w["height"] - TOL))
+        for o in (o for o in scene.reference["openings"] if o["wall"] == w["id"]):
+            c = _offset(o, w)
+            solid &= ~((np.abs(u - c) < o["width"] / 2 + TOL) & (h > o["sill"] - TOL)
+                       & (h < o["sill"] + o["height"] + TOL))
+        inside |= solid
+    assert not inside.any(), f"{inside.sum()} points inside wall solids"
+    # and rays through windows and entrance doors find nothing outside the building
+    half = scene.reference["building"]["exterior_thickness"] / 2
+    w_, d_ = scene.reference["building"]["size"]
+    assert pts["x"].between(-half - TOL, w_ + half + TOL).all()
+    assert pts["y"].between(-half - TOL, d_ + half + TOL).all()
+
+
+def test_entrance_doors_on_the_ground_floors_corridor(fine):
+    ref = fine.reference
+    walls = {w["id"]: w for w in ref["walls"]}
+    corridor = next(s["id"] for s in ref["spaces"] if s["storey"] == 0 and s["kind"] == "corridor")
+    entrances = [o for o in ref["openings"] if o["kind"] == "door" and walls[o["wall"]]["exterior"]]
+    assert len(entrances) == LAYOUT["entrance_doors"]
+    pts = _scan_points(fine)
+    floor = pts[pts["gt_class"] == PointClass.FLOOR]
+    for o in entrances:
+        w = walls[o["wall"]]
+        assert (o["storey"], w["spaces"][0], o["sill"]) == (0, corridor, 0.0)
+        assert (o["width"], o["height"]) == (LAYOUT["door_width"], LAYOUT["door_height"])
+        # the doorway's floor is scanned, the jambs right through the wall, and nothing is outside
+        u, v, h = _wall_coords(floor, w)
+        in_doorway = (np.abs(u - _offset(o, w)) < o["width"] / 2) & (np.abs(v) < w["thickness"] / 2)
+        assert in_doorway.sum() > 20
+        assert (floor["gt_space"].to_numpy()[in_doorway] == corridor).all()
+        assert _reveal_points(pts, w, o)[2].max() > w["thickness"] - 0.05
+
+
+# --------------------------------------------------------------------------------------------
 # the final transform
 
 
@@ -290,6 +433,10 @@ def test_rotated_offset_scene_is_the_plain_one_transformed(tiny):
     for sp, sm in zip(tiny.reference["spaces"], moved.reference["spaces"]):
         np.testing.assert_allclose(sm["polygon"], tf(sp["polygon"]), rtol=0, atol=1e-6)
         assert sm["area"] == pytest.approx(sp["area"])
+    assert len(moved.reference["openings"]) == len(tiny.reference["openings"])
+    for op, om in zip(tiny.reference["openings"], moved.reference["openings"]):
+        np.testing.assert_allclose(om["centre"], tf(op["centre"])[0], rtol=0, atol=1e-6)
+        assert {k: v for k, v in om.items() if k != "centre"} == {k: v for k, v in op.items() if k != "centre"}
     np.testing.assert_allclose(np.asarray(moved.reference["stations"])[:, :2],
                                tf(np.asarray(tiny.reference["stations"])[:, :2]), rtol=0, atol=1e-6)
     assert moved.reference["transform"] == {"rotation": rotation, "offset": list(offset)}
@@ -353,12 +500,17 @@ def test_layout_invariants(building):
             thick_e = {x["thickness"] for x in ref["walls"] if x["exterior"]}
             assert all(lo_i <= t <= hi_i for t in thick_i)
             assert len(thick_e) == 1 and lo_e <= thick_e.pop() <= hi_e
-            # every room is reachable from the corridor through doors
+            # every room is reachable from the corridor through doors; exterior walls have
+            # windows, and entrance doors on the ground floor's corridor
             wall_spaces = {x["id"]: x["spaces"] for x in walls}
             graph = {s["id"]: set() for s in spaces}
             for o in (o for o in ref["openings"] if o["storey"] == k):
                 a, b = wall_spaces[o["wall"]]
-                assert b != -1, "doors only in interior walls"
+                if b == -1:
+                    entrance = k == 0 and a == spaces[0]["id"] and spaces[0]["kind"] == "corridor"
+                    assert o["kind"] == "window" or entrance
+                    continue
+                assert o["kind"] == "door", "windows only in exterior walls"
                 graph[a].add(b)
                 graph[b].add(a)
             corridor = [s["id"] for s in spaces if s["kind"] == "corridor"]
@@ -393,6 +545,76 @@ def test_l_shape_probability_zero_gives_rectangular_rooms():
         assert all(len(s["centreline_polygon"]) == 4 for s in ref["spaces"] if s["kind"] == "room")
 
 
+DEMO = {"seed": 1, "storeys": 2, "rooms": 10, "size": [28.0, 16.0], "rotation": 0.0, "offset": [0.0, 0.0, 0.0]}
+
+
+@pytest.mark.parametrize("building", [DEMO, BIG, DEEP], ids=["demo", "big", "deeper-than-wide"])
+def test_exterior_openings_invariants(building):
+    lo_w, hi_w = LAYOUT["window_width"]
+    lo_s, hi_s = LAYOUT["window_sill"]
+    windowed_rooms = outside_rooms = 0
+    window_count = exterior_length = 0.0
+    for seed, ref in _layouts(range(8), building):
+        walls = {x["id"]: x for x in ref["walls"]}
+        spaces = {s["id"]: s for s in ref["spaces"]}
+        for o in ref["openings"]:
+            w = walls[o["wall"]]
+            _, d, _, length = _wall_frame(w)
+            c = _offset(o, w)
+            # on the centre-line, inside the wall, below the ceiling
+            start = np.asarray(w["start"])
+            assert np.hypot(*(np.asarray(o["centre"]) - start - c * d)) < 1e-9
+            assert 0 < c - o["width"] / 2 and c + o["width"] / 2 < length
+            if o["kind"] == "window":
+                assert w["exterior"] and lo_w <= o["width"] <= hi_w and lo_s <= o["sill"] <= hi_s
+                assert LAYOUT["window_height"][0] - 1e-9 <= o["height"] <= LAYOUT["window_height"][1]
+                assert o["sill"] + o["height"] <= w["height"] - 0.2 + 1e-9
+            else:
+                assert o["kind"] == "door" and o["sill"] == 0.0
+            if not w["exterior"]:
+                continue
+            # clear of the faces of the walls meeting it across, and of the other openings in its wall
+            clear = 0.3 if o["kind"] == "window" else 0.1
+            hole = shapely.LineString([start + (c - o["width"] / 2 - clear + 1e-6) * d,
+                                       start + (c + o["width"] / 2 + clear - 1e-6) * d]).buffer(
+                w["thickness"] / 2 - 1e-6, cap_style="flat")
+            for x in ref["walls"]:
+                across = abs(np.dot(_wall_frame(x)[1], d)) < 0.5
+                if x["storey"] == w["storey"] and across:
+                    assert not hole.intersects(Polygon(x["footprint"])), (seed, o, x["id"])
+            for other in ref["openings"]:
+                if other is not o and other["wall"] == o["wall"]:
+                    assert abs(_offset(other, w) - c) - (o["width"] + other["width"]) / 2 >= 0.3 - 1e-6
+        # entrance doors: as many as asked for, all on the ground floor's corridor
+        entrances = [o for o in ref["openings"] if o["kind"] == "door" and walls[o["wall"]]["exterior"]]
+        assert len(entrances) == LAYOUT["entrance_doors"]
+        assert {(o["storey"], spaces[walls[o["wall"]]["spaces"][0]]["kind"]) for o in entrances} == {(0, "corridor")}
+        # nearly every room on the outside has a window, and the rate is about windows_per_metre
+        for s in (s for s in ref["spaces"] if s["kind"] == "room"):
+            mine = [x["id"] for x in ref["walls"] if x["exterior"] and x["spaces"][0] == s["id"]]
+            if mine:
+                outside_rooms += 1
+                windowed_rooms += any(o["wall"] in mine and o["kind"] == "window" for o in ref["openings"])
+        window_count += sum(o["kind"] == "window" for o in ref["openings"])
+        exterior_length += sum(_wall_frame(x)[3] for x in ref["walls"] if x["exterior"])
+    assert windowed_rooms >= 0.95 * outside_rooms
+    assert 0.8 * LAYOUT["windows_per_metre"] < window_count / exterior_length < 1.6 * LAYOUT["windows_per_metre"]
+
+
+def test_no_windows_or_entrances_when_asked_for_none():
+    layout = {**LAYOUT, "windows_per_metre": 0.0, "entrance_doors": 0}
+    for _, ref in _layouts(range(4), DEMO, layout):
+        exterior = {x["id"] for x in ref["walls"] if x["exterior"]}
+        assert ref["openings"] and not [o for o in ref["openings"] if o["wall"] in exterior]
+
+
+def test_openings_leave_the_floor_plan_as_it_was():
+    """Windows are drawn after the whole plan, so their params do not move a single wall."""
+    few = {**LAYOUT, "windows_per_metre": 0.0, "entrance_doors": 0}
+    for (_, a), (_, b) in zip(_layouts(range(3), DEMO), _layouts(range(3), DEMO, few)):
+        assert a["walls"] == b["walls"] and a["spaces"] == b["spaces"]
+
+
 # --------------------------------------------------------------------------------------------
 # params, GeoJSON, and the stage
 
@@ -404,6 +626,10 @@ def test_missing_or_bad_params_say_which():
         synthesize(TINY, LAYOUT, {**SCANNER, "angular_step": -1})
     with pytest.raises(ParamsError, match="too|no room"):
         synthesize({**TINY, "size": [10.0, 3.0]}, LAYOUT, SCANNER)
+    with pytest.raises(ParamsError, match="synthesize.layout.window_sill"):
+        synthesize(TINY, {**LAYOUT, "window_sill": [0.8, 1.5]}, SCANNER)
+    with pytest.raises(ParamsError, match="synthesize.layout.entrance_doors"):
+        synthesize(TINY, {**LAYOUT, "entrance_doors": -1}, SCANNER)
 
 
 def test_reference_geojson(tiny):

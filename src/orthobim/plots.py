@@ -130,9 +130,9 @@ def plot_scan_truth(points, reference, path, max_points: int = 600_000, seed: in
     """Top-down picture of a simulated scan's ground truth, one panel per storey.
 
     Points are coloured by ``gt_class`` (ceilings drawn first, so the floor's shadows behind
-    furniture show them through), with the reference's wall centre-lines, door openings,
-    scanner stations and space ids on top. Mixed-pixel outliers are drawn in the storey whose
-    height range holds them; far blobs lie outside the panels.
+    furniture show them through), with the reference's wall centre-lines, openings (doors in
+    orange, windows in blue), scanner stations and space ids on top. Mixed-pixel outliers are
+    drawn in the storey whose height range holds them; far blobs lie outside the panels.
 
     Parameters
     ----------
@@ -197,7 +197,9 @@ def plot_scan_truth(points, reference, path, max_points: int = 600_000, seed: in
             d = np.subtract(w["end"], w["start"])
             d = d / np.linalg.norm(d) * o["width"] / 2
             c0, c1 = np.asarray(o["centre"]) - d, np.asarray(o["centre"]) + d
-            ax.plot([c0[0], c1[0]], [c0[1], c1[1]], color="#ff7f0e", linewidth=3.0, solid_capstyle="butt")
+            window = o.get("kind") == "window"  # thinner, so the reveal points around it show
+            ax.plot([c0[0], c1[0]], [c0[1], c1[1]], color="#1f77b4" if window else "#ff7f0e",
+                    linewidth=2.0 if window else 3.0, solid_capstyle="butt")
         stations = np.array([s for s in reference["stations"]
                              if st["elevation"] <= s[2] < st["elevation"] + st["height"]]).reshape(-1, 3)
         ax.plot(stations[:, 0], stations[:, 1], "k+", markersize=7, markeredgewidth=1.2, zorder=5)
@@ -220,6 +222,7 @@ def plot_scan_truth(points, reference, path, max_points: int = 600_000, seed: in
                for c in (PointClass.CEILING, PointClass.FLOOR, PointClass.WALL, PointClass.CLUTTER, PointClass.OUTLIER)]
     handles += [Line2D([], [], color="#d62728", label="wall centre-line"),
                 Line2D([], [], color="#ff7f0e", linewidth=3, label="door"),
+                Line2D([], [], color="#1f77b4", linewidth=2, label="window"),
                 Line2D([], [], linestyle="", marker="+", color="k", label="station")]
     ncols = len(handles) if len(storeys) > 1 else (len(handles) + 1) // 2
     fig.legend(handles=handles, loc="outside lower center", ncols=ncols, fontsize=8, frameon=False)
@@ -299,6 +302,65 @@ def render_model_png(model, path, elev: float = 35.0, azim: float = -60.0) -> No
     n_floor = sum(s.get("kind") == "floor" for s in slabs)
     ax.set_title(f"{model.get('name') or 'model'}: {len(walls)} walls, {n_floor} floor slabs, "
                  f"{len(slabs) - n_floor} ceilings, {len(model.get('spaces') or [])} spaces", fontsize=10)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+
+
+def plot_plan(points, model, path, max_points: int = 400_000) -> None:
+    """Top-down picture of the fitted model over the wall points, one panel per storey.
+
+    Walls are drawn as their boxes (centre-line, thickness), shared walls dark and exterior
+    walls red, over the scan's wall points in grey, with the spaces' ids at their centres: what
+    a person checks first when a plan looks wrong.
+
+    Parameters
+    ----------
+    points : DataFrame
+        Columns x, y, class, storey (scan coordinates).
+    model : dict
+        The fitted model (walls with start, end, thickness, storey, exterior; spaces with
+        polygon, id, storey).
+    path : path-like
+        The PNG to write.
+    """
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.patches import Polygon as PolygonPatch
+    from shapely.geometry import LineString
+
+    from orthobim.io import atomic_path
+    from orthobim.schema import PointClass
+
+    storeys = sorted({int(w["storey"]) for w in model["walls"]} | {int(s["storey"]) for s in model["spaces"]})
+    n = max(len(storeys), 1)
+    fig, axes = plt.subplots(1, n, figsize=(8 * n, 7), squeeze=False)
+    walls_pts = points[points["class"] == PointClass.WALL]
+    stride = max(len(walls_pts) // max_points, 1)
+    for ax, storey in zip(axes[0], storeys):
+        part = walls_pts.iloc[::stride]
+        part = part[part["storey"] == storey]
+        ax.scatter(part["x"], part["y"], s=0.15, c="0.6", linewidths=0, rasterized=True)
+        for s in (s for s in model["spaces"] if s["storey"] == storey):
+            ring = np.asarray(s["polygon"])
+            ax.add_patch(PolygonPatch(ring, closed=True, fc=(0.3, 0.6, 0.9, 0.08), ec="none"))
+            c = ring.mean(axis=0)
+            ax.annotate(str(s["id"]), c, ha="center", va="center", fontsize=8)
+        n_walls = 0
+        for w in (w for w in model["walls"] if w["storey"] == storey):
+            boxed = LineString([w["start"], w["end"]]).buffer(w["thickness"] / 2, cap_style="flat")
+            if boxed.is_empty:
+                continue
+            colour = (0.8, 0.1, 0.1, 0.55) if w["exterior"] else (0.1, 0.1, 0.1, 0.55)
+            ax.add_patch(PolygonPatch(np.asarray(boxed.exterior.coords), closed=True, fc=colour, ec="none"))
+            n_walls += 1
+        ax.set_title(f"storey {storey}: {n_walls} walls, {sum(s['storey'] == storey for s in model['spaces'])} spaces")
+        ax.set_aspect("equal")
+        ax.autoscale_view()
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.ticklabel_format(useOffset=False, style="plain")
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")

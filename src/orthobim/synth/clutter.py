@@ -7,7 +7,8 @@ so that its points have the broken, non-planar look of real clutter.
 
 Items are drawn at ``clutter_per_m2`` per square metre of room interior, kept wholly inside
 the room, clear of each other, of the doors' swing zones and of the scanner stations (a
-surveyor sets the tripod in a free spot). Bookshelves and cabinets mostly stand against a
+surveyor sets the tripod in a free spot); nothing taller than a window's sill stands right in
+front of it (a desk may, a bookshelf may not). Bookshelves and cabinets mostly stand against a
 wall, as in real offices; chairs mostly sit at desks.
 """
 
@@ -40,6 +41,8 @@ CLEARANCE = 0.05
 STATION_CLEARANCE = 0.6
 #: How far a door's keep-out zone reaches into the rooms, and past the door's sides (metres).
 DOOR_REACH, DOOR_SIDE = 1.0, 0.3
+#: How far the zone in front of a window reaches into the room, and past its jambs (metres).
+WINDOW_REACH, WINDOW_SIDE = 0.5, 0.1
 #: Headroom kept between the tallest item and the ceiling (metres).
 HEADROOM = 0.15
 #: Placement attempts per item before it is dropped.
@@ -161,7 +164,7 @@ def door_zones(plan: Layout, storey: int) -> list[Polygon]:
     walls: dict[str, Wall] = {w.id: w for w in plan.walls if w.storey == storey}
     zones = []
     for o in plan.openings:
-        if o.storey != storey:
+        if o.storey != storey or o.kind != "door":
             continue
         w = walls[o.wall]
         d, n = w.direction, w.left
@@ -169,6 +172,26 @@ def door_zones(plan: Layout, storey: int) -> list[Polygon]:
         along, across = o.width / 2 + DOOR_SIDE, w.thickness / 2 + DOOR_REACH
         corners = [c + sa * along * d + sb * across * n for sa, sb in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
         zones.append(Polygon(corners))
+    return zones
+
+
+def window_zones(plan: Layout, storey: int) -> list[tuple[Polygon, float]]:
+    """Plan areas in front of every window of ``storey``, each with its sill above the floor (metres).
+
+    A zone runs from the wall's centre-line :data:`WINDOW_REACH` past its inner face, and
+    :data:`WINDOW_SIDE` past the jambs; the inside of an exterior wall is on its left.
+    """
+    walls: dict[str, Wall] = {w.id: w for w in plan.walls if w.storey == storey}
+    zones = []
+    for o in plan.openings:
+        if o.storey != storey or o.kind != "window":
+            continue
+        w = walls[o.wall]
+        d, n = w.direction, w.left
+        c = np.asarray(o.centre)
+        along, reach = o.width / 2 + WINDOW_SIDE, w.thickness / 2 + WINDOW_REACH
+        corners = [c + sa * along * d + sb * n for sa, sb in ((-1, 0.0), (1, 0.0), (1, reach), (-1, reach))]
+        zones.append((Polygon(corners), o.sill))
     return zones
 
 
@@ -197,7 +220,10 @@ def _free_spot(interior: Polygon, kind: str, rng: np.random.Generator):
     return centre, yaw
 
 
-def _furnish(space: Space, floor: float, ceiling: float, blocked, p: LayoutParams, rng: np.random.Generator):
+def _furnish(space: Space, floor: float, ceiling: float, blocked, below_sill, p: LayoutParams,
+             rng: np.random.Generator):
+    """Furniture for one room; ``blocked`` plan areas stay free, ``below_sill`` (zone, sill
+    height) pairs take only items lower than the sill."""
     target = int(rng.poisson(p.clutter_per_m2 * space.interior.area))
     inside = space.interior.buffer(-0.5 * WALL_GAP, join_style="mitre")
     placed: list[Furniture] = []
@@ -208,6 +234,9 @@ def _furnish(space: Space, floor: float, ceiling: float, blocked, p: LayoutParam
         centre, yaw = spot
         foot = _footprint(centre, width, depth, yaw)
         if not inside.contains(foot) or any(foot.intersects(t) for t in taken):
+            return None
+        top = max(b[5] for b in boxes)
+        if any(top > sill and foot.intersects(zone) for zone, sill in below_sill):
             return None
         item = Furniture(kind=kind, storey=space.storey, space=space.id, footprint=foot,
                          pieces=_pieces(centre, yaw, boxes, floor))
@@ -258,12 +287,14 @@ def place_clutter(plan: Layout, stations, p: LayoutParams, rng: np.random.Genera
     items: list[Furniture] = []
     for storey in plan.storeys:
         blocked = door_zones(plan, storey.index)
+        windows = window_zones(plan, storey.index)
         blocked += [shapely.Point(s.xyz[0], s.xyz[1]).buffer(STATION_CLEARANCE) for s in stations
                     if s.storey == storey.index]
         for space in plan.spaces:
             if space.storey != storey.index or space.kind != "room":
                 continue
-            items += _furnish(space, storey.elevation, storey.elevation + space.ceiling_height, blocked, p, rng)
+            items += _furnish(space, storey.elevation, storey.elevation + space.ceiling_height, blocked, windows,
+                              p, rng)
     log.info("clutter: %d items (desk, chair, cabinet, bookshelf: %s)", len(items),
              ", ".join(str(sum(i.kind == k for i in items)) for k in KINDS))
     return items

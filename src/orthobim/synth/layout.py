@@ -1,4 +1,4 @@
-"""Manhattan-world building layouts: storeys, spaces, walls, door openings and slabs.
+"""Manhattan-world building layouts: storeys, spaces, walls, openings (doors, windows) and slabs.
 
 Everything here is in the building's local frame: the building's centre-line rectangle is
 ``[0, W] x [0, D]`` (metres), the ground floor's top is ``z = 0``, and nothing is rotated or
@@ -12,6 +12,13 @@ A storey is drawn in three steps, each from the one random generator passed down
 2. walls on every boundary between two spaces (or a space and the outside), read off a grid
    of the spaces' rectangle edges, so each wall separates exactly two spaces;
 3. door openings along a breadth-first tree from the corridor, so every room is reachable.
+
+Once every storey is drawn, the exterior walls get their openings: entrance doors in the
+ground floor corridor's exterior walls, then windows, evenly spaced, in every room's exterior
+walls (and some of the corridors'). They come last so that they draw from the generator after
+the whole floor plan, and a seed's plan does not depend on the window params. An opening is a
+hole through the wall's full depth; its reveals (jambs, sill, head) are the only surfaces an
+indoor scan sees that show how thick an exterior wall is.
 
 A space's interior is its centre-line polygon minus the wall solids (shapely), so interiors
 and walls tile the building exactly; every polygon is axis-aligned (rectilinear).
@@ -28,7 +35,7 @@ import shapely
 from shapely.geometry import Polygon, box
 
 from orthobim.errors import ParamsError
-from orthobim.synth.params import BuildingParams, LayoutParams
+from orthobim.synth.params import WINDOW_LINTEL, BuildingParams, LayoutParams
 
 log = logging.getLogger("orthobim.synth")
 
@@ -46,6 +53,9 @@ DOOR_MARGIN = 0.10
 CEILING_BOARD = 0.02
 #: Fresh partitions drawn for a storey before giving up on connecting every room by doors.
 MAX_ATTEMPTS = 50
+#: Clear distance between a window and the face of a wall meeting its wall, and between two
+#: openings in one exterior wall (metres).
+OPENING_GAP = 0.30
 
 EXTERIOR = -1
 
@@ -127,10 +137,16 @@ class Wall:
 
 @dataclass(frozen=True)
 class Opening:
-    """A door (``sill == 0``) in a wall; ``offset`` is its centre's distance from the wall's start."""
+    """A hole through a wall's full depth: a ``"door"`` (``sill == 0``) or a ``"window"``.
+
+    ``centre`` lies on the wall's centre-line, ``offset`` (metres) from the wall's start;
+    ``sill`` and ``height`` are above the wall's base (metres). Interior doors connect two
+    spaces; doors in an exterior wall are entrances.
+    """
 
     wall: str
     storey: int
+    kind: str  # "door" or "window"
     centre: tuple[float, float]
     offset: float
     width: float
@@ -517,12 +533,178 @@ def _place_doors(storey: int, spaces: list[Space], walls: list[Wall], p: LayoutP
             offset = _snap(rng.uniform(m0 + half, wall.length - m1 - half), m0 + half, wall.length - m1 - half, FINE)
             centre = np.asarray(wall.start) + offset * wall.direction
             doors.append(
-                Opening(wall=wall.id, storey=storey, centre=(round(float(centre[0]), 6), round(float(centre[1]), 6)),
+                Opening(wall=wall.id, storey=storey, kind="door",
+                        centre=(round(float(centre[0]), 6), round(float(centre[1]), 6)),
                         offset=offset, width=p.door_width, height=p.door_height, sill=0.0)
             )
             reached.add(there)
             queue.append(there)
     return doors if len(reached) == len(spaces) else None
+
+
+# --------------------------------------------------------------------------------------------
+# step 4: openings in the exterior walls
+
+
+def _face_margins(i: int, walls: list[Wall], nodes, clear: float) -> tuple[float, float]:
+    """How far an opening's edge must keep from wall ``i``'s start and end (metres).
+
+    ``clear`` from the face of the thickest wall meeting each end across it; a collinear wall
+    carrying on past the end has no face there.
+    """
+    w = walls[i]
+    margins = []
+    for xy in (w.start, w.end):
+        across = [walls[j].thickness for j, _ in nodes[_node(xy)]
+                  if j != i and abs(float(walls[j].direction @ w.direction)) < 0.5]
+        margins.append(0.5 * max(across, default=0.0) + clear)
+    return margins[0], margins[1]
+
+
+def _free_spans(lo: float, hi: float, taken: list[tuple[float, float]], gap: float) -> list[tuple[float, float]]:
+    """The parts of ``[lo, hi]`` at least ``gap`` clear of every interval in ``taken``.
+
+    >>> _free_spans(0.0, 10.0, [(4.0, 5.0)], 0.5)
+    [(0.0, 3.5), (5.5, 10.0)]
+    """
+    spans, u = [], lo
+    for a, b in sorted(taken):
+        if a - gap > u + 1e-9:
+            spans.append((u, round(a - gap, 6)))
+        u = max(u, round(b + gap, 6))
+    if hi > u + 1e-9:
+        spans.append((u, hi))
+    return spans
+
+
+def _opening(w: Wall, kind: str, offset: float, width: float, height: float, sill: float) -> Opening:
+    centre = np.asarray(w.start) + offset * w.direction
+    return Opening(wall=w.id, storey=w.storey, kind=kind,
+                   centre=(round(float(centre[0]), 6), round(float(centre[1]), 6)),
+                   offset=offset, width=width, height=height, sill=sill)
+
+
+def _taken(openings: list[Opening], wall_id: str) -> list[tuple[float, float]]:
+    return [(o.offset - o.width / 2, o.offset + o.width / 2) for o in openings if o.wall == wall_id]
+
+
+def _place_entrances(plan: Layout, p: LayoutParams, rng: np.random.Generator) -> list[Opening]:
+    """``entrance_doors`` doors in the exterior walls of the ground floor's corridor.
+
+    Each goes into a wall that has none yet while one is left, at a random position at least
+    :data:`DOOR_MARGIN` from the faces of the walls meeting it and :data:`OPENING_GAP` from
+    another entrance.
+    """
+    if p.entrance_doors == 0:
+        return []
+    walls = [w for w in plan.walls if w.storey == 0]
+    nodes = _incidence(walls)
+    corridor = next(s.id for s in plan.spaces if s.storey == 0 and s.kind == "corridor")
+    candidates = [(w, *_face_margins(i, walls, nodes, DOOR_MARGIN)) for i, w in enumerate(walls)
+                  if w.exterior and w.spaces[0] == corridor]
+    width, half = p.door_width, 0.5 * p.door_width
+    doors: list[Opening] = []
+    for k in range(p.entrance_doors):
+        options = []
+        for w, m0, m1 in candidates:
+            free = _free_spans(m0, w.length - m1, _taken(doors, w.id), OPENING_GAP)
+            spans = [(a + half, b - half) for a, b in free if b - a >= width - 1e-9]
+            if spans:
+                options.append((w, spans))
+        fresh = [o for o in options if not _taken(doors, o[0].id)]
+        options = fresh or options
+        if not options:
+            if k == 0:
+                raise ParamsError(
+                    f"the ground floor corridor has no exterior wall wide enough for an entrance door of "
+                    f"{p.door_width:g} m: widen synthesize.layout.corridor_width or lower door_width"
+                )
+            log.info("only %d of %d entrance doors fit the corridor's exterior walls", k, p.entrance_doors)
+            break
+        w, spans = options[int(rng.integers(len(options)))]
+        # uniform over the free centre positions of that wall
+        lengths = np.array([b - a for a, b in spans])
+        t = rng.uniform(0.0, lengths.sum())
+        j = min(int(np.searchsorted(np.cumsum(lengths), t)), len(spans) - 1)
+        a, b = spans[j]
+        offset = _snap(a + t - (lengths[:j].sum()), a, b, FINE)
+        doors.append(_opening(w, "door", offset, p.door_width, p.door_height, 0.0))
+    return doors
+
+
+def _largest_remainder(quota: np.ndarray, n: int) -> np.ndarray:
+    """Whole numbers summing to ``n``, each the floor or the ceiling of its ``quota``.
+
+    >>> _largest_remainder(np.array([1.5, 0.3, 0.2]), 2).tolist()
+    [2, 0, 0]
+    """
+    counts = np.floor(quota + 1e-9).astype(int)
+    order = np.argsort(-(quota - counts), kind="stable")
+    counts[order[: n - counts.sum()]] += 1
+    return counts
+
+
+def _facade(lo: float, hi: float, n: int, width: float) -> list[float]:
+    """Centres of up to ``n`` windows ``width`` wide spread evenly over ``[lo, hi]`` (metres).
+
+    One window in the middle of each of ``n`` equal slots of whole centimetres, each slot at
+    least a window and :data:`OPENING_GAP` wide; fewer windows if not that many fit.
+
+    >>> _facade(0.0, 4.0, 2, 1.0)
+    [1.0, 3.0]
+    >>> _facade(0.0, 2.0, 2, 1.0)
+    [1.0]
+    """
+    free = hi - lo
+    while n > 1 and np.floor(free / n / FINE + 1e-9) * FINE < width + OPENING_GAP - 1e-9:
+        n -= 1
+    if n == 0 or free < width - 1e-9:
+        return []
+    slot = round(float(np.floor(free / n / FINE + 1e-9) * FINE), 6) if n > 1 else 0.0
+    group = (n - 1) * slot + width
+    first = _snap(lo + 0.5 * (free - group) + 0.5 * width, lo + 0.5 * width, hi - group + 0.5 * width, FINE)
+    return [round(first + k * slot, 6) for k in range(n)]
+
+
+def _place_windows(plan: Layout, storey: int, taken: list[Opening], p: LayoutParams,
+                   rng: np.random.Generator) -> list[Opening]:
+    """Windows in the exterior walls of ``storey``, evenly spaced like a facade's.
+
+    Each exterior wall draws one window size (``window_width``, ``window_height``,
+    ``window_sill``) and a count of about ``windows_per_metre`` per metre of wall (rounded at
+    random, so the mean is exact); a room's wall gets at least one unless the rate is 0. They
+    go into the stretches of the wall that are :data:`OPENING_GAP` clear of the faces of the
+    walls meeting it and of the openings in ``taken`` (in shares by length), one window centred
+    in each of as many equal slots, :data:`OPENING_GAP` apart at least, as many as fit (see
+    :func:`_facade`). A head that would come within
+    :data:`~orthobim.synth.params.WINDOW_LINTEL` of the ceiling is lowered.
+    """
+    walls = [w for w in plan.walls if w.storey == storey]
+    nodes = _incidence(walls)
+    windows = []
+    for i, w in enumerate(walls):
+        if not w.exterior:
+            continue
+        # the same draws for every exterior wall, whether or not a window fits in it
+        width = _draw(rng, p.window_width, FINE)
+        height = _draw(rng, p.window_height, FINE)
+        sill = _draw(rng, p.window_sill, FINE)
+        fraction = rng.random()
+        height = round(min(height, w.height - WINDOW_LINTEL - sill), 6)
+        m0, m1 = _face_margins(i, walls, nodes, OPENING_GAP)
+        spans = _free_spans(m0, w.length - m1, _taken(taken, w.id), OPENING_GAP)
+        if not spans or height <= 0:
+            continue
+        n = int(np.floor(p.windows_per_metre * w.length + fraction))
+        if plan.space(w.spaces[0]).kind == "room" and p.windows_per_metre > 0:
+            n = max(n, 1)
+        # share the windows among the free stretches (one, unless an entrance splits the wall)
+        lengths = np.array([hi - lo for lo, hi in spans])
+        counts = _largest_remainder(n * lengths / lengths.sum(), n)
+        for (lo, hi), m in zip(spans, counts):
+            for offset in _facade(lo, hi, int(m), width):
+                windows.append(_opening(w, "window", offset, width, height, sill))
+    return windows
 
 
 # --------------------------------------------------------------------------------------------
@@ -574,7 +756,7 @@ def _draw_storey(index: int, elevation: float, building: BuildingParams, p: Layo
 
 
 def make_layout(building: BuildingParams, p: LayoutParams, rng: np.random.Generator) -> Layout:
-    """Draw a whole building: every storey's spaces, walls, doors, and the slabs between them.
+    """Draw a whole building: every storey's spaces, walls, doors, windows and slabs.
 
     Parameters
     ----------
@@ -611,6 +793,15 @@ def make_layout(building: BuildingParams, p: LayoutParams, rng: np.random.Genera
         log.info("storey %d: %d spaces (%d L-shaped), %d walls, %d doors, height %.2f m", k, len(spaces),
                  sum(len(s.rects) > 1 for s in spaces), len(walls), len(doors), height)
         elevation = round(elevation + height, 6)
+    plan.index()
+    exterior_openings = _place_entrances(plan, p, rng)
+    for storey in plan.storeys:
+        windows = _place_windows(plan, storey.index, exterior_openings, p, rng)
+        log.info("storey %d: %d windows, %d entrance doors", storey.index, len(windows),
+                 sum(o.storey == storey.index for o in exterior_openings))
+        exterior_openings += windows
+    # grouped by storey, each storey's interior doors first
+    plan.openings = sorted(plan.openings + exterior_openings, key=lambda o: o.storey)
     last = plan.storeys[-1]
     roof = round(last.elevation + last.height - p.slab_thickness, 6)
     plan.slabs.append(Slab(storey=last.index, kind="ceiling", space=None, polygon=plan.outline(),
@@ -644,7 +835,8 @@ class SpaceLocator:
             for s in own:
                 labels[shapely.contains_xy(s.interior, cx, cy)] = s.id
             self._grids[storey] = (xs, ys, labels)
-            self._polygons[storey] = ([s.id for s in own], [s.interior for s in own])
+            self._polygons[storey] = (np.array([s.id for s in own], dtype=np.int32),
+                                      shapely.STRtree([s.interior for s in own]))
 
     def locate(self, xy: np.ndarray, storey: int) -> np.ndarray:
         """Space id of each position, -1 where no interior of ``storey`` holds it.
@@ -673,10 +865,11 @@ class SpaceLocator:
         out = np.full(len(xy), EXTERIOR, dtype=np.int32)
         if storey not in self._polygons or len(xy) == 0:
             return out
-        ids, polygons = self._polygons[storey]
-        points = shapely.points(xy)
-        distance = np.stack([shapely.distance(points, poly) for poly in polygons], axis=1)
-        best = np.argmin(distance, axis=1)
-        near = distance[np.arange(len(xy)), best] <= max_distance
-        out[near] = np.asarray(ids, dtype=np.int32)[best[near]]
+        ids, tree = self._polygons[storey]
+        point, poly = tree.query_nearest(shapely.points(xy), max_distance=max_distance, all_matches=True)
+        # of equally near interiors, the first space (the tree returns them in no set order)
+        order = np.lexsort((poly, point))
+        point, poly = point[order], poly[order]
+        first = np.r_[True, point[1:] != point[:-1]]
+        out[point[first]] = ids[poly[first]]
         return out

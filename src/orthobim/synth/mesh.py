@@ -2,8 +2,10 @@
 
 Every triangle carries its ground truth: class (:class:`orthobim.schema.PointClass`), storey
 and a reflectivity for the intensity model. A slab's faces are labelled one by one: its top
-is the floor of the storey above it, its underside the ceiling of the storey below. Door
-jambs and lintels are the faces of the wall pieces around an opening, so they are walls.
+is the floor of the storey above it, its underside the ceiling of the storey below. An
+opening's reveals (the jambs, a window's sill, the head) are the faces of the wall pieces
+around it, so they are walls and span the wall's full depth; glass is not modelled, so rays
+through a window or an entrance door leave the building.
 
 Vertices are float32 (what the ray caster takes) in the building's local frame, where
 coordinates stay below a hundred metres and float32 holds them to a few micrometres; normals

@@ -13,6 +13,10 @@ from dataclasses import dataclass
 
 from orthobim.errors import ParamsError
 
+#: Least wall kept between a window's head and the ceiling (metres); a window drawn taller is
+#: made shorter. Here, not in layout.py, because the params check needs it too.
+WINDOW_LINTEL = 0.2
+
 
 def _get(group: Mapping, key: str, where: str):
     try:
@@ -72,6 +76,11 @@ class LayoutParams:
     corridor_bend_probability: float
     door_width: float
     door_height: float
+    window_width: tuple[float, float]
+    window_height: tuple[float, float]
+    window_sill: tuple[float, float]
+    windows_per_metre: float
+    entrance_doors: int
     clutter_per_m2: float
 
     @classmethod
@@ -89,6 +98,11 @@ class LayoutParams:
             corridor_bend_probability=_number(group, "corridor_bend_probability", where, low=0.0, high=1.0),
             door_width=_number(group, "door_width", where, low=0.0, low_open=True),
             door_height=_number(group, "door_height", where, low=0.0, low_open=True),
+            window_width=_pair(group, "window_width", where, low=0.1),
+            window_height=_pair(group, "window_height", where, low=0.1),
+            window_sill=_pair(group, "window_sill", where, low=0.0),
+            windows_per_metre=_number(group, "windows_per_metre", where, low=0.0),
+            entrance_doors=_integer(group, "entrance_doors", where, low=0),
             clutter_per_m2=_number(group, "clutter_per_m2", where, low=0.0),
         )
         if p.door_height >= p.ceiling_height[0]:
@@ -100,6 +114,12 @@ class LayoutParams:
             raise ParamsError(
                 f"{where}.min_room_width ({p.min_room_width} m) leaves no room for a door of "
                 f"{p.door_width} m between walls of up to {p.interior_wall_thickness[1]} m"
+            )
+        if p.window_sill[1] + p.window_height[0] + WINDOW_LINTEL > p.ceiling_height[0] + 1e-9:
+            raise ParamsError(
+                f"{where}.window_sill ({p.window_sill[1]} m at most) plus the shortest window "
+                f"({p.window_height[0]} m, {where}.window_height[0]) and a lintel of {WINDOW_LINTEL} m must fit "
+                f"under the lowest ceiling ({p.ceiling_height[0]} m): lower the sill or the window height"
             )
         return p
 

@@ -26,8 +26,10 @@ lists of ``[x, y]`` vertices, counter-clockwise, the first vertex not repeated a
     sides; ``footprint`` is the wall solid in plan, which at an L corner runs past the
     centre-line's end by half the other wall's thickness.
 ``openings``
-    ``{wall, storey, centre, width, height, sill}``: doors (sill 0) centred on the wall's
-    centre-line.
+    ``{wall, storey, kind, centre, width, height, sill}``: every hole through a wall, ``kind``
+    ``door`` (sill 0; in an exterior wall, an entrance) or ``window``; ``centre`` is the middle
+    of its width on the wall's centre-line. Openings do not split their walls: a wall is one
+    element with holes, as in IFC.
 ``slabs``
     ``{storey, kind, space, polygon, top, bottom}``: ``floor`` slabs (space null) under every
     storey, ``ceiling`` boards of each space, and the roof (``ceiling``, space null).
@@ -111,8 +113,8 @@ def build_reference(plan: Layout, stations, building: BuildingParams) -> dict:
             for w in plan.walls
         ],
         "openings": [
-            {"wall": o.wall, "storey": o.storey, "centre": _xy(o.centre, rot, off)[0], "width": o.width,
-             "height": o.height, "sill": o.sill}
+            {"wall": o.wall, "storey": o.storey, "kind": o.kind, "centre": _xy(o.centre, rot, off)[0],
+             "width": o.width, "height": o.height, "sill": o.sill}
             for o in plan.openings
         ],
         "slabs": [

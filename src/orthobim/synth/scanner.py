@@ -2,7 +2,9 @@
 
 A station shoots rays on an azimuth/elevation grid (``angular_step`` apart, elevations from
 ``min_elevation`` up to the zenith), so density falls with range and with incidence, walls
-shadow what is behind furniture, and open doors show the next room. Ray casting is open3d's
+shadow what is behind furniture, and open doors show the next room. Windows and entrance
+doors are empty holes (glass returns little a scanner can use): a ray through one meets
+nothing and is lost. Ray casting is open3d's
 :class:`open3d.t.geometry.RaycastingScene` (Embree): it returns, per ray, the distance to the
 first triangle hit (``t_hit``, ``inf`` for a miss, in units of the direction's length) and
 that triangle's index (``primitive_ids``); triangles are hit from either side.
@@ -41,9 +43,10 @@ log = logging.getLogger("orthobim.synth")
 
 #: How far a hit is moved towards the scanner before looking up its space (metres).
 NUDGE = 0.03
-#: A hit whose nudged position lies in no interior (a doorway's floor, a jamb) takes the
-#: nearest space within this distance (metres).
-NEAREST_SPACE = 0.5
+#: A hit whose nudged position lies in no interior (a doorway's floor, a jamb, a window's
+#: sill or head) takes the nearest space within this distance (metres): more than the
+#: thickest wall, since a reveal's outer edge is a wall's thickness from the room.
+NEAREST_SPACE = 1.0
 #: Stations keep this far from walls (metres).
 STATION_WALL_CLEARANCE = 0.5
 #: Spacing of the candidate positions stations are picked from (metres).

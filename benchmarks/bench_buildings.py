@@ -1,0 +1,180 @@
+"""Benchmark: the whole pipeline on synthetic buildings it was never trained or tuned on.
+
+    python benchmarks/bench_buildings.py [--seeds 301 302 303] [--out metrics/bench/buildings.json]
+
+Each building is made by the simulator with the demo building's settings and a new seed (plus
+the demo building itself turned by 30 degrees and moved to georeferenced coordinates), then
+run through every stage of dvc.yaml after the classifier, exactly as `dvc repro` would run
+them, in a scratch folder, with the classifier the project trained (data/classifier/tree.joblib:
+run `dvc repro train_classifier` first). The scores of every building and their means are
+printed and written as JSON, with the targets of the project's issues beside them; the exit
+code is 1 if a target is missed (unless --no-check).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+SKIP = {"sample_training", "train_classifier"}
+
+#: Issue targets: (metric path, comparison, value).
+TARGETS = [
+    ("classification.overall_accuracy", ">=", 0.95),
+    ("classification.per_class.clutter.f1", ">=", 0.85),
+    ("spaces.rand_index", ">=", 0.97),
+    ("spaces.count_error", "<=", 0),
+    ("model.matching_10cm", ">=", 0.95),
+    ("model.matching_5cm", ">=", 0.85),
+    ("model.displacement_10cm", "<=", 0.03),
+    ("model.length_10cm", "<=", 0.03),
+    ("model.thickness_10cm", "<=", 0.02),
+    ("model.height_10cm", "<=", 0.02),
+]
+
+
+def stage_commands(dvc: dict, name: str) -> list[tuple[str, str]]:
+    """The (stage, command) list of one dataset, in dvc.yaml order, ``${key}`` filled in."""
+    out = []
+    for stage, body in dvc["stages"].items():
+        if stage in SKIP:
+            continue
+        body = body.get("do", body)
+        out.append((stage, " ".join(body["cmd"].split()).replace("${key}", name)))
+    return out
+
+
+def _get(data: dict, dotted: str):
+    for part in dotted.split("."):
+        if not isinstance(data, dict) or part not in data:
+            return None
+        data = data[part]
+    return data
+
+
+def summarise(work: Path, name: str) -> dict:
+    """The scores of one building from its metrics files."""
+    metrics = work / "metrics" / name
+    cls = json.loads((metrics / "classification.json").read_text())
+    spaces = json.loads((metrics / "spaces.json").read_text())
+    model = json.loads((metrics / "model.json").read_text())
+    rows = {round(r["buffer"] * 100): r for r in model.get("walls", [])}
+    out = {
+        "classification": {
+            "overall_accuracy": cls.get("overall_accuracy"),
+            "per_class": {k: {"f1": v.get("f1")} for k, v in cls.get("per_class", {}).items()},
+        },
+        "spaces": {
+            "n_spaces": spaces.get("n_spaces"),
+            "n_spaces_truth": spaces.get("n_spaces_truth"),
+            "count_error": abs(spaces.get("n_spaces", 0) - spaces.get("n_spaces_truth", 0)),
+            "rand_index": spaces.get("rand_index"),
+            "adjusted_rand_index": spaces.get("adjusted_rand_index"),
+        },
+        "model": {"n_walls": model.get("n_walls"), "footprint_iou": _get(model, "spaces.footprint_iou")},
+    }
+    for cm, row in rows.items():
+        for key in ("matching", "displacement", "length", "thickness", "height"):
+            out["model"][f"{key}_{cm}cm"] = row.get(key)
+    return out
+
+
+def check(summary: dict) -> list[str]:
+    missed = []
+    for path, op, target in TARGETS:
+        value = _get(summary, path)
+        ok = value is not None and (value >= target if op == ">=" else value <= target)
+        if not ok:
+            missed.append(f"{path} = {value} (target {op} {target})")
+    return missed
+
+
+def mean_of(summaries: list[dict]) -> dict:
+    def walk(items):
+        first = items[0]
+        if isinstance(first, dict):
+            return {k: walk([i.get(k) for i in items if isinstance(i, dict)]) for k in first}
+        values = [v for v in items if isinstance(v, (int, float)) and v is not None]
+        return float(np.mean(values)) if values else None
+
+    return walk(summaries)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[301, 302, 303], help="seeds of the new buildings")
+    parser.add_argument("--no-georef", action="store_true", help="skip the rotated, georeferenced demo building")
+    parser.add_argument("--out", default=str(ROOT / "metrics/bench/buildings.json"))
+    parser.add_argument("--keep", help="keep the scratch folder here")
+    parser.add_argument("--no-check", action="store_true", help="exit 0 even if a target is missed")
+    args = parser.parse_args(argv)
+
+    model = ROOT / "data/classifier/tree.joblib"
+    if not model.is_file():
+        print(f"bench_buildings: error: {model} not found: run `dvc repro train_classifier` first", file=sys.stderr)
+        return 2
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())
+    demo = params["synthesize"]["buildings"]["demo"]
+    buildings = {f"bench_{s}": {**demo, "seed": s} for s in args.seeds}
+    if not args.no_georef:
+        buildings["demo_georef"] = {**demo, "rotation": 30.0, "offset": [690000.0, 5335000.0, 0.0]}
+    params["synthesize"]["buildings"] = buildings
+    params["datasets"] = {n: {"unit_scale": 1.0, "labels": "none"} for n in buildings}
+
+    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="orthobim-bench-"))
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    if not (work / "stages").exists():
+        os.symlink(ROOT / "stages", work / "stages")
+    (work / "data/classifier").mkdir(parents=True, exist_ok=True)
+    shutil.copy(model, work / "data/classifier/tree.joblib")
+
+    results, timings = {}, {}
+    for name in buildings:
+        timings[name] = {}
+        for stage, cmd in stage_commands(dvc, name):
+            for out_dir in ("data", "metrics"):
+                (work / out_dir / name).mkdir(parents=True, exist_ok=True)
+            start = time.perf_counter()
+            run = subprocess.run(cmd.replace("python ", f"{sys.executable} ", 1), shell=True, cwd=work,
+                                 capture_output=True, text=True)
+            timings[name][stage] = round(time.perf_counter() - start, 2)
+            if run.returncode != 0:
+                print(f"bench_buildings: {stage}@{name} failed:\n{run.stderr[-2000:]}", file=sys.stderr)
+                return 2
+        results[name] = summarise(work, name)
+        print(f"{name}: {json.dumps(results[name])}", flush=True)
+
+    unseen = [results[n] for n in buildings if n.startswith("bench_")]
+    report = {
+        "buildings": results,
+        "mean_unseen": mean_of(unseen) if unseen else None,
+        "timings_s": timings,
+        "targets": [{"metric": p, "op": op, "value": v} for p, op, v in TARGETS],
+        "missed": {n: check(r) for n, r in results.items()},
+    }
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=2) + "\n")
+    print(f"wrote {out}")
+    for n, missed in report["missed"].items():
+        print(f"{n}: {'all targets met' if not missed else 'missed ' + '; '.join(missed)}")
+    if not args.keep:
+        shutil.rmtree(work, ignore_errors=True)
+    return 1 if (any(report["missed"].values()) and not args.no_check) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
