@@ -109,7 +109,8 @@ parse_spaces:
 extract_footprints:
   grid_size: 0.25             # Table 14 (9): 0.25, 0.5 or 1
   min_cell_points: 3          # a grid cell with fewer points is empty
-  clean_cells: 1              # closing then opening of the occupied cells, radius in cells
+  close_gap: 0.25             # gaps between occupied cells up to this wide are closed (a far scan's rings)
+  min_width: 1.2              # narrower parts of a footprint are cut off (doorways; rooms are wider)
   notch_support: 0.5          # a notch is kept only if walls bound this much of it (0: keep all, as the paper)
 
 place_floorplan:

@@ -40,7 +40,8 @@ def main(argv=None):
         points["storey"].to_numpy(),
         grid_size=p.grid_size,
         min_cell_points=p.min_cell_points,
-        clean_cells=p.clean_cells,
+        close_gap=p.close_gap,
+        min_width=p.min_width,
         notch_support=p.notch_support,
     )
     log.info("%d footprints at a %.2f m grid", len(footprints), p.grid_size)

@@ -31,7 +31,7 @@ def _scene(seed=1):
 def _build(df, frame, method="least_squares", seed=0):
     xyz = frame.to_local(df[["x", "y", "z"]].to_numpy())
     cls, space, storey = df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy()
-    fps = extract_footprints(xyz[:, :2], cls, space, storey, grid_size=0.25, min_cell_points=3, clean_cells=1, notch_support=0.5)
+    fps = extract_footprints(xyz[:, :2], cls, space, storey, grid_size=0.25, min_cell_points=3, close_gap=0.25, min_width=1.2, notch_support=0.5)
     plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, [(0, 1), (0, 2), (1, 2)], np.random.default_rng(seed), **PLAN)
     walls, spaces, slabs, report = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 3.0}],
                                              z0=frame.origin[2], method=method, **FIT)
@@ -67,7 +67,7 @@ def test_grid_footprint_keeps_an_l_shape():
 def test_facing_edges_of_adjacent_rooms_are_paired_with_the_wall_between():
     df = _scene()
     xy = df[["x", "y"]].to_numpy()
-    fps = extract_footprints(xy, df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3, 1, 0.5)
+    fps = extract_footprints(xy, df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3, 0.25, 1.2, 0.5)
     pairs = facing_pairs({s: f["polygon"] for s, f in fps.items()}, [(0, 1)], max_gap=0.6, min_overlap=0.3)
     assert len(pairs) == 1
     assert pairs[0]["centre"] == pytest.approx(4.0, abs=0.02) and pairs[0]["gap"] == pytest.approx(0.2, abs=0.03)
@@ -147,3 +147,13 @@ def test_exterior_thickness_is_measured_at_a_window_reveal():
     # walls without openings take the median of the measured ones
     top = [w for w in walls if w["spaces"] == [2, -1] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
     assert top["thickness"] == pytest.approx(0.35, abs=0.01) and top["start"][1] == pytest.approx(5.175, abs=0.01)
+
+
+def test_a_doorway_does_not_push_the_footprint_out():
+    """Floor and jamb points in a 0.9 m doorway reach 0.12 m beyond the room's face."""
+    rng = np.random.default_rng(2)
+    room = np.mgrid[0:4:0.05, 0:3:0.05].reshape(2, -1).T
+    door = np.column_stack([rng.uniform(1.5, 2.4, 400), rng.uniform(3.0, 3.12, 400)])
+    poly = grid_footprint(np.vstack([room, door]), 0.25, min_cell_points=3, close_gap=0.25, min_width=1.2)
+    assert poly.bounds == pytest.approx((0.0, 0.0, 3.95, 2.95), abs=1e-9)
+    assert len(rectilinear_edges(poly)) == 4

@@ -16,7 +16,14 @@ from shapely.geometry import Polygon, box
 from orthobim.errors import EmptyInputError
 
 
-def grid_footprint(xy: np.ndarray, grid_size: float, min_cell_points: int = 1, clean_cells: int = 0) -> Polygon:
+def _odd_cells(length: float, grid_size: float) -> int:
+    """The odd number of cells closest to ``length`` metres (at least 1)."""
+    return 2 * int(round(length / (2.0 * grid_size))) + 1
+
+
+def grid_footprint(
+    xy: np.ndarray, grid_size: float, min_cell_points: int = 1, close_gap: float = 0.0, min_width: float = 0.0
+) -> Polygon:
     """The bounding box of ``xy`` minus its empty grid cells.
 
     Parameters
@@ -27,11 +34,15 @@ def grid_footprint(xy: np.ndarray, grid_size: float, min_cell_points: int = 1, c
         Cell size (0.25, 0.5 or 1 m in the paper).
     min_cell_points : int
         A cell with fewer points than this counts as empty.
-    clean_cells : int
-        Radius, in cells, of a morphological closing then opening of the occupied cells:
-        the closing fills gaps between a far scan's rings, the opening cuts off thin
-        protrusions (floor and jambs seen through a doorway). Rectilinear shapes larger than
-        the radius, such as an L-shaped room's notch, pass through both unchanged.
+    close_gap : float
+        Gaps up to about this wide (metres) between occupied cells are closed first: the
+        rings of a far scan on the ceiling leave such gaps.
+    min_width : float
+        Then parts of the footprint narrower than this (metres) are cut off by a
+        morphological opening: the floor and jambs of a doorway, 0.9 m wide and half a wall
+        deep, would otherwise push the room's edge into the wall. Rooms and corridors are
+        wider, and an opening keeps a rectilinear shape wider than its element unchanged.
+        A grid too coarse for the element (wider than twice ``min_width``) skips it.
 
     Returns
     -------
@@ -54,11 +65,17 @@ def grid_footprint(xy: np.ndarray, grid_size: float, min_cell_points: int = 1, c
     counts = np.zeros(shape, dtype=np.int64)
     np.add.at(counts, (cell[:, 0], cell[:, 1]), 1)
     occupied = counts >= min_cell_points
-    if clean_cells > 0:
-        se = np.ones((2 * clean_cells + 1,) * 2, dtype=bool)
-        pad = clean_cells + 1  # closing near the border must not be clipped by the array's edge
+    k_close = _odd_cells(close_gap, grid_size) if close_gap > 0 else 1
+    k_open = _odd_cells(min_width, grid_size) if min_width > 0 else 1
+    if k_open * grid_size > 2.0 * min_width:
+        k_open = 1
+    if k_close > 1 or k_open > 1:
+        pad = max(k_close, k_open)  # operations near the border must not be clipped by the array's edge
         padded = np.pad(occupied, pad)
-        padded = ndimage.binary_opening(ndimage.binary_closing(padded, se), se)
+        if k_close > 1:
+            padded = ndimage.binary_closing(padded, np.ones((k_close, k_close), dtype=bool))
+        if k_open > 1:
+            padded = ndimage.binary_opening(padded, np.ones((k_open, k_open), dtype=bool))
         occupied = padded[pad:-pad, pad:-pad]
     occupied = ndimage.binary_fill_holes(occupied)
     labels, n = ndimage.label(occupied)
@@ -150,7 +167,8 @@ def extract_footprints(
     storey: np.ndarray,
     grid_size: float,
     min_cell_points: int,
-    clean_cells: int,
+    close_gap: float,
+    min_width: float,
     notch_support: float,
 ) -> dict[int, dict]:
     """The footprint of every space, from its ceiling, floor and wall points.
@@ -161,7 +179,7 @@ def extract_footprints(
         Points in the Manhattan frame, metres.
     cls, space, storey : ndarray of shape (n,)
         Predicted class, space and storey of each point.
-    grid_size, min_cell_points, clean_cells
+    grid_size, min_cell_points, close_gap, min_width
         See :func:`grid_footprint`.
     notch_support : float
         See :func:`fill_unsupported_notches` (``min_support``); 0 keeps every notch, as the paper.
@@ -184,7 +202,7 @@ def extract_footprints(
         mine = (space == s) & structural
         if mine.sum() < 3:
             continue
-        polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, clean_cells)
+        polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, close_gap, min_width)
         polygon, filled = fill_unsupported_notches(polygon, local_xy[(space == s) & is_wall], 0.75 * grid_size, notch_support)
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
         out[int(s)] = {
