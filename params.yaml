@@ -77,10 +77,11 @@ separate_levels:
 compute_features:
   radius: 0.25                # Table 14 (4)
   features: [planarity, verticality, normal_z, normal_change_rate]   # the paper's four
-  # Ours on top (set to [] to reproduce the paper): height in the storey, and how high and low
-  # the vertical surfaces in the point's XY column reach, which tells furniture from walls.
-  # Also known: linearity, sphericity, omnivariance, eigenentropy, neighbour_count.
-  extra_features: [height_above_floor, relative_height, column_top, column_bottom]
+  # Ours on top (set to [] to reproduce the paper): how high and low the vertical surfaces in
+  # the point's XY column reach, which tells furniture from the walls behind it. Also known:
+  # height_above_floor, relative_height (they learn the training buildings' ceiling heights and
+  # call a lower ceiling a wall), linearity, sphericity, omnivariance, eigenentropy, neighbour_count.
+  extra_features: [column_top, column_bottom]
   column_cell: 0.125          # XY cell of the column features
   column_min_verticality: 0.8 # a point is on a vertical surface above this verticality
 
@@ -112,6 +113,9 @@ extract_footprints:
   close_gap: 0.25             # gaps between occupied cells up to this wide are closed (a far scan's rings)
   min_width: 1.2              # narrower parts of a footprint are cut off (doorways; rooms are wider)
   notch_support: 0.5          # a notch is kept only if walls bound this much of it (0: keep all, as the paper)
+  max_clip: 0.6               # points up to this far beyond a room's wall face (window and door reveals) are cut off
+  face_fraction: 0.1          # a wall face is a pile of at least this fraction of the room's largest one
+  notch_wall_band: 0.5        # only wall points this close to the ceiling bound a notch (furniture stops lower)
 
 place_floorplan:
   xtol: 0.0001                # Table 8

@@ -35,6 +35,7 @@ def main(argv=None):
     log.info("building axes at %.2f degrees; local origin %s", np.rad2deg(frame.rotation), frame.origin)
     footprints = extract_footprints(
         frame.to_local(xyz[:, :2]),
+        xyz[:, 2],
         points["class"].to_numpy(),
         points["space"].to_numpy(),
         points["storey"].to_numpy(),
@@ -43,6 +44,9 @@ def main(argv=None):
         close_gap=p.close_gap,
         min_width=p.min_width,
         notch_support=p.notch_support,
+        max_clip=p.max_clip,
+        face_fraction=p.face_fraction,
+        notch_wall_band=p.notch_wall_band,
     )
     log.info("%d footprints at a %.2f m grid", len(footprints), p.grid_size)
     write_json(args.out, footprints_to_geojson(footprints, frame))

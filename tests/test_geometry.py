@@ -31,7 +31,7 @@ def _scene(seed=1):
 def _build(df, frame, method="least_squares", seed=0):
     xyz = frame.to_local(df[["x", "y", "z"]].to_numpy())
     cls, space, storey = df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy()
-    fps = extract_footprints(xyz[:, :2], cls, space, storey, grid_size=0.25, min_cell_points=3, close_gap=0.25, min_width=1.2, notch_support=0.5)
+    fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, grid_size=0.25, min_cell_points=3, close_gap=0.25, min_width=1.2, notch_support=0.5, max_clip=0.6, face_fraction=0.1, notch_wall_band=0.5)
     plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, [(0, 1), (0, 2), (1, 2)], np.random.default_rng(seed), **PLAN)
     walls, spaces, slabs, report = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 3.0}],
                                              z0=frame.origin[2], method=method, **FIT)
@@ -67,7 +67,7 @@ def test_grid_footprint_keeps_an_l_shape():
 def test_facing_edges_of_adjacent_rooms_are_paired_with_the_wall_between():
     df = _scene()
     xy = df[["x", "y"]].to_numpy()
-    fps = extract_footprints(xy, df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3, 0.25, 1.2, 0.5)
+    fps = extract_footprints(xy, df["z"].to_numpy(), df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3, 0.25, 1.2, 0.5, 0.6, 0.1, 0.5)
     pairs = facing_pairs({s: f["polygon"] for s, f in fps.items()}, [(0, 1)], max_gap=0.6, min_overlap=0.3)
     assert len(pairs) == 1
     assert pairs[0]["centre"] == pytest.approx(4.0, abs=0.02) and pairs[0]["gap"] == pytest.approx(0.2, abs=0.03)

@@ -139,6 +139,84 @@ def fill_unsupported_notches(
     return out, filled
 
 
+def clip_to_wall_faces(
+    polygon: Polygon, wall_xy: np.ndarray, max_depth: float, min_fraction: float, bin_size: float = 0.02
+) -> tuple[Polygon, list[float]]:
+    """Move each side of a footprint's box onto the wall face that bounds it.
+
+    Windows and doors let the scan into the walls: their jambs, sills and floors lie up to a
+    wall's depth outside the room's face, and a footprint built from all the room's points
+    bulges out there, however wide the opening. Far from the scanner, the other way round,
+    the ceiling and floor thin out before the wall. Along each axis the room's wall points
+    pile up at its faces; on each side of the box, the outermost pile (at least
+    ``min_fraction`` of the largest, in bins of ``bin_size``) within ``max_depth`` of the
+    box's edge is that side's face, and the side is moved onto it, in or out.
+
+    Returns
+    -------
+    Polygon, list of float
+        The footprint and how far each side moved inward (xmin, ymin, xmax, ymax), metres;
+        negative where it moved out.
+    """
+    if len(wall_xy) < 10 or max_depth <= 0:
+        return polygon, [0.0, 0.0, 0.0, 0.0]
+    bounds = list(polygon.bounds)
+    moved = [0.0, 0.0, 0.0, 0.0]
+    for axis in (0, 1):
+        lo, hi = bounds[axis], bounds[axis + 2]
+        edges = np.arange(lo - max_depth - bin_size, hi + max_depth + 2 * bin_size, bin_size)
+        counts, _ = np.histogram(wall_xy[:, axis], bins=edges)
+        counts = counts + np.roll(counts, 1) + np.roll(counts, -1)  # a face straddling two bins
+        if counts.max() == 0:
+            continue
+        centres = 0.5 * (edges[:-1] + edges[1:])[counts >= min_fraction * counts.max()]
+        # the face nearest the edge from inside wins over reveals beyond it
+        low = centres[np.abs(centres - lo) <= max_depth]
+        high = centres[np.abs(centres - hi) <= max_depth]
+        if len(low):
+            inside = low[low >= lo]
+            face = _face_near(wall_xy[:, axis], inside.min() if len(inside) else low.max(), bin_size)
+            moved[axis], bounds[axis] = face - lo, face
+        if len(high):
+            inside = high[high <= hi]
+            face = _face_near(wall_xy[:, axis], inside.max() if len(inside) else high.min(), bin_size)
+            moved[axis + 2], bounds[axis + 2] = hi - face, face
+    if not any(abs(m) > 1e-9 for m in moved) or bounds[0] >= bounds[2] or bounds[1] >= bounds[3]:
+        return polygon, [0.0, 0.0, 0.0, 0.0]
+    # sides moving out take the polygon's cells on that side with them; then clip the rest
+    grown = _extend_sides(polygon, bounds) if any(m < 0 for m in moved) else polygon
+    clipped = grown.intersection(box(*bounds))
+    if clipped.geom_type != "Polygon" or clipped.is_empty:
+        return polygon, [0.0, 0.0, 0.0, 0.0]
+    return Polygon(shapely.simplify(clipped, 1e-9).exterior), moved
+
+
+def _extend_sides(polygon: Polygon, bounds: list[float], touch: float = 1e-6) -> Polygon:
+    """Stretch the polygon out to ``bounds`` on each side that moved out, where it touches that side."""
+    x0, y0, x1, y1 = polygon.bounds
+    pieces = [polygon]
+    for outward, along_y, side in ((bounds[0] < x0, True, x0), (bounds[2] > x1, True, x1),
+                                   (bounds[1] < y0, False, y0), (bounds[3] > y1, False, y1)):
+        if not outward:
+            continue
+        edge = box(side - touch, y0, side + touch, y1) if along_y else box(x0, side - touch, x1, side + touch)
+        contact = polygon.intersection(edge)
+        if contact.is_empty:
+            continue
+        c0, c1 = (contact.bounds[1], contact.bounds[3]) if along_y else (contact.bounds[0], contact.bounds[2])
+        target = bounds[0] if side == x0 and along_y else bounds[2] if along_y else bounds[1] if side == y0 else bounds[3]
+        lo_, hi_ = sorted((side, target))
+        pieces.append(box(lo_, c0, hi_, c1) if along_y else box(c0, lo_, c1, hi_))
+    merged = shapely.union_all(pieces)
+    return merged if merged.geom_type == "Polygon" else polygon
+
+
+def _face_near(values: np.ndarray, centre: float, bin_size: float) -> float:
+    """The median of the values within three bins of ``centre``: the face, not the bin."""
+    near = values[np.abs(values - centre) <= 3 * bin_size]
+    return float(np.median(near)) if len(near) else float(centre)
+
+
 def rectilinear_edges(polygon: Polygon) -> list[dict]:
     """The edges of a rectilinear polygon with their axis, coordinate, extent and outward side.
 
@@ -162,6 +240,7 @@ def rectilinear_edges(polygon: Polygon) -> list[dict]:
 
 def extract_footprints(
     local_xy: np.ndarray,
+    z: np.ndarray,
     cls: np.ndarray,
     space: np.ndarray,
     storey: np.ndarray,
@@ -170,6 +249,9 @@ def extract_footprints(
     close_gap: float,
     min_width: float,
     notch_support: float,
+    max_clip: float,
+    face_fraction: float,
+    notch_wall_band: float,
 ) -> dict[int, dict]:
     """The footprint of every space, from its ceiling, floor and wall points.
 
@@ -177,12 +259,19 @@ def extract_footprints(
     ----------
     local_xy : ndarray of shape (n, 2)
         Points in the Manhattan frame, metres.
+    z : ndarray of shape (n,)
+        Their heights, metres.
     cls, space, storey : ndarray of shape (n,)
         Predicted class, space and storey of each point.
     grid_size, min_cell_points, close_gap, min_width
         See :func:`grid_footprint`.
     notch_support : float
         See :func:`fill_unsupported_notches` (``min_support``); 0 keeps every notch, as the paper.
+    max_clip, face_fraction : float
+        See :func:`clip_to_wall_faces` (``max_depth``, ``min_fraction``); 0 clips nothing.
+    notch_wall_band : float
+        Only wall points within this of the space's ceiling (metres) bound a notch: a wall
+        runs up to the ceiling, a cabinet called a wall does not.
 
     Returns
     -------
@@ -203,12 +292,18 @@ def extract_footprints(
         if mine.sum() < 3:
             continue
         polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, close_gap, min_width)
-        polygon, filled = fill_unsupported_notches(polygon, local_xy[(space == s) & is_wall], 0.75 * grid_size, notch_support)
+        own_walls = (space == s) & is_wall
+        walls_xy = local_xy[own_walls]
+        polygon, clipped = clip_to_wall_faces(polygon, walls_xy, max_clip, face_fraction)
+        ceiling_z = z[(space == s) & (cls == PointClass.CEILING)]
+        high = own_walls & (z >= (np.median(ceiling_z) if len(ceiling_z) else z[mine].max()) - notch_wall_band)
+        polygon, filled = fill_unsupported_notches(polygon, local_xy[high], 0.75 * grid_size, notch_support)
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
         out[int(s)] = {
             "storey": int(st),
             "polygon": polygon,
             "n_points": int(mine.sum()),
             "filled_notches": filled,
+            "clipped": clipped,
         }
     return out
