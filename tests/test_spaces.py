@@ -90,3 +90,37 @@ def test_spaces_are_numbered_across_storeys(two_rooms):
     assert sorted(graph.nodes) == [0, 1, 2, 3]
     assert {graph.nodes[n]["storey"] for n in (2, 3)} == {1}
     assert not graph.has_edge(0, 2)
+
+
+def _wall(rng, x0, y0, x1, y1, z0, z1, space, spacing=0.05):
+    n_along = max(int(np.hypot(x1 - x0, y1 - y0) / spacing), 1)
+    n_up = max(int((z1 - z0) / spacing), 1)
+    t = rng.uniform(0, 1, n_along * n_up)
+    z = rng.uniform(z0, z1, n_along * n_up)
+    return pd.DataFrame({"x": x0 + t * (x1 - x0), "y": y0 + t * (y1 - y0), "z": z,
+                         "gt_class": np.int8(PointClass.WALL), "gt_space": np.int32(space)})
+
+
+def test_a_room_with_an_open_door_is_not_merged_into_the_corridor(rng):
+    """Room [0,4]x[0,3] and corridor [0,8]x[3.2,5] share a 0.2 m wall with a 0.9 m door at x 1-1.9."""
+    room = sample_room(rng, 0, 0, 4, 3.0, 2.8, 0, walls=False)
+    corridor = sample_room(rng, 0, 3.2, 8, 5, 2.8, 1, walls=False)
+    parts = [room, corridor]
+    for y, s in ((3.0, 0), (3.2, 1)):
+        parts += [_wall(rng, 0, y, 1.0, y, 0, 2.8, s), _wall(rng, 1.9, y, 4 if s == 0 else 8, y, 0, 2.8, s),
+                  _wall(rng, 1.0, y, 1.9, y, 2.1, 2.8, s)]  # the lintel above the door
+    parts += [_wall(rng, 0, 0, 4, 0, 0, 2.8, 0), _wall(rng, 0, 0, 0, 3, 0, 2.8, 0), _wall(rng, 4, 0, 4, 3, 0, 2.8, 0),
+              _wall(rng, 0, 5, 8, 5, 0, 2.8, 1), _wall(rng, 0, 3.2, 0, 5, 0, 2.8, 1), _wall(rng, 8, 3.2, 8, 5, 0, 2.8, 1)]
+    out, graph = parse_spaces(_labelled(pd.concat(parts, ignore_index=True)), **PARAMS)
+    assert graph.number_of_nodes() == 2 and graph.has_edge(0, 1)
+    assert rand_score(out["gt_space"], out["space"]) > 0.99
+
+
+def test_a_bending_corridor_stays_one_space(rng):
+    """An L-shaped corridor: [0,10]x[0,2] and [8,10]x[2,9], walls on its outline only."""
+    a = sample_room(rng, 0, 0, 10, 2, 2.8, 0, walls=False)
+    b = sample_room(rng, 8, 2, 10, 9, 2.8, 0, walls=False)
+    outline = [(0, 0, 10, 0), (10, 0, 10, 9), (8, 9, 10, 9), (8, 2, 8, 9), (0, 2, 8, 2), (0, 0, 0, 2)]
+    walls = [_wall(rng, *seg, 0, 2.8, 0) for seg in outline]
+    out, graph = parse_spaces(_labelled(pd.concat([a, b, *walls], ignore_index=True)), **PARAMS)
+    assert graph.number_of_nodes() == 1
