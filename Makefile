@@ -17,8 +17,12 @@ setup: $(STAMP)
 $(STAMP): pyproject.toml scripts/setup.sh
 	./scripts/setup.sh
 
+# speed and accuracy targets, measured on data the pipeline never trained or tuned on
 bench: setup
 	$(VENV)/bin/python benchmarks/bench_preprocess.py
+	$(VENV)/bin/dvc repro train_classifier
+	cd benchmarks && ../$(VENV)/bin/python bench_buildings.py
+	cd benchmarks && ../$(VENV)/bin/python bench_real.py
 
 clean-venv:
 	rm -rf $(VENV)

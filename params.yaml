@@ -104,6 +104,7 @@ parse_spaces:
   dbscan_min_samples: 5       # DBSCAN core-point neighbour count
   min_points: 500             # clusters of at most this many ceiling points are dropped
   hole_gap: 1.5               # ceiling patches this close with no wall between are one space
+  wall_min_verticality: 0.5   # only wall points this vertical cut the ceiling (0: all, as Algorithm 1)
   adjacency_distance: 1.0     # Table 14 (8)
 
 # Section 3.4: geometry provision.

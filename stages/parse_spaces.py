@@ -32,6 +32,7 @@ def main(argv=None):
         min_points=p.min_points,
         hole_gap=p.hole_gap,
         adjacency_distance=p.adjacency_distance,
+        wall_min_verticality=p.wall_min_verticality,
     )
     write_points(args.out_points, spaces)
     write_json(args.out_graph, graph_to_json(graph))

@@ -152,8 +152,9 @@ def parse_storey(
     dbscan_min_samples: int,
     min_points: int,
     hole_gap: float,
+    wall_min_verticality: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Algorithm 1 on one storey's points (columns x, y, z, class).
+    """Algorithm 1 on one storey's points (columns x, y, z, class, and nz if known).
 
     Returns
     -------
@@ -166,11 +167,18 @@ def parse_storey(
     xyz = points[["x", "y", "z"]].to_numpy()
     is_ceiling = cls == PointClass.CEILING
     is_wall = cls == PointClass.WALL
+    # only wall points on a vertical surface cut the ceiling: a few ceiling points the
+    # classifier called wall (near a corner, where the sphere takes in both) would each punch
+    # a 0.35 m hole into it, and enough of them break a room's ceiling apart
+    if "nz" in points and wall_min_verticality > 0:
+        cutting = is_wall & ((1.0 - np.abs(points["nz"].to_numpy())) >= wall_min_verticality)
+    else:
+        cutting = is_wall
     ceiling = xyz[is_ceiling]
-    keep = ceiling_away_from_walls(ceiling, xyz[is_wall], ceiling_wall_distance)
+    keep = ceiling_away_from_walls(ceiling, xyz[cutting], ceiling_wall_distance)
     core = ceiling[keep, :2]
     labels = cluster_ceiling(core, dbscan_eps, dbscan_min_samples, min_points)
-    labels = merge_split_ceilings(core, labels, xyz[is_wall, :2], hole_gap, ceiling_wall_distance / 2)
+    labels = merge_split_ceilings(core, labels, xyz[cutting, :2], hole_gap, ceiling_wall_distance / 2)
     clustered = labels >= 0
     core, labels = core[clustered], labels[clustered]
     n_spaces = int(labels.max()) + 1 if len(labels) else 0
@@ -192,6 +200,7 @@ def parse_spaces(
     min_points: int,
     hole_gap: float,
     adjacency_distance: float,
+    wall_min_verticality: float = 0.0,
 ) -> tuple[pd.DataFrame, nx.Graph]:
     """Label every point with its space and build the room adjacency graph.
 
@@ -211,6 +220,9 @@ def parse_spaces(
         Ceiling clusters closer than this with no wall between them are one space.
     adjacency_distance : float
         Spaces whose points come within this distance are adjacent (1 m).
+    wall_min_verticality : float
+        Only wall points at least this vertical (``1 - |nz|``) cut the ceiling; 0 takes all,
+        as Algorithm 1 does.
 
     Returns
     -------
@@ -241,7 +253,7 @@ def parse_spaces(
                 "space parsing needs the ceiling in the scan"
             )
         local, local2, d_second = parse_storey(
-            part, ceiling_wall_distance, dbscan_eps, dbscan_min_samples, min_points, hole_gap
+            part, ceiling_wall_distance, dbscan_eps, dbscan_min_samples, min_points, hole_gap, wall_min_verticality
         )
         ids = next_id + local
         ids2 = np.where(local2 >= 0, next_id + local2, -1)
