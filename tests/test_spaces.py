@@ -124,3 +124,15 @@ def test_a_bending_corridor_stays_one_space(rng):
     walls = [_wall(rng, *seg, 0, 2.8, 0) for seg in outline]
     out, graph = parse_spaces(_labelled(pd.concat([a, b, *walls], ignore_index=True)), **PARAMS)
     assert graph.number_of_nodes() == 1
+
+
+def test_ceiling_points_called_wall_do_not_break_the_ceiling(rng):
+    """A line of ceiling points across the room that the classifier called wall."""
+    room = _labelled(sample_room(rng, 0, 0, 8, 3, 2.8, 0))
+    room["nz"] = np.where(room["gt_class"] == PointClass.WALL, 0.0, -1.0).astype(np.float32)
+    across = (room["gt_class"] == PointClass.CEILING) & room["x"].between(3.9, 4.1)
+    room.loc[across, "class"] = np.int8(PointClass.WALL)
+    _, split = parse_spaces(room, **PARAMS)
+    _, kept = parse_spaces(room, **PARAMS, wall_min_verticality=0.5)
+    assert split.number_of_nodes() == 2
+    assert kept.number_of_nodes() == 1
