@@ -15,19 +15,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import shutil
-import subprocess
 import sys
-import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
-SKIP = {"sample_training", "train_classifier"}
+from scratch import ROOT, make_scratch, remove_scratch, run_dataset
 
 #: Issue targets: (metric path, comparison, value).
 TARGETS = [
@@ -42,17 +36,6 @@ TARGETS = [
     ("model.thickness_10cm", "<=", 0.02),
     ("model.height_10cm", "<=", 0.02),
 ]
-
-
-def stage_commands(dvc: dict, name: str) -> list[tuple[str, str]]:
-    """The (stage, command) list of one dataset, in dvc.yaml order, ``${key}`` filled in."""
-    out = []
-    for stage, body in dvc["stages"].items():
-        if stage in SKIP:
-            continue
-        body = body.get("do", body)
-        out.append((stage, " ".join(body["cmd"].split()).replace("${key}", name)))
-    return out
 
 
 def _get(data: dict, dotted: str):
@@ -120,10 +103,6 @@ def main(argv=None) -> int:
     parser.add_argument("--no-check", action="store_true", help="exit 0 even if a target is missed")
     args = parser.parse_args(argv)
 
-    model = ROOT / "data/classifier/tree.joblib"
-    if not model.is_file():
-        print(f"bench_buildings: error: {model} not found: run `dvc repro train_classifier` first", file=sys.stderr)
-        return 2
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())
     demo = params["synthesize"]["buildings"]["demo"]
@@ -133,27 +112,13 @@ def main(argv=None) -> int:
     params["synthesize"]["buildings"] = buildings
     params["datasets"] = {n: {"unit_scale": 1.0, "labels": "none"} for n in buildings}
 
-    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="orthobim-bench-"))
-    work.mkdir(parents=True, exist_ok=True)
-    (work / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    if not (work / "stages").exists():
-        os.symlink(ROOT / "stages", work / "stages")
-    (work / "data/classifier").mkdir(parents=True, exist_ok=True)
-    shutil.copy(model, work / "data/classifier/tree.joblib")
-
+    work = make_scratch(params, args.keep)
     results, timings = {}, {}
     for name in buildings:
-        timings[name] = {}
-        for stage, cmd in stage_commands(dvc, name):
-            for out_dir in ("data", "metrics"):
-                (work / out_dir / name).mkdir(parents=True, exist_ok=True)
-            start = time.perf_counter()
-            run = subprocess.run(cmd.replace("python ", f"{sys.executable} ", 1), shell=True, cwd=work,
-                                 capture_output=True, text=True)
-            timings[name][stage] = round(time.perf_counter() - start, 2)
-            if run.returncode != 0:
-                print(f"bench_buildings: {stage}@{name} failed:\n{run.stderr[-2000:]}", file=sys.stderr)
-                return 2
+        timings[name], error = run_dataset(work, dvc, name)
+        if error:
+            print(f"bench_buildings: {error}", file=sys.stderr)
+            return 2
         results[name] = summarise(work, name)
         print(f"{name}: {json.dumps(results[name])}", flush=True)
 
@@ -172,7 +137,7 @@ def main(argv=None) -> int:
     for n, missed in report["missed"].items():
         print(f"{n}: {'all targets met' if not missed else 'missed ' + '; '.join(missed)}")
     if not args.keep:
-        shutil.rmtree(work, ignore_errors=True)
+        remove_scratch(work)
     return 1 if (any(report["missed"].values()) and not args.no_check) else 0
 
 
