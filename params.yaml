@@ -105,6 +105,10 @@ parse_spaces:
   min_points: 500             # clusters of at most this many ceiling points are dropped
   hole_gap: 1.5               # ceiling patches this close with no wall between are one space
   wall_min_verticality: 0.5   # only wall points this vertical cut the ceiling (0: all, as Algorithm 1)
+  label_cell: 0.1             # labels spread from the ceiling patches on this grid, never across a wall (0: nearest patch, as Algorithm 1)
+  barrier_min_points: 2       # a cell holding this many wall points is a wall
+  barrier_close: 0.4          # gaps up to this wide in a wall's dotted line (far from the scanner) are closed
+  nearest_radius: 1.0         # points this close to a ceiling patch take its space directly
   adjacency_distance: 1.0     # Table 14 (8)
 
 # Section 3.4: geometry provision.

@@ -33,6 +33,10 @@ def main(argv=None):
         hole_gap=p.hole_gap,
         adjacency_distance=p.adjacency_distance,
         wall_min_verticality=p.wall_min_verticality,
+        label_cell=p.label_cell,
+        barrier_min_points=p.barrier_min_points,
+        barrier_close=p.barrier_close,
+        nearest_radius=p.nearest_radius,
     )
     write_points(args.out_points, spaces)
     write_json(args.out_graph, graph_to_json(graph))

@@ -136,3 +136,18 @@ def test_ceiling_points_called_wall_do_not_break_the_ceiling(rng):
     _, kept = parse_spaces(room, **PARAMS, wall_min_verticality=0.5)
     assert split.number_of_nodes() == 2
     assert kept.number_of_nodes() == 1
+
+
+def test_a_room_whose_ceiling_thins_out_keeps_its_far_end(rng):
+    """Room 1's ceiling was only seen near the scanner (x < 5); its far end lies beside room 0."""
+    a = sample_room(rng, 0, 0, 12, 3, 2.8, 0)
+    b = sample_room(rng, 0, 3.2, 12, 6, 2.8, 1)
+    b = b[~((b["gt_class"] == PointClass.CEILING) & (b["x"] > 5))]
+    pts = _labelled(pd.concat([a, b], ignore_index=True))
+    pts["nz"] = np.where(pts["gt_class"] == PointClass.WALL, 0.0, 1.0).astype(np.float32)
+    far_end = (pts["gt_space"] == 1) & (pts["x"] > 9) & (pts["gt_class"] == PointClass.FLOOR)
+    nearest, _ = parse_spaces(pts, **PARAMS, wall_min_verticality=0.5)
+    spread, _ = parse_spaces(pts, **PARAMS, wall_min_verticality=0.5, label_cell=0.1, barrier_min_points=2,
+                             barrier_close=0.4, nearest_radius=1.0)
+    assert (nearest.loc[far_end, "space"] == nearest.loc[pts["gt_space"] == 1, "space"].mode()[0]).mean() < 0.5
+    assert (spread.loc[far_end, "space"] == spread.loc[pts["gt_space"] == 1, "space"].mode()[0]).mean() > 0.99

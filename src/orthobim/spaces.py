@@ -145,6 +145,97 @@ def nearest_spaces(xy: np.ndarray, ceiling_xy: np.ndarray, labels: np.ndarray, n
     return first, second, d_first, d_second
 
 
+def spread_within_walls(
+    seeds_xy: np.ndarray,
+    seed_labels: np.ndarray,
+    barrier_xy: np.ndarray,
+    cell: float,
+    barrier_min_points: int,
+    barrier_close: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Carry each space's label from its ceiling patch to the whole room, without crossing walls.
+
+    Algorithm 1 labels every point by its nearest clustered ceiling point in XY. Where a
+    room's ceiling patch does not reach its far end (the ceiling is seen at grazing incidence
+    there, and thins out), the nearest patch can be the neighbour's, on the other side of a
+    wall. So labels are spread instead over a grid of ``cell`` in XY, from the patches' cells
+    to every cell that can be reached without passing a wall cell (one holding at least
+    ``barrier_min_points`` wall points; a door's lintel closes its doorway in plan): each cell
+    takes the label of the patch nearest along such a path. Far from the scanner a wall's
+    points thin out into a dotted line in plan; gaps up to ``barrier_close`` metres in the
+    walls are closed first, so labels do not leak through them.
+
+    Returns
+    -------
+    cells_xy : ndarray of shape (m, 2)
+        Centres of the cells that received a label.
+    cell_labels : ndarray of shape (m,)
+    label_at : callable
+        ``label_at(xy)`` gives the label of the cell each point lies in, -1 for none.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    everything = np.vstack([seeds_xy, barrier_xy]) if len(barrier_xy) else seeds_xy
+    lo = everything.min(axis=0) - cell
+    shape = np.floor((everything.max(axis=0) + cell - lo) / cell).astype(np.int64) + 1
+    index = lambda xy: np.floor((xy - lo) / cell).astype(np.int64)  # noqa: E731
+    blocked = np.zeros(shape, dtype=np.int64)
+    if len(barrier_xy):
+        b = index(barrier_xy)
+        np.add.at(blocked, (b[:, 0], b[:, 1]), 1)
+    wall = blocked >= barrier_min_points
+    if barrier_close > 0:
+        from scipy import ndimage
+
+        k = 2 * int(round(barrier_close / (2 * cell))) + 1
+        wall = ndimage.binary_closing(np.pad(wall, k), np.ones((k, k), dtype=bool))[k:-k, k:-k]
+    free = ~wall
+    s = index(seeds_xy)
+    seed_flat = np.unique(s[:, 0] * shape[1] + s[:, 1])
+    free.flat[seed_flat] = True  # a patch's own cells are never walls
+    ids = np.full(shape, -1, dtype=np.int64)
+    ids[free] = np.arange(int(free.sum()))
+    edges = []
+    for di, dj in ((1, 0), (0, 1)):
+        a = ids[: shape[0] - di, : shape[1] - dj]
+        b = ids[di:, dj:]
+        ok = (a >= 0) & (b >= 0)
+        edges.append(np.column_stack([a[ok], b[ok]]))
+    e = np.vstack(edges)
+    n = int(free.sum())
+    graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
+    # label of each seed cell: the most common label of its ceiling points
+    flat = s[:, 0] * shape[1] + s[:, 1]
+    order = np.lexsort((seed_labels, flat))
+    flat_sorted, lab_sorted = flat[order], seed_labels[order]
+    starts = np.flatnonzero(np.r_[True, flat_sorted[1:] != flat_sorted[:-1]])
+    cell_label = {}
+    for k, start in enumerate(starts):
+        stop = starts[k + 1] if k + 1 < len(starts) else len(flat_sorted)
+        cell_label[int(flat_sorted[start])] = int(np.bincount(lab_sorted[start:stop]).argmax())
+    sources = np.array([ids.flat[f] for f in cell_label], dtype=np.int64)
+    source_label = np.array(list(cell_label.values()), dtype=np.int64)
+    _, _, nearest = dijkstra(graph, directed=False, indices=sources, min_only=True, return_predecessors=True)
+    reached = nearest >= 0
+    where = np.flatnonzero(free.ravel())[reached]
+    label_of_source = dict(zip(sources.tolist(), source_label.tolist()))
+    labels = np.array([label_of_source[int(x)] for x in nearest[reached]], dtype=np.int64)
+    ii, jj = np.unravel_index(where, shape)
+    centres = np.column_stack([lo[0] + (ii + 0.5) * cell, lo[1] + (jj + 0.5) * cell])
+    grid = np.full(int(np.prod(shape)), -1, dtype=np.int64)
+    grid[where] = labels
+
+    def label_at(xy):
+        k = index(xy)
+        inside = (k[:, 0] >= 0) & (k[:, 1] >= 0) & (k[:, 0] < shape[0]) & (k[:, 1] < shape[1])
+        out = np.full(len(xy), -1, dtype=np.int64)
+        out[inside] = grid[k[inside, 0] * shape[1] + k[inside, 1]]
+        return out
+
+    return centres, labels, label_at
+
+
 def parse_storey(
     points: pd.DataFrame,
     ceiling_wall_distance: float,
@@ -153,6 +244,10 @@ def parse_storey(
     min_points: int,
     hole_gap: float,
     wall_min_verticality: float = 0.0,
+    label_cell: float = 0.0,
+    barrier_min_points: int = 1,
+    barrier_close: float = 0.0,
+    nearest_radius: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Algorithm 1 on one storey's points (columns x, y, z, class, and nz if known).
 
@@ -187,7 +282,22 @@ def parse_storey(
             f"no ceiling patch of more than {min_points} points is left after removing ceiling points "
             f"within {ceiling_wall_distance} m of walls: does the scan have a ceiling, and is the unit metres?"
         )
-    first, second, _, d_second = nearest_spaces(xyz[:, :2], core, labels, n_spaces)
+    first, second, d_first, d_second = nearest_spaces(xyz[:, :2], core, labels, n_spaces)
+    if label_cell > 0:
+        cells, cell_labels, label_at = spread_within_walls(
+            core, labels, xyz[cutting, :2], label_cell, barrier_min_points, barrier_close
+        )
+        first = first.copy()
+        # a floor, ceiling or furniture point takes the space spread to its cell (or the
+        # nearest spread cell); a wall point lies between two rooms: near a ceiling patch it
+        # takes the nearest patch's, beyond (the far end of a room whose ceiling thinned out)
+        # the nearest spread cell's
+        own = label_at(xyz[:, :2])
+        inside = (own >= 0) & ~is_wall
+        first[inside] = own[inside]
+        rest = ~inside & (~is_wall | (d_first > nearest_radius))
+        if rest.any():
+            first[rest] = nearest_spaces(xyz[rest, :2], cells, cell_labels, n_spaces)[0]
     space2 = np.where(is_wall, second, -1)
     return first, space2, d_second
 
@@ -201,6 +311,10 @@ def parse_spaces(
     hole_gap: float,
     adjacency_distance: float,
     wall_min_verticality: float = 0.0,
+    label_cell: float = 0.0,
+    barrier_min_points: int = 1,
+    barrier_close: float = 0.0,
+    nearest_radius: float = 1.0,
 ) -> tuple[pd.DataFrame, nx.Graph]:
     """Label every point with its space and build the room adjacency graph.
 
@@ -223,6 +337,12 @@ def parse_spaces(
     wall_min_verticality : float
         Only wall points at least this vertical (``1 - |nz|``) cut the ceiling; 0 takes all,
         as Algorithm 1 does.
+    label_cell, barrier_min_points, barrier_close
+        See :func:`spread_within_walls`; ``label_cell`` 0 labels by the nearest ceiling point,
+        as Algorithm 1 does.
+    nearest_radius : float
+        Points within this of a ceiling patch (XY, metres) take the nearest patch's space, as
+        in Algorithm 1; points farther take the space spread to them within the walls.
 
     Returns
     -------
@@ -253,7 +373,8 @@ def parse_spaces(
                 "space parsing needs the ceiling in the scan"
             )
         local, local2, d_second = parse_storey(
-            part, ceiling_wall_distance, dbscan_eps, dbscan_min_samples, min_points, hole_gap, wall_min_verticality
+            part, ceiling_wall_distance, dbscan_eps, dbscan_min_samples, min_points, hole_gap, wall_min_verticality,
+            label_cell, barrier_min_points, barrier_close, nearest_radius,
         )
         ids = next_id + local
         ids2 = np.where(local2 >= 0, next_id + local2, -1)
