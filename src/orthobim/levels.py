@@ -44,6 +44,7 @@ import pandas as pd
 from scipy.spatial import cKDTree
 
 from orthobim.errors import EmptyInputError, ParamsError, SchemaError
+from orthobim.pipeline import positive_length
 from orthobim.features import local_geometry
 from orthobim.preprocess import connected_components
 from orthobim.schema import XYZ
@@ -101,8 +102,8 @@ def separate_levels(
     ParamsError
         If a parameter is out of range.
     """
-    radius = _positive(radius, "separate_levels.radius")
-    segment_distance = _positive(segment_distance, "separate_levels.segment_distance")
+    radius = positive_length(radius, "separate_levels.radius")
+    segment_distance = positive_length(segment_distance, "separate_levels.segment_distance")
     try:
         max_verticality = float(max_verticality)
     except (TypeError, ValueError):
@@ -114,7 +115,7 @@ def separate_levels(
             f"separate_levels.min_segment_points must be a positive whole number, got {min_segment_points!r}"
         )
     min_segment_points = int(min_segment_points)
-    segment_step = segment_distance / 5 if segment_step is None else _positive(segment_step, "segment_step")
+    segment_step = segment_distance / 5 if segment_step is None else positive_length(segment_step, "segment_step")
     if segment_step > segment_distance:
         raise ParamsError(
             f"segment_step ({segment_step} m) must not exceed separate_levels.segment_distance ({segment_distance} m)"
@@ -173,16 +174,6 @@ def separate_levels(
         "warnings": warnings,
     }
     return out, report
-
-
-def _positive(value, name: str) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ParamsError(f"{name} must be a number of metres, got {value!r}") from None
-    if not np.isfinite(value) or value <= 0:
-        raise ParamsError(f"{name} must be a positive number of metres, got {value}")
-    return value
 
 
 def _major_segments(rel, candidates, segment_distance, segment_step, min_points) -> tuple[list[dict], np.ndarray]:

@@ -96,6 +96,19 @@ def stage_params(dotted: str, path: str | Path = PARAMS_FILE) -> Params | Any:
     return Params(node, dotted) if isinstance(node, Mapping) else node
 
 
+def positive_length(value, name: str) -> float:
+    """``value`` as a float if it is a positive, finite number of metres; else ParamsError naming ``name``."""
+    import math
+
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ParamsError(f"{name} must be a number of metres, got {value!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise ParamsError(f"{name} must be a positive number of metres, got {value}")
+    return value
+
+
 def setup_logging(verbose: bool = False) -> None:
     """Log to stderr as ``stage: message``; INFO by default, DEBUG with ``verbose``."""
     logging.basicConfig(

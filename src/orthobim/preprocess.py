@@ -19,6 +19,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components as _csgraph_components
 
 from orthobim.errors import EmptyInputError, ParamsError, SchemaError
+from orthobim.pipeline import positive_length
 from orthobim.schema import XYZ
 
 log = logging.getLogger("orthobim.preprocess")
@@ -50,16 +51,6 @@ def _columns(points: pd.DataFrame, what: str) -> list[np.ndarray]:
             "drop them when reading the scan"
         )
     return columns
-
-
-def _positive(value, name: str) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ParamsError(f"{name} must be a number of metres, got {value!r}") from None
-    if not np.isfinite(value) or value <= 0:
-        raise ParamsError(f"{name} must be a positive number of metres, got {value}")
-    return value
 
 
 def _cell_indices(columns: list[np.ndarray], cell: float, pad: int = 0) -> tuple[list[np.ndarray], list[int]]:
@@ -139,7 +130,7 @@ def cell_order(xyz: np.ndarray, cell: float) -> np.ndarray:
     if len(xyz) == 0:
         return np.zeros(0, dtype=np.int64)
     columns = [np.ascontiguousarray(xyz[:, a]) for a in range(3)]
-    order, _ = _sort_by_cell(columns, _positive(cell, "cell"), what="spatial sort")
+    order, _ = _sort_by_cell(columns, positive_length(cell, "cell"), what="spatial sort")
     return order
 
 
@@ -183,7 +174,7 @@ def subsample(points: pd.DataFrame, cell: float) -> pd.DataFrame:
     >>> len(subsample(t, cell=0.05))
     2
     """
-    cell = _positive(cell, "subsample.cell")
+    cell = positive_length(cell, "subsample.cell")
     if len(points) == 0:
         raise EmptyInputError("subsample: the scan has no points; check the reader's output")
     columns = _columns(points, "subsample")
@@ -251,7 +242,7 @@ def connected_components(xyz: np.ndarray, distance: float) -> np.ndarray:
     >>> connected_components(xyz, 0.25).tolist()
     [0, 0, 0, 1]
     """
-    distance = _positive(distance, "distance")
+    distance = positive_length(distance, "distance")
     xyz = np.asarray(xyz, dtype=np.float64)
     n = len(xyz)
     if n == 0:
@@ -410,7 +401,7 @@ def remove_noise(points: pd.DataFrame, distance: float, min_points: int) -> tupl
     ParamsError
         If ``distance`` is not positive or ``min_points`` is not a positive integer.
     """
-    distance = _positive(distance, "remove_noise.distance")
+    distance = positive_length(distance, "remove_noise.distance")
     if isinstance(min_points, bool) or not float(min_points).is_integer() or int(min_points) < 1:
         raise ParamsError(f"remove_noise.min_points must be a positive whole number of points, got {min_points!r}")
     min_points = int(min_points)
