@@ -87,7 +87,7 @@ compute_features:
 
 sample_training:
   datasets: [train_1, train_2, train_3]
-  per_class: 40000            # at most this many training rows per class and dataset
+  per_class: 100000           # at most this many training rows per class and dataset
 
 train_classifier:
   criterion: entropy
