@@ -5,6 +5,8 @@
 
 VENV := .venv
 STAMP := $(VENV)/.installed
+# dvc.yaml's commands call `python`: it must be the environment's
+export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 
 run: setup
 	$(VENV)/bin/dvc repro
