@@ -37,6 +37,7 @@ def main(argv=None):
         barrier_min_points=p.barrier_min_points,
         barrier_close=p.barrier_close,
         nearest_radius=p.nearest_radius,
+        wall_min_neighbours=p.wall_min_neighbours,
     )
     write_points(args.out_points, spaces)
     write_json(args.out_graph, graph_to_json(graph))

@@ -248,6 +248,7 @@ def parse_storey(
     barrier_min_points: int = 1,
     barrier_close: float = 0.0,
     nearest_radius: float = 1.0,
+    wall_min_neighbours: int = 1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Algorithm 1 on one storey's points (columns x, y, z, class, and nz if known).
 
@@ -269,6 +270,13 @@ def parse_storey(
         cutting = is_wall & ((1.0 - np.abs(points["nz"].to_numpy())) >= wall_min_verticality)
     else:
         cutting = is_wall
+    if wall_min_neighbours > 1 and cutting.any():
+        # nor do stray ones: a few returns through a seam in the ceiling, or mixed pixels
+        # called wall, would cut a corridor in two; a wall is a surface of many points
+        index = np.flatnonzero(cutting)
+        tree = cKDTree(xyz[index])
+        count = tree.query_ball_point(xyz[index], r=ceiling_wall_distance / 3.0, return_length=True, workers=-1)
+        cutting[index[count < wall_min_neighbours]] = False
     ceiling = xyz[is_ceiling]
     keep = ceiling_away_from_walls(ceiling, xyz[cutting], ceiling_wall_distance)
     core = ceiling[keep, :2]
@@ -315,6 +323,7 @@ def parse_spaces(
     barrier_min_points: int = 1,
     barrier_close: float = 0.0,
     nearest_radius: float = 1.0,
+    wall_min_neighbours: int = 1,
 ) -> tuple[pd.DataFrame, nx.Graph]:
     """Label every point with its space and build the room adjacency graph.
 
@@ -343,6 +352,9 @@ def parse_spaces(
     nearest_radius : float
         Points within this of a ceiling patch (XY, metres) take the nearest patch's space, as
         in Algorithm 1; points farther take the space spread to them within the walls.
+    wall_min_neighbours : int
+        A wall point cuts the ceiling only with at least this many wall points within a third
+        of ``ceiling_wall_distance`` (itself included); 1 lets every one cut, as Algorithm 1.
 
     Returns
     -------
@@ -374,7 +386,7 @@ def parse_spaces(
             )
         local, local2, d_second = parse_storey(
             part, ceiling_wall_distance, dbscan_eps, dbscan_min_samples, min_points, hole_gap, wall_min_verticality,
-            label_cell, barrier_min_points, barrier_close, nearest_radius,
+            label_cell, barrier_min_points, barrier_close, nearest_radius, wall_min_neighbours,
         )
         ids = next_id + local
         ids2 = np.where(local2 >= 0, next_id + local2, -1)
