@@ -296,9 +296,9 @@ def render_model_png(model, path, elev: float = 35.0, azim: float = -60.0) -> No
         ax.set_box_aspect(np.maximum(hi - lo, 1e-3))  # true proportions: metres are metres on every axis
     ax.view_init(elev=elev, azim=azim)
     ax.zaxis.set_major_locator(plt.MaxNLocator(4))  # the z axis is short: few ticks, or they overlap
-    ax.set_xlabel(f"x - {x0:.0f} (m)" if x0 else "x (m)")
-    ax.set_ylabel(f"y - {y0:.0f} (m)" if y0 else "y (m)")
-    ax.set_zlabel(f"z - {z0:.2f} (m)" if z0 else "z (m)")
+    ax.set_xlabel(f"x from {x0:.0f} (m)" if x0 else "x (m)")
+    ax.set_ylabel(f"y from {y0:.0f} (m)" if y0 else "y (m)")
+    ax.set_zlabel(f"z from {z0:.2f} (m)" if z0 else "z (m)")
     n_floor = sum(s.get("kind") == "floor" for s in slabs)
     ax.set_title(f"{model.get('name') or 'model'}: {len(walls)} walls, {n_floor} floor slabs, "
                  f"{len(slabs) - n_floor} ceilings, {len(model.get('spaces') or [])} spaces", fontsize=10)
