@@ -147,6 +147,7 @@ fit_model:
   min_face_points: 30         # a face needs this many points to count as seen
   slab_thickness: 0.25        # slabs are seen from one side only
   min_wall_length: 0.1        # shorter walls are slivers between two lines the fit merged
+  min_thickness: 0.05         # a thinner fitted wall is two faces that are one; the plan's thickness is kept
 
 export_ifc: {}
 

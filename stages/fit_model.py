@@ -51,6 +51,7 @@ def main(argv=None):
         min_reveal_points=p.min_reveal_points,
         slab_thickness=p.slab_thickness,
         min_wall_length=p.min_wall_length,
+        min_thickness=p.min_thickness,
     )
     walls, spaces, slabs = model_to_world(walls, spaces, slabs, frame)
     model = {

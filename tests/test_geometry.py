@@ -157,3 +157,13 @@ def test_a_doorway_does_not_push_the_footprint_out():
     poly = grid_footprint(np.vstack([room, door]), 0.25, min_cell_points=3, close_gap=0.25, min_width=1.2)
     assert poly.bounds == pytest.approx((0.0, 0.0, 3.95, 2.95), abs=1e-9)
     assert len(rectilinear_edges(poly)) == 4
+
+
+def test_a_wall_whose_two_faces_coincide_keeps_the_plans_thickness():
+    from orthobim.fitting import fit_line
+
+    rng = np.random.default_rng(0)
+    face = rng.normal(2.0, 0.003, 500)  # both rooms' points on one face: no thickness seen
+    coord, thickness, _ = fit_line([{-1: face, 1: face + 0.0005}], 2.1, [0.2], [0.3], "least_squares",
+                                   1e-4, 1e-4, 50, min_face_points=30, min_thickness=0.05)
+    assert thickness == [0.2]

@@ -112,6 +112,7 @@ def fit_line(
     ftol: float,
     max_iter: int,
     min_face_points: int,
+    min_thickness: float = 0.0,
 ) -> tuple[float, list[float], list[dict]]:
     """The coordinate of one line and the thickness of each of its walls.
 
@@ -125,6 +126,8 @@ def fit_line(
         The walls' thickness in the plan (kept for a wall with no face seen).
     exterior_thickness : list of float
         Per wall, the thickness to give it if only one of its faces is seen.
+    min_thickness : float
+        A fitted thickness below this is no wall's: the plan's (or the exterior one) is kept.
 
     Returns
     -------
@@ -163,6 +166,12 @@ def fit_line(
         coord, thickness = _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter)
     elif method != "least_squares":
         raise ValueError(f"fit method must be one of {METHODS}, not {method!r}")
+    # two faces that are really one (both sides' points on the same face), or a one-sided wall
+    # whose line sits on its face, give no real thickness: keep the plan's, or the exterior one
+    thickness = [
+        t if t >= min_thickness else max(t0 if t0 >= min_thickness else t_ext, min_thickness)
+        for t, t0, t_ext in zip(thickness, thickness0, exterior_thickness)
+    ]
 
     report = []
     for faces, t in zip(faces_by_wall, thickness):
@@ -237,6 +246,7 @@ def fit_plan(
     min_face_points: int,
     max_thickness: float,
     min_reveal_points: int,
+    min_thickness: float = 0.0,
 ) -> dict:
     """Fit one storey's plan to its points; returns the fitted lines and walls (local frame).
 
@@ -312,6 +322,7 @@ def fit_plan(
             ftol,
             max_iter,
             min_face_points,
+            min_thickness,
         )
         fitted[line_index] = (coord, thickness, report)
         shared_t += [t for t, r in zip(thickness, report) if len(r["faces"]) == 2]
@@ -454,6 +465,7 @@ def fit_model(
     min_reveal_points: int,
     slab_thickness: float,
     min_wall_length: float,
+    min_thickness: float = 0.0,
 ) -> tuple[list, list, list, dict]:
     """Fit every storey's plan; returns local walls, spaces, slabs and a report.
 
@@ -467,7 +479,7 @@ def fit_model(
         pts = pd.DataFrame({"z": local_xyz[sel, 2], "class": cls[sel], "space": space[sel]})
         fit = fit_plan(
             plan, local_xyz[sel, :2], pts, exterior_thickness, method, xtol, ftol, max_iter, search, end_margin,
-            min_face_points, max_thickness, min_reveal_points,
+            min_face_points, max_thickness, min_reveal_points, min_thickness,
         )
         elevations = space_elevations(pts)
         info = table.get(plan.storey, {})
