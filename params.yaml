@@ -84,6 +84,7 @@ compute_features:
   extra_features: [column_top, column_bottom]
   column_cell: 0.125          # XY cell of the column features
   column_min_verticality: 0.8 # a point is on a vertical surface above this verticality
+  column_span_cells: 1        # a column's floor and ceiling: its lowest and highest points within this many cells
 
 sample_training:
   datasets: [train_1, train_2, train_3]

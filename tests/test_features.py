@@ -195,3 +195,20 @@ def test_column_features_tell_furniture_from_the_wall_behind_it():
     assert out.loc[face, "column_bottom"].median() == pytest.approx(0.0, abs=0.03)
     with pytest.raises(ParamsError, match="column_cell"):
         compute_features(pts, 0.25, ["column_top"], storeys=storeys, column_cell=0.0)
+
+
+def test_column_features_do_not_depend_on_the_rooms_ceiling_height():
+    """A room with a 2.4 m ceiling beside one of 3.0 m: its walls still reach the top of their column."""
+    rng = np.random.default_rng(5)
+    from conftest import sample_room
+
+    high = sample_room(rng, 0.0, 0.0, 4.0, 3.0, 3.0, space=0)
+    low = sample_room(rng, 5.0, 0.0, 9.0, 3.0, 2.4, space=1)
+    pts = pd.concat([high, low], ignore_index=True)
+    pts["storey"] = np.int16(0)
+    storeys = [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [4.5, 1.5, 1.5]}]
+    out = compute_features(pts, 0.25, ["column_top"], storeys=storeys, column_cell=0.125,
+                           column_min_verticality=0.8, column_span_cells=1)
+    wall = (out["gt_class"] == 2) & out["z"].between(0.5, 1.9) & (out["y"] == 0.0)
+    assert out.loc[wall & (out["gt_space"] == 1), "column_top"].median() > 0.9
+    assert out.loc[wall & (out["gt_space"] == 0), "column_top"].median() > 0.9

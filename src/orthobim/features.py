@@ -79,12 +79,12 @@ KNOWN_FEATURES: dict[str, str] = {
     "neighbour_count": "points within the radius, the point included",
     "height_above_floor": "z minus the storey's floor elevation, metres",
     "relative_height": "(z - floor) / (ceiling - floor) of the point's storey",
-    "column_top": "relative height of the highest vertical surface point in the point's XY column",
-    "column_bottom": "relative height of the lowest vertical surface point in the point's XY column",
+    "column_top": "height of the highest vertical-surface point in the point's XY column, 0 floor, 1 ceiling",
+    "column_bottom": "height of the lowest vertical-surface point in the point's XY column, 0 floor, 1 ceiling",
 }
 
 #: Features that need the storey table (floor and ceiling elevations).
-STOREY_FEATURES = ("height_above_floor", "relative_height", "column_top", "column_bottom")
+STOREY_FEATURES = ("height_above_floor", "relative_height")
 
 #: Features that need the verticality of every point (they look at vertical surfaces only).
 COLUMN_FEATURES = ("column_top", "column_bottom")
@@ -223,6 +223,7 @@ def compute_features(
     storeys: Sequence[Mapping] | None = None,
     column_cell: float = 0.125,
     column_min_verticality: float = 0.8,
+    column_span_cells: int = 1,
 ) -> pd.DataFrame:
     """Add normals and geometric features (section 3.3.1) to a point table.
 
@@ -249,9 +250,13 @@ def compute_features(
         Side of the XY cells of ``column_top`` and ``column_bottom``.
     column_min_verticality : float
         A point counts as on a vertical surface for the column features above this verticality.
+    column_span_cells : int
+        The floor and ceiling of a column are its lowest and highest points within this many
+        cells on each side.
 
     The column features look up, in the point's XY cell of its storey, how high and how low
-    the vertical surfaces there reach, as a fraction of the storey's height. A wall runs from
+    the vertical surfaces there reach, as a fraction of the column's height (its lowest to its
+    highest point: the floor and the ceiling there). A wall runs from
     floor to ceiling; a desk, a chair or a bookshelf stops well below the ceiling. It is the
     context that a 0.25 m sphere cannot see, and what tells furniture against a wall from the
     wall behind it. A point with no vertical surface in its cell takes its own height.
@@ -346,7 +351,7 @@ def compute_features(
             floor, ceiling = floors_ceilings
             column = ((xyz[:, 2] - floor) / (ceiling - floor)).astype(np.float32)
         elif name in COLUMN_FEATURES:
-            top, bottom = _columns(points, xyz, normals, floors_ceilings, column_cell, column_min_verticality)
+            top, bottom = _columns(points, xyz, normals, column_cell, column_min_verticality, column_span_cells)
             column = (top if name == "column_top" else bottom).astype(np.float32)
         else:  # pragma: no cover - _feature_names already refused it
             raise ParamsError(f"unknown feature {name}")
@@ -355,21 +360,46 @@ def compute_features(
     return out
 
 
-def _columns(points, xyz, normals, floors_ceilings, cell, min_verticality):
-    """Highest and lowest relative height of vertical-surface points in each point's XY column."""
-    floor, ceiling = floors_ceilings
-    height = (xyz[:, 2] - floor) / (ceiling - floor)
+def _columns(points, xyz, normals, cell, min_verticality, span_cells):
+    """Highest and lowest vertical-surface point in each point's XY column, relative to the column.
+
+    Heights are measured from the lowest to the highest point of the column and its
+    ``span_cells`` neighbours on each side (in the point's storey): the floor and the ceiling
+    above that spot, whatever the room's own ceiling height. Measuring from the storey's
+    floor and ceiling instead taught the tree the training buildings' ceiling heights, and it
+    called a room's lower ceiling a wall.
+    """
+    from scipy import ndimage
+
     storey = points["storey"].to_numpy().astype(np.int64) if "storey" in points else np.zeros(len(points), np.int64)
     ij = np.floor((xyz[:, :2] - xyz[:, :2].min(axis=0)) / cell).astype(np.int64)
-    span = ij.max(axis=0) + 1
-    key = (storey - storey.min()) * span[0] * span[1] + ij[:, 0] * span[1] + ij[:, 1]
+    shape = tuple(ij.max(axis=0) + 1)
+    z = xyz[:, 2]
     vertical = (1.0 - np.abs(normals[:, 2])) > min_verticality
-    cells = pd.DataFrame({"key": key[vertical], "h": height[vertical]}).groupby("key")["h"].agg(["min", "max"])
-    lookup = pd.Index(cells.index).get_indexer(key)
-    found = lookup >= 0
-    top = np.where(found, cells["max"].to_numpy()[np.maximum(lookup, 0)], height)
-    bottom = np.where(found, cells["min"].to_numpy()[np.maximum(lookup, 0)], height)
-    return np.maximum(top, height), np.minimum(bottom, height)
+    top = np.empty(len(z))
+    bottom = np.empty(len(z))
+    k = 2 * span_cells + 1
+    for s in np.unique(storey):
+        m = storey == s
+        i, j, zs, vs = ij[m, 0], ij[m, 1], z[m], vertical[m]
+        high = np.full(shape, -np.inf)
+        low = np.full(shape, np.inf)
+        np.maximum.at(high, (i, j), zs)
+        np.minimum.at(low, (i, j), zs)
+        if k > 1:
+            high = ndimage.maximum_filter(high, size=k, mode="constant", cval=-np.inf)
+            low = ndimage.minimum_filter(low, size=k, mode="constant", cval=np.inf)
+        base = low[i, j]
+        height = np.maximum(high[i, j] - base, 1e-3)
+        v_high = np.full(shape, -np.inf)
+        v_low = np.full(shape, np.inf)
+        np.maximum.at(v_high, (i[vs], j[vs]), zs[vs])
+        np.minimum.at(v_low, (i[vs], j[vs]), zs[vs])
+        t = np.maximum(np.where(np.isfinite(v_high[i, j]), v_high[i, j], zs), zs)
+        b = np.minimum(np.where(np.isfinite(v_low[i, j]), v_low[i, j], zs), zs)
+        top[m] = (t - base) / height
+        bottom[m] = (b - base) / height
+    return top, bottom
 
 
 def _radius(radius) -> float:
