@@ -110,7 +110,7 @@ parse_spaces:
   barrier_min_points: 2       # a cell holding this many wall points is a wall
   barrier_close: 0.4          # gaps up to this wide in a wall's dotted line (far from the scanner) are closed
   nearest_radius: 1.0         # points this close to a ceiling patch take its space directly
-  wall_min_neighbours: 5      # a wall point cuts the ceiling only amid this many (stray returns do not; 1: all)
+  wall_min_neighbours: 3      # a wall point cuts the ceiling only amid this many (stray returns do not; 1: all)
   adjacency_distance: 1.0     # Table 14 (8)
 
 # Section 3.4: geometry provision.
