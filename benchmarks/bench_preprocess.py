@@ -132,7 +132,8 @@ def features_memory(n_points: int, seed: int) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="metrics/bench/preprocess.json", help="JSON results")
+    parser.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "metrics/bench/preprocess.json"),
+                        help="JSON results")
     parser.add_argument("--points", type=int, default=2_000_000, help="points of the raw cloud")
     parser.add_argument("--memory-points", type=int, default=1_000_000, help="points of the memory run")
     parser.add_argument("--seed", type=int, default=20241212)
