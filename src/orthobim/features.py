@@ -61,6 +61,7 @@ import numpy as np
 import pandas as pd
 
 from orthobim.errors import EmptyInputError, ParamsError, SchemaError
+from orthobim.pipeline import positive_length
 from orthobim.preprocess import cell_order
 from orthobim.schema import XYZ
 
@@ -133,7 +134,7 @@ def local_geometry(xyz: np.ndarray, radius: float) -> LocalGeometry:
     """
     import open3d as o3d  # imported here: loading open3d takes a second
 
-    radius = _radius(radius)
+    radius = positive_length(radius, "radius")
     xyz = np.asarray(xyz, dtype=np.float64)
     n = len(xyz)
     rel = xyz - xyz.mean(axis=0)
@@ -290,7 +291,7 @@ def compute_features(
     (True, 1.0)
     """
     names = _feature_names(features)
-    radius = _radius(radius)
+    radius = positive_length(radius, "radius")
     if len(points) == 0:
         raise EmptyInputError("compute_features: the point table has no points; check the previous stage")
     xyz = _xyz(points)
@@ -400,16 +401,6 @@ def _columns(points, xyz, normals, cell, min_verticality, span_cells):
         top[m] = (t - base) / height
         bottom[m] = (b - base) / height
     return top, bottom
-
-
-def _radius(radius) -> float:
-    try:
-        value = float(radius)
-    except (TypeError, ValueError):
-        raise ParamsError(f"radius must be a number of metres, got {radius!r}") from None
-    if not np.isfinite(value) or value <= 0:
-        raise ParamsError(f"radius must be a positive number of metres, got {radius}")
-    return value
 
 
 def _feature_names(features: Sequence[str]) -> list[str]:
