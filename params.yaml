@@ -143,6 +143,7 @@ fit_model:
   exterior_thickness: null    # null: measured at openings' reveals, else the smallest shared wall (the paper)
   max_thickness: 0.6          # the thickest wall looked for in reveals
   min_reveal_points: 40       # reveal points needed to measure an exterior wall
+  exterior_per_wall: false    # false: every exterior wall takes the median of those measured at reveals
   search: 0.45                # half-width of the band searched for a wall's face points
   end_margin: 0.3             # wall ends left out of the face fit (the perpendicular walls are there)
   min_face_points: 30         # a face needs this many points to count as seen

@@ -52,6 +52,7 @@ def main(argv=None):
         slab_thickness=p.slab_thickness,
         min_wall_length=p.min_wall_length,
         min_thickness=p.min_thickness,
+        exterior_per_wall=p.exterior_per_wall,
     )
     walls, spaces, slabs = model_to_world(walls, spaces, slabs, frame)
     model = {

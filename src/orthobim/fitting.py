@@ -247,6 +247,7 @@ def fit_plan(
     max_thickness: float,
     min_reveal_points: int,
     min_thickness: float = 0.0,
+    exterior_per_wall: bool = False,
 ) -> dict:
     """Fit one storey's plan to its points; returns the fitted lines and walls (local frame).
 
@@ -266,6 +267,11 @@ def fit_plan(
         The thickest wall looked for in reveals, metres.
     min_reveal_points : int
         Reveal points needed to measure a wall's thickness from them.
+    exterior_per_wall : bool
+        Give each exterior wall with enough reveals its own measured thickness; by default
+        every exterior wall takes the median of those measured, which is steadier (a few
+        reveal points seen at grazing incidence mislead) and keeps collinear pieces of one
+        outer wall on one centre-line.
 
     Returns
     -------
@@ -311,7 +317,8 @@ def fit_plan(
             default = float(np.median(list(measured.values())))
         else:
             default = min(shared_t) if shared_t else float(np.median([plan.walls[i]["thickness"] for i in walls]))
-        per_wall = [default if exterior_thickness is not None else measured.get(i, default) for i in walls]
+        per_wall = [measured.get(i, default) if (exterior_per_wall and exterior_thickness is None) else default
+                    for i in walls]
         coord, thickness, report = fit_line(
             [faces[i] for i in walls],
             plan.lines[line_index]["coord"],
@@ -341,7 +348,7 @@ def fit_plan(
             if len(r["faces"]) == 2:
                 how = "faces"
             elif len(r["faces"]) == 1:
-                how = "reveals" if (i in measured and exterior_thickness is None) else source
+                how = "reveals" if (i in measured and exterior_thickness is None and exterior_per_wall) else source
             else:
                 how = "plan"
             walls[i].update(thickness=float(t), thickness_source=how, n_points=r["n_points"], residual=r["residual"],
@@ -466,6 +473,7 @@ def fit_model(
     slab_thickness: float,
     min_wall_length: float,
     min_thickness: float = 0.0,
+    exterior_per_wall: bool = False,
 ) -> tuple[list, list, list, dict]:
     """Fit every storey's plan; returns local walls, spaces, slabs and a report.
 
@@ -479,7 +487,7 @@ def fit_model(
         pts = pd.DataFrame({"z": local_xyz[sel, 2], "class": cls[sel], "space": space[sel]})
         fit = fit_plan(
             plan, local_xyz[sel, :2], pts, exterior_thickness, method, xtol, ftol, max_iter, search, end_margin,
-            min_face_points, max_thickness, min_reveal_points, min_thickness,
+            min_face_points, max_thickness, min_reveal_points, min_thickness, exterior_per_wall,
         )
         elevations = space_elevations(pts)
         info = table.get(plan.storey, {})
