@@ -215,19 +215,19 @@ def _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter):
 
 def space_elevations(points: pd.DataFrame) -> dict[int, dict]:
     """Each space's floor and ceiling elevation: the median z of its floor and ceiling points."""
+    labelled = points[(points["space"] >= 0) & points["class"].isin((PointClass.FLOOR, PointClass.CEILING))]
+    stats = labelled.groupby(["space", "class"])["z"].agg(["median", "size"])
     out = {}
-    cls = points["class"].to_numpy()
-    z = points["z"].to_numpy()
-    space = points["space"].to_numpy()
-    for s in np.unique(space[space >= 0]):
-        mine = space == s
-        fz = z[mine & (cls == PointClass.FLOOR)]
-        cz = z[mine & (cls == PointClass.CEILING)]
+    for s in np.unique(points["space"].to_numpy()):
+        if s < 0:
+            continue
+        floor = stats.loc[(s, PointClass.FLOOR)] if (s, PointClass.FLOOR) in stats.index else None
+        ceiling = stats.loc[(s, PointClass.CEILING)] if (s, PointClass.CEILING) in stats.index else None
         out[int(s)] = {
-            "floor": float(np.median(fz)) if len(fz) else None,
-            "ceiling": float(np.median(cz)) if len(cz) else None,
-            "n_floor": int(len(fz)),
-            "n_ceiling": int(len(cz)),
+            "floor": float(floor["median"]) if floor is not None else None,
+            "ceiling": float(ceiling["median"]) if ceiling is not None else None,
+            "n_floor": int(floor["size"]) if floor is not None else 0,
+            "n_ceiling": int(ceiling["size"]) if ceiling is not None else 0,
         }
     return out
 
@@ -287,12 +287,20 @@ def fit_plan(
     for i, w in enumerate(plan.walls):
         by_line.setdefault(w["line"], []).append(i)
 
+    # the wall points sorted across each axis once, so that each line looks at its own band
+    # only: the fit stays linear in the number of walls
+    across = {axis: np.argsort(wall_xy[:, 1 - axis], kind="stable") for axis in (0, 1)}
+    across_u = {axis: wall_xy[order, 1 - axis] for axis, order in across.items()}
     faces = {}
     for line_index, walls in by_line.items():
         axis = plan.lines[line_index]["axis"]
-        u, s = (wall_xy[:, 1], wall_xy[:, 0]) if axis == 0 else (wall_xy[:, 0], wall_xy[:, 1])
+        order, u_sorted = across[axis], across_u[axis]
+        coord = plan.lines[line_index]["coord"]
+        lo, hi = np.searchsorted(u_sorted, [coord - search, coord + search], side="left")
+        band = order[lo:hi]
+        u, s = wall_xy[band, 1 - axis], wall_xy[band, axis]
         for i in walls:
-            faces[i] = face_points(plan, plan.walls[i], u, s, wall_space, search, end_margin)
+            faces[i] = face_points(plan, plan.walls[i], u, s, wall_space[band], search, end_margin)
 
     # exterior walls with openings: their reveals tell their thickness
     measured = {}

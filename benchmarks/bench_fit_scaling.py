@@ -1,0 +1,84 @@
+"""Benchmark: fitting time against the number of walls (issue target: no worse than linear).
+
+    python benchmarks/bench_fit_scaling.py [--out metrics/bench/fit_scaling.json]
+
+Builds rows of hand-sampled rooms (floor, ceiling, four walls each, 0.2 m walls between
+them, seeded) with about 10, 40 and 160 walls, runs footprints, the floor plan and the model
+fit on their true labels, and times the fit. Prints walls, seconds and seconds per wall; exits
+1 if the time per wall at 160 walls is more than twice that at 40 (unless --no-check).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from conftest import sample_room  # noqa: E402
+
+from orthobim.fitting import fit_model  # noqa: E402
+from orthobim.floorplan import place_floorplan  # noqa: E402
+from orthobim.footprints import extract_footprints  # noqa: E402
+
+PLAN = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, sample_points=5000, max_wall_gap=0.6,
+            min_overlap=0.3, snap_tolerance=0.05, exterior_thickness=0.3)
+FIT = dict(method="least_squares", xtol=1e-4, ftol=1e-4, max_iter=50, exterior_thickness=None, search=0.45,
+           end_margin=0.3, min_face_points=30, max_thickness=0.6, min_reveal_points=40, slab_thickness=0.25,
+           min_wall_length=0.1, min_thickness=0.05)
+
+
+def grid_building(rows: int, cols: int, rng) -> tuple[pd.DataFrame, list[tuple[int, int]]]:
+    """rows x cols rooms of 4 x 3 m with 0.2 m walls between them."""
+    parts, adjacent = [], []
+    for r in range(rows):
+        for c in range(cols):
+            s = r * cols + c
+            x0, y0 = c * 4.2, r * 3.2
+            parts.append(sample_room(rng, x0, y0, x0 + 4.0, y0 + 3.0, 2.8, s, spacing=0.08))
+            if c:
+                adjacent.append((s - 1, s))
+            if r:
+                adjacent.append((s - cols, s))
+    df = pd.concat(parts, ignore_index=True)
+    df["class"], df["space"], df["storey"] = df["gt_class"], df["gt_space"], np.int16(0)
+    return df, adjacent
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=str(ROOT / "metrics/bench/fit_scaling.json"))
+    parser.add_argument("--no-check", action="store_true")
+    args = parser.parse_args(argv)
+    rows = []
+    for shape in ((1, 3), (3, 5), (8, 10)):
+        rng = np.random.default_rng(0)
+        df, adjacent = grid_building(*shape, rng)
+        xyz = df[["x", "y", "z"]].to_numpy()
+        cls, space, storey = df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy()
+        fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, 0.25, 3, 0.25, 1.2, 0.5, 0.6, 0.1, 0.5)
+        plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, adjacent, np.random.default_rng(0), **PLAN)
+        start = time.perf_counter()
+        walls, _, _, _ = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 2.8}], 0.0, **FIT)
+        seconds = time.perf_counter() - start
+        rows.append({"rooms": shape[0] * shape[1], "walls": len(walls), "points": len(df), "seconds": round(seconds, 3),
+                     "seconds_per_wall": round(seconds / max(len(walls), 1), 5)})
+        print(f"{rows[-1]['walls']:4d} walls ({rows[-1]['rooms']} rooms, {len(df):,} points): {seconds:.2f} s, "
+              f"{1000 * rows[-1]['seconds_per_wall']:.1f} ms per wall", flush=True)
+    ratio = rows[-1]["seconds_per_wall"] / rows[1]["seconds_per_wall"]
+    report = {"runs": rows, "per_wall_ratio_largest_to_middle": round(ratio, 3), "target": "ratio <= 2"}
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(report, indent=2) + "\n")
+    print(f"time per wall at {rows[-1]['walls']} walls / at {rows[1]['walls']} walls: {ratio:.2f}")
+    return 0 if (ratio <= 2 or args.no_check) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
