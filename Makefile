@@ -22,6 +22,7 @@ $(STAMP): pyproject.toml scripts/setup.sh
 # speed and accuracy targets, measured on data the pipeline never trained or tuned on
 bench: setup
 	$(VENV)/bin/python benchmarks/bench_preprocess.py
+	$(VENV)/bin/python benchmarks/bench_fit_scaling.py
 	$(VENV)/bin/dvc repro train_classifier
 	cd benchmarks && ../$(VENV)/bin/python bench_buildings.py
 	cd benchmarks && ../$(VENV)/bin/python bench_real.py
