@@ -448,14 +448,7 @@ def _viewpoints_per_point(points, viewpoints, storeys, centre: np.ndarray) -> np
         if len(ids) == 1 and "storey" not in points.columns:
             return table[0]
         storey = _storey_column(points, "one viewpoint per storey")
-        pos = np.clip(np.searchsorted(ids, storey), 0, len(ids) - 1)
-        missing = ids[pos] != storey
-        if missing.any():
-            raise ParamsError(
-                f"compute_features: {int(missing.sum())} points are in storeys "
-                f"{sorted(set(storey[missing].tolist()))} that have no viewpoint (have: {ids.tolist()}); "
-                "rerun separate_levels so the points and the storey table agree"
-            )
+        pos = _storey_rows(ids, storey, "that have no viewpoint")
         return table[pos]
     return _point3(viewpoints) - centre
 
@@ -485,14 +478,21 @@ def _storey_heights(points: pd.DataFrame, storeys) -> tuple[np.ndarray, np.ndarr
         n = len(points)
         return np.full(n, floor[0]), np.full(n, ceiling[0])
     storey = _storey_column(points, "height_above_floor / relative_height")
+    pos = _storey_rows(ids, storey, "with no entry in the storey table")
+    return floor[pos], ceiling[pos]
+
+
+def _storey_rows(ids: np.ndarray, storey: np.ndarray, what: str) -> np.ndarray:
+    """Each point's row in the sorted storey ``ids``; ParamsError if a point's storey is not there."""
     pos = np.clip(np.searchsorted(ids, storey), 0, len(ids) - 1)
     missing = ids[pos] != storey
     if missing.any():
         raise ParamsError(
-            f"compute_features: {int(missing.sum())} points are in storeys with no entry in the storey table "
-            f"(have: {ids.tolist()}); rerun separate_levels"
+            f"compute_features: {int(missing.sum())} points are in storeys "
+            f"{sorted(set(storey[missing].tolist()))} {what} (have: {ids.tolist()}); "
+            "rerun separate_levels so the points and the storey table agree"
         )
-    return floor[pos], ceiling[pos]
+    return pos
 
 
 def _neighbour_counts(rel: np.ndarray, radius: float, order: np.ndarray) -> np.ndarray:

@@ -232,6 +232,16 @@ def space_elevations(points: pd.DataFrame) -> dict[int, dict]:
     return out
 
 
+def _model_exterior_thickness(given: float | None, measured: dict, shared: list[float]) -> float | None:
+    """The thickness of walls seen from one side: given, else the median measured at reveals,
+    else the smallest fitted shared wall (the paper's rule); None if there is none of these."""
+    if given is not None:
+        return given
+    if measured:
+        return float(np.median(list(measured.values())))
+    return min(shared) if shared else None
+
+
 def fit_plan(
     plan: Plan,
     local_xy: np.ndarray,
@@ -319,12 +329,9 @@ def fit_plan(
     source = "params" if exterior_thickness is not None else ("reveals" if measured else "smallest_shared")
     for line_index in order:
         walls = by_line[line_index]
-        if exterior_thickness is not None:
-            default = exterior_thickness
-        elif measured:
-            default = float(np.median(list(measured.values())))
-        else:
-            default = min(shared_t) if shared_t else float(np.median([plan.walls[i]["thickness"] for i in walls]))
+        default = _model_exterior_thickness(exterior_thickness, measured, shared_t)
+        if default is None:  # no shared wall fitted yet: the plan's own estimate
+            default = float(np.median([plan.walls[i]["thickness"] for i in walls]))
         per_wall = [measured.get(i, default) if (exterior_per_wall and exterior_thickness is None) else default
                     for i in walls]
         coord, thickness, report = fit_line(
@@ -342,12 +349,7 @@ def fit_plan(
         fitted[line_index] = (coord, thickness, report)
         shared_t += [t for t, r in zip(thickness, report) if len(r["faces"]) == 2]
 
-    if exterior_thickness is not None:
-        t_exterior = exterior_thickness
-    elif measured:
-        t_exterior = float(np.median(list(measured.values())))
-    else:
-        t_exterior = min(shared_t) if shared_t else None
+    t_exterior = _model_exterior_thickness(exterior_thickness, measured, shared_t)
     lines = [dict(line) for line in plan.lines]
     walls = [dict(w) for w in plan.walls]
     for line_index, (coord, thickness, report) in fitted.items():
