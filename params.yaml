@@ -111,6 +111,8 @@ parse_spaces:
   barrier_close: 0.4          # gaps up to this wide in a wall's dotted line (far from the scanner) are closed
   nearest_radius: 1.0         # points this close to a ceiling patch take its space directly
   wall_min_neighbours: 3      # a wall point cuts the ceiling only amid this many (stray returns do not; 1: all)
+  face_probe: 0.4             # a wall point takes the space its face fronts, looked up this far along its normal (0: nearest patch)
+  face_depth: 1.0             # and only a space this deep in front of the face counts (rooms are; the ground outside a door is not)
   adjacency_distance: 1.0     # Table 14 (8)
 
 # Section 3.4: geometry provision.
@@ -120,9 +122,12 @@ extract_footprints:
   close_gap: 0.25             # gaps between occupied cells up to this wide are closed (a far scan's rings)
   min_width: 1.2              # narrower parts of a footprint are cut off (doorways; rooms are wider)
   notch_support: 0.5          # a notch is kept only if walls bound this much of it (0: keep all, as the paper)
-  max_clip: 0.6               # points up to this far beyond a room's wall face (window and door reveals) are cut off
-  face_fraction: 0.1          # a wall face is a pile of at least this fraction of the room's largest one
-  notch_wall_band: 0.5        # only wall points this close to the ceiling bound a notch (furniture stops lower)
+  max_clip: 0.6               # a footprint's edge moves in onto its wall's face from up to this far out (window and door reveals)
+  max_extend: 2.5             # or out onto it from up to this far in (a long room's far end, where the ceiling thins out)
+  face_cover: 0.3             # a face covers at least this fraction of the edge (one seen through a door does not)
+  wall_band: 0.5              # only wall points this close to the ceiling mark faces and bound notches (furniture and doors stop lower)
+  face_verticality: 0.5       # and only those on a vertical surface (1 - |nz|): far ceiling rings called wall are not faces
+  face_bin: 0.02              # resolution of a face across its edge, metres
 
 place_floorplan:
   xtol: 0.0001                # Table 8

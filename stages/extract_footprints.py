@@ -28,7 +28,7 @@ def parse_args(argv):
 def main(argv=None):
     args = parse_args(argv)
     p = stage_params("extract_footprints")
-    points = read_points(args.points, required=("x", "y", "z", "nx", "ny", "class", "space", "storey"))
+    points = read_points(args.points, required=("x", "y", "z", "nx", "ny", "nz", "class", "space", "storey"))
     xyz = points[["x", "y", "z"]].to_numpy()
     walls = points["class"].to_numpy() == PointClass.WALL
     frame = manhattan_frame(xyz, points.loc[walls, ["nx", "ny"]].to_numpy())
@@ -45,8 +45,12 @@ def main(argv=None):
         min_width=p.min_width,
         notch_support=p.notch_support,
         max_clip=p.max_clip,
-        face_fraction=p.face_fraction,
-        notch_wall_band=p.notch_wall_band,
+        max_extend=p.max_extend,
+        face_cover=p.face_cover,
+        wall_band=p.wall_band,
+        face_verticality=p.face_verticality,
+        face_bin=p.face_bin,
+        nz=points["nz"].to_numpy(),
     )
     log.info("%d footprints at a %.2f m grid", len(footprints), p.grid_size)
     write_json(args.out, footprints_to_geojson(footprints, frame))

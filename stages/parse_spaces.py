@@ -38,6 +38,8 @@ def main(argv=None):
         barrier_close=p.barrier_close,
         nearest_radius=p.nearest_radius,
         wall_min_neighbours=p.wall_min_neighbours,
+        face_probe=p.face_probe,
+        face_depth=p.face_depth,
     )
     write_points(args.out_points, spaces)
     write_json(args.out_graph, graph_to_json(graph))

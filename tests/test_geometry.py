@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+import shapely
+from shapely.geometry import box
 
 from conftest import sample_room
 from orthobim.fitting import fit_model
@@ -12,6 +14,7 @@ from orthobim.floorplan import facing_pairs, place_floorplan
 from orthobim.footprints import extract_footprints, grid_footprint, rectilinear_edges
 from orthobim.frame import Frame, dominant_rotation, manhattan_frame
 from orthobim.model import plans_from_geojson, plans_to_geojson
+from orthobim.schema import PointClass
 
 ROOMS = {0: (0.0, 0.0, 3.9, 3.0, 2.8), 1: (4.1, 0.0, 8.0, 3.0, 3.0), 2: (0.0, 3.2, 8.0, 5.0, 2.8)}
 PLAN = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, sample_points=5000, max_wall_gap=0.6,
@@ -31,7 +34,7 @@ def _scene(seed=1):
 def _build(df, frame, method="least_squares", seed=0):
     xyz = frame.to_local(df[["x", "y", "z"]].to_numpy())
     cls, space, storey = df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy()
-    fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, grid_size=0.25, min_cell_points=3, close_gap=0.25, min_width=1.2, notch_support=0.5, max_clip=0.6, face_fraction=0.1, notch_wall_band=0.5)
+    fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, grid_size=0.25, min_cell_points=3, close_gap=0.25, min_width=1.2, notch_support=0.5, max_clip=0.6, max_extend=2.5, face_cover=0.3, wall_band=0.5)
     plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, [(0, 1), (0, 2), (1, 2)], np.random.default_rng(seed), **PLAN)
     walls, spaces, slabs, report = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 3.0}],
                                              z0=frame.origin[2], method=method, **FIT)
@@ -67,7 +70,7 @@ def test_grid_footprint_keeps_an_l_shape():
 def test_facing_edges_of_adjacent_rooms_are_paired_with_the_wall_between():
     df = _scene()
     xy = df[["x", "y"]].to_numpy()
-    fps = extract_footprints(xy, df["z"].to_numpy(), df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3, 0.25, 1.2, 0.5, 0.6, 0.1, 0.5)
+    fps = extract_footprints(xy, df["z"].to_numpy(), df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3, 0.25, 1.2, 0.5, 0.6, 2.5, 0.3, 0.5)
     pairs = facing_pairs({s: f["polygon"] for s, f in fps.items()}, [(0, 1)], max_gap=0.6, min_overlap=0.3)
     assert len(pairs) == 1
     assert pairs[0]["centre"] == pytest.approx(4.0, abs=0.02) and pairs[0]["gap"] == pytest.approx(0.2, abs=0.03)
@@ -167,3 +170,64 @@ def test_a_wall_whose_two_faces_coincide_keeps_the_plans_thickness():
     coord, thickness, _ = fit_line([{-1: face, 1: face + 0.0005}], 2.1, [0.2], [0.3], "least_squares",
                                    1e-4, 1e-4, 50, min_face_points=30, min_thickness=0.05)
     assert thickness == [0.2]
+
+
+def _wall_line(rng, x0, y0, x1, y1, n=2000):
+    t = rng.uniform(0, 1, n)
+    return np.column_stack([x0 + t * (x1 - x0), y0 + t * (y1 - y0)]) + rng.normal(0, 0.003, (n, 2))
+
+
+def test_an_edge_short_of_a_far_end_wall_moves_out_onto_it():
+    """The ceiling thinned out 1.5 m before the room's end wall at x = 11.5; the walls were seen."""
+    from orthobim.footprints import snap_edges_to_faces
+
+    rng = np.random.default_rng(3)
+    walls = np.vstack([_wall_line(rng, 0, 0, 11.5, 0), _wall_line(rng, 0, 3, 11.5, 3),
+                       _wall_line(rng, 0, 0, 0, 3), _wall_line(rng, 11.5, 0, 11.5, 3)])
+    poly, moved = snap_edges_to_faces(box(0.05, 0.1, 10.0, 2.9), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    assert poly.bounds == pytest.approx((0.0, 0.0, 11.5, 3.0), abs=0.005)
+    assert max(moved) == pytest.approx(1.5, abs=0.005)
+    # reaching no farther than max_out, it stays where it was
+    poly, _ = snap_edges_to_faces(box(0.05, 0.1, 10.0, 2.9), walls, max_in=0.6, max_out=1.0, min_cover=0.3)
+    assert poly.bounds[2] == pytest.approx(10.0)
+
+
+def test_a_window_reveal_beyond_the_face_pulls_the_edge_back_in():
+    from orthobim.footprints import snap_edges_to_faces
+
+    rng = np.random.default_rng(4)
+    walls = np.vstack([_wall_line(rng, 0, 0, 4, 0), _wall_line(rng, 0, 3, 4, 3), _wall_line(rng, 0, 0, 0, 3),
+                       _wall_line(rng, 4, 0, 4, 3)])
+    jambs = np.vstack([_wall_line(rng, 1.5, 3.0, 1.5, 3.25, 300), _wall_line(rng, 2.7, 3.0, 2.7, 3.25, 300)])
+    bulge = shapely.union_all([box(0, 0, 4, 3), box(1.5, 3.0, 2.75, 3.25)])
+    poly, _ = snap_edges_to_faces(bulge, np.vstack([walls, jambs]), max_in=0.6, max_out=2.5, min_cover=0.3)
+    assert poly.bounds == pytest.approx((0.0, 0.0, 4.0, 3.0), abs=0.005)
+    assert len(rectilinear_edges(poly)) == 4
+
+
+def test_a_wall_seen_through_a_door_is_not_a_face():
+    """The corridor's far wall (y = 5) seen through a 0.9 m door covers too little of the edge."""
+    from orthobim.footprints import snap_edges_to_faces
+
+    rng = np.random.default_rng(5)
+    walls = np.vstack([_wall_line(rng, 0, 0, 4, 0), _wall_line(rng, 0, 0, 0, 3), _wall_line(rng, 4, 0, 4, 3),
+                       _wall_line(rng, 1.5, 4.0, 2.4, 4.0, 500)])
+    poly, _ = snap_edges_to_faces(box(0, 0, 4, 3), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    assert poly.bounds[3] == pytest.approx(3.0)
+
+
+def test_ceiling_rings_called_wall_do_not_stop_a_footprint_short():
+    """Far from the scanner a ring of ceiling points (x = 9.2) was called wall; its normal is vertical."""
+    rng = np.random.default_rng(6)
+    room = sample_room(rng, 0, 0, 11.5, 3, 2.8, 0)
+    room = room[~(room["gt_class"].isin([PointClass.CEILING, PointClass.FLOOR]) & (room["x"] > 9.3))]
+    ring = pd.DataFrame({"x": rng.normal(9.2, 0.01, 600), "y": rng.uniform(0, 3, 600), "z": 2.8,
+                         "gt_class": np.int8(PointClass.WALL), "gt_space": np.int32(0)})
+    df = pd.concat([room, ring], ignore_index=True)
+    cls, space, storey = df["gt_class"].to_numpy(), df["gt_space"].to_numpy(), np.zeros(len(df), np.int16)
+    nz = np.where(np.arange(len(df)) >= len(room), 1.0, np.where(cls == PointClass.WALL, 0.0, 1.0))
+    args = (df[["x", "y"]].to_numpy(), df["z"].to_numpy(), cls, space, storey, 0.25, 3, 0.25, 1.2, 0.5, 0.6, 2.5, 0.3, 0.5)
+    fooled = extract_footprints(*args)[0]["polygon"]
+    vertical = extract_footprints(*args, face_verticality=0.5, nz=nz)[0]["polygon"]
+    assert fooled.bounds[2] == pytest.approx(9.2, abs=0.02)
+    assert vertical.bounds[2] == pytest.approx(11.5, abs=0.01)

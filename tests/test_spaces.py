@@ -151,3 +151,39 @@ def test_a_room_whose_ceiling_thins_out_keeps_its_far_end(rng):
                              barrier_close=0.4, nearest_radius=1.0)
     assert (nearest.loc[far_end, "space"] == nearest.loc[pts["gt_space"] == 1, "space"].mode()[0]).mean() < 0.5
     assert (spread.loc[far_end, "space"] == spread.loc[pts["gt_space"] == 1, "space"].mode()[0]).mean() > 0.99
+
+
+def _with_normals(df, rooms):
+    """Normals of a sample_room scene: walls face along x or y, floors and ceilings along z."""
+    df = df.copy()
+    nx = np.zeros(len(df), np.float32)
+    ny = np.zeros(len(df), np.float32)
+    wall = (df["gt_class"] == PointClass.WALL).to_numpy()
+    for s, (x0, y0, x1, y1) in rooms.items():
+        mine = wall & (df["gt_space"] == s).to_numpy()
+        on_x = mine & (np.isclose(df["x"], x0) | np.isclose(df["x"], x1))
+        nx[on_x] = 1.0
+        ny[mine & ~on_x] = 1.0
+    df["nx"], df["ny"] = nx, ny
+    df["nz"] = np.where(wall, 0.0, 1.0).astype(np.float32)
+    return df
+
+
+def test_the_face_of_a_wall_belongs_to_the_room_in_front_of_it(rng):
+    """Room 1's ceiling was seen only at x < 5: beyond, room 0's ceiling is nearer to room 1's faces."""
+    a = sample_room(rng, 0, 0, 12, 3, 2.8, 0)
+    b = sample_room(rng, 0, 3.2, 12, 6, 2.8, 1)
+    b = b[~((b["gt_class"] == PointClass.CEILING) & (b["x"] > 5))]
+    pts = _with_normals(_labelled(pd.concat([a, b], ignore_index=True)), {0: (0, 0, 12, 3), 1: (0, 3.2, 12, 6)})
+    spread = dict(wall_min_verticality=0.5, label_cell=0.1, barrier_min_points=2, barrier_close=0.4, nearest_radius=1.0)
+    face = ((pts["gt_space"] == 1) & (pts["gt_class"] == PointClass.WALL) & (pts["x"] > 6)
+            & (np.isclose(pts["y"], 3.2) | np.isclose(pts["x"], 12))).to_numpy().copy()
+    face &= np.hypot(pts["x"] - 12, pts["y"] - 3.2).to_numpy() > 0.15  # in the corner both walls are in the way
+    nearest, _ = parse_spaces(pts, **PARAMS, **spread)
+    fronted, graph = parse_spaces(pts, **PARAMS, **spread, face_probe=0.4, face_depth=1.0)
+    room1 = fronted.loc[pts["gt_space"] == 1, "space"].mode()[0]
+    assert (nearest.loc[face, "space"] == room1).mean() < 0.5
+    assert (fronted.loc[face, "space"] == room1).mean() > 0.98
+    shared = face & np.isclose(pts["y"].to_numpy(), 3.2)
+    assert (fronted.loc[shared, "space2"] == 1 - room1).mean() > 0.98  # and the room behind is its second
+    assert graph.has_edge(0, 1)

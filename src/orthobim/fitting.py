@@ -446,7 +446,7 @@ def assemble_storey(
 
 def _move_polygons(plan: Plan, fit: dict) -> dict:
     """Each centre-line polygon with its edges moved onto their lines' fitted coordinates."""
-    from orthobim.floorplan import _polygon_from_edge_coords
+    from orthobim.footprints import polygon_from_edge_coords
     from orthobim.footprints import rectilinear_edges
 
     old = {(line["axis"], round(line["coord"], 6)): i for i, line in enumerate(plan.lines)}
@@ -457,7 +457,7 @@ def _move_polygons(plan: Plan, fit: dict) -> dict:
         for e in edges:
             i = old.get((e["axis"], round(e["coord"], 6)))
             coords.append(fit["lines"][i]["coord"] if i is not None else e["coord"])
-        moved = _polygon_from_edge_coords(edges, coords)
+        moved = polygon_from_edge_coords(edges, coords)
         out[s] = moved if moved is not None else poly
     return out
 

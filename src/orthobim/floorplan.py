@@ -31,7 +31,7 @@ from scipy.special import expit
 from shapely.affinity import translate
 from shapely.geometry import Polygon
 
-from orthobim.footprints import rectilinear_edges
+from orthobim.footprints import polygon_from_edge_coords, rectilinear_edges
 
 log = logging.getLogger("orthobim.place_floorplan")
 
@@ -144,21 +144,6 @@ def facing_pairs(
     return pairs
 
 
-def _polygon_from_edge_coords(edges: list[dict], coords: list[float]) -> Polygon | None:
-    """Rebuild a rectilinear polygon after moving its edges to new coordinates."""
-    n = len(edges)
-    vertices = []
-    for k in range(n):
-        e, f = edges[k], edges[(k + 1) % n]
-        if e["axis"] == f["axis"]:
-            return None
-        x = coords[k] if e["axis"] == 1 else coords[(k + 1) % n]
-        y = coords[k] if e["axis"] == 0 else coords[(k + 1) % n]
-        vertices.append((x, y))
-    poly = Polygon(vertices)
-    return poly if poly.is_valid and poly.area > 0 else None
-
-
 def centreline_polygons(
     footprints: dict[int, Polygon],
     pairs: list[dict],
@@ -182,7 +167,7 @@ def centreline_polygons(
             weights = [w for w, _ in shared] + [length - covered]
             values = [c for _, c in shared] + [e["coord"] + e["side"] * exterior_offset]
             coords.append(float(np.average(values, weights=weights)) if sum(weights) > 0 else e["coord"])
-        moved = _polygon_from_edge_coords(edges, coords)
+        moved = polygon_from_edge_coords(edges, coords)
         xy = points_xy.get(s)
         before = outside_fraction(poly, xy, 0.0) if xy is not None else 0.0
         after = outside_fraction(moved, xy, 0.0) if (moved is not None and xy is not None) else np.inf
@@ -229,7 +214,7 @@ def snap_polygons(polygons: dict[int, Polygon], tol: float) -> dict[int, Polygon
     out = {}
     for s, p in polygons.items():
         edges = rectilinear_edges(p)
-        moved = _polygon_from_edge_coords(edges, [new[(s, i)] for i in range(len(edges))])
+        moved = polygon_from_edge_coords(edges, [new[(s, i)] for i in range(len(edges))])
         out[s] = moved if moved is not None else p
     return out
 

@@ -139,82 +139,145 @@ def fill_unsupported_notches(
     return out, filled
 
 
-def clip_to_wall_faces(
-    polygon: Polygon, wall_xy: np.ndarray, max_depth: float, min_fraction: float, bin_size: float = 0.02
+def snap_edges_to_faces(
+    polygon: Polygon,
+    wall_xy: np.ndarray,
+    max_in: float,
+    max_out: float,
+    min_cover: float,
+    bin_size: float = 0.02,
+    cover_step: float = 0.1,
 ) -> tuple[Polygon, list[float]]:
-    """Move each side of a footprint's box onto the wall face that bounds it.
+    """Move each edge of a footprint onto the wall face that bounds the room there.
 
-    Windows and doors let the scan into the walls: their jambs, sills and floors lie up to a
-    wall's depth outside the room's face, and a footprint built from all the room's points
-    bulges out there, however wide the opening. Far from the scanner, the other way round,
-    the ceiling and floor thin out before the wall. Along each axis the room's wall points
-    pile up at its faces; on each side of the box, the outermost pile (at least
-    ``min_fraction`` of the largest, in bins of ``bin_size``) within ``max_depth`` of the
-    box's edge is that side's face, and the side is moved onto it, in or out.
+    A footprint built from a room's points misses its walls both ways. Windows and doors let
+    the scan into the walls: their jambs, sills and floors lie up to a wall's depth beyond the
+    room's face, so the edge bulges out there. Far from the scanner the ceiling and floor are
+    seen at grazing incidence and their rings part wider than a grid cell, so the edge stops
+    short of the end wall, by a metre or more in a long room. The wall itself is seen all the
+    way. So for every edge the room's wall points ``wall_xy`` (best the upper part of the
+    walls: furniture stops lower, and so do doors) along the edge are binned across it; a
+    *face* is a bin whose points, with its neighbours', cover at least ``min_cover`` of the
+    edge's length (in steps of ``cover_step``). The edge moves onto the nearest face on the
+    room's side of it, up to ``max_in`` inside, else onto the nearest one beyond it, up to
+    ``max_out`` outside. A face seen through a doorway covers the door's width only.
 
     Returns
     -------
     Polygon, list of float
-        The footprint and how far each side moved inward (xmin, ymin, xmax, ymax), metres;
-        negative where it moved out.
+        The footprint and how far each of its original edges moved outward, metres (negative
+        inward; 0 where no face was found or the move would break the polygon).
     """
-    if len(wall_xy) < 10 or max_depth <= 0:
-        return polygon, [0.0, 0.0, 0.0, 0.0]
-    bounds = list(polygon.bounds)
-    moved = [0.0, 0.0, 0.0, 0.0]
-    for axis in (0, 1):
-        lo, hi = bounds[axis], bounds[axis + 2]
-        edges = np.arange(lo - max_depth - bin_size, hi + max_depth + 2 * bin_size, bin_size)
-        counts, _ = np.histogram(wall_xy[:, axis], bins=edges)
-        counts = counts + np.roll(counts, 1) + np.roll(counts, -1)  # a face straddling two bins
-        if counts.max() == 0:
-            continue
-        centres = 0.5 * (edges[:-1] + edges[1:])[counts >= min_fraction * counts.max()]
-        # the face nearest the edge from inside wins over reveals beyond it
-        low = centres[np.abs(centres - lo) <= max_depth]
-        high = centres[np.abs(centres - hi) <= max_depth]
-        if len(low):
-            inside = low[low >= lo]
-            face = _face_near(wall_xy[:, axis], inside.min() if len(inside) else low.max(), bin_size)
-            moved[axis], bounds[axis] = face - lo, face
-        if len(high):
-            inside = high[high <= hi]
-            face = _face_near(wall_xy[:, axis], inside.max() if len(inside) else high.min(), bin_size)
-            moved[axis + 2], bounds[axis + 2] = hi - face, face
-    if not any(abs(m) > 1e-9 for m in moved) or bounds[0] >= bounds[2] or bounds[1] >= bounds[3]:
-        return polygon, [0.0, 0.0, 0.0, 0.0]
-    # sides moving out take the polygon's cells on that side with them; then clip the rest
-    grown = _extend_sides(polygon, bounds) if any(m < 0 for m in moved) else polygon
-    clipped = grown.intersection(box(*bounds))
-    if clipped.geom_type != "Polygon" or clipped.is_empty:
-        return polygon, [0.0, 0.0, 0.0, 0.0]
-    return Polygon(shapely.simplify(clipped, 1e-9).exterior), moved
+    edges = rectilinear_edges(polygon)
+    moved = [0.0] * len(edges)
+    if len(wall_xy) < 10 or (max_in <= 0 and max_out <= 0) or not edges:
+        return polygon, moved
+    coords = [e["coord"] for e in edges]
+    for i, e in enumerate(edges):
+        face = _face_of_edge(e, wall_xy, max_in, max_out, min_cover, bin_size, cover_step)
+        if face is not None:
+            coords[i] = face
+    coords = _merge_steps(edges, coords, 3.0 * bin_size)
+    out = polygon
+    trial = polygon_from_edge_coords(edges, coords)
+    if trial is not None:
+        out, moved = trial, [(c - e["coord"]) * e["side"] for c, e in zip(coords, edges)]
+    else:  # the moves together break the polygon: make them one at a time, smallest first
+        current = [e["coord"] for e in edges]
+        for i in sorted(range(len(edges)), key=lambda k: abs(coords[k] - edges[k]["coord"])):
+            attempt = list(current)
+            attempt[i] = coords[i]
+            if polygon_from_edge_coords(edges, attempt) is not None:
+                current = attempt
+        out = polygon_from_edge_coords(edges, current) or polygon
+        moved = [(c - e["coord"]) * e["side"] for c, e in zip(current, edges)]
+    return Polygon(shapely.simplify(out, 1e-9).exterior), moved
 
 
-def _extend_sides(polygon: Polygon, bounds: list[float], touch: float = 1e-6) -> Polygon:
-    """Stretch the polygon out to ``bounds`` on each side that moved out, where it touches that side."""
-    x0, y0, x1, y1 = polygon.bounds
-    pieces = [polygon]
-    for outward, along_y, side in ((bounds[0] < x0, True, x0), (bounds[2] > x1, True, x1),
-                                   (bounds[1] < y0, False, y0), (bounds[3] > y1, False, y1)):
-        if not outward:
-            continue
-        edge = box(side - touch, y0, side + touch, y1) if along_y else box(x0, side - touch, x1, side + touch)
-        contact = polygon.intersection(edge)
-        if contact.is_empty:
-            continue
-        c0, c1 = (contact.bounds[1], contact.bounds[3]) if along_y else (contact.bounds[0], contact.bounds[2])
-        target = bounds[0] if side == x0 and along_y else bounds[2] if along_y else bounds[1] if side == y0 else bounds[3]
-        lo_, hi_ = sorted((side, target))
-        pieces.append(box(lo_, c0, hi_, c1) if along_y else box(c0, lo_, c1, hi_))
-    merged = shapely.union_all(pieces)
-    return merged if merged.geom_type == "Polygon" else polygon
+def _merge_steps(edges: list[dict], coords: list[float], tol: float) -> list[float]:
+    """Edges on either side of a short step that now lie within ``tol`` of each other are one face.
+
+    Each chain of such edges takes their length-weighted mean, so the steps between them
+    vanish instead of leaving walls a few millimetres long.
+    """
+    n = len(edges)
+    group = list(range(n))
+
+    def find(i):
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+
+    for i in range(n):
+        j = (i + 2) % n
+        e, f = edges[i], edges[j]
+        if i != j and e["axis"] == f["axis"] and e["side"] == f["side"] and abs(coords[i] - coords[j]) <= tol:
+            group[find(i)] = find(j)
+    out = list(coords)
+    roots = [find(i) for i in range(n)]
+    for r in set(roots):
+        members = [i for i in range(n) if roots[i] == r]
+        if len(members) > 1:
+            w = np.array([edges[i]["hi"] - edges[i]["lo"] for i in members])
+            mean = float(np.average([coords[i] for i in members], weights=w))
+            for i in members:
+                out[i] = mean
+    return out
 
 
-def _face_near(values: np.ndarray, centre: float, bin_size: float) -> float:
-    """The median of the values within three bins of ``centre``: the face, not the bin."""
-    near = values[np.abs(values - centre) <= 3 * bin_size]
-    return float(np.median(near)) if len(near) else float(centre)
+def _face_of_edge(edge, wall_xy, max_in, max_out, min_cover, bin_size, cover_step) -> float | None:
+    """The coordinate of the face that ``edge`` should lie on, or None."""
+    axis, side = edge["axis"], edge["side"]
+    along, across = wall_xy[:, axis], wall_xy[:, 1 - axis]
+    u = (across - edge["coord"]) * side  # > 0 beyond the edge, outside the room
+    near = (along >= edge["lo"]) & (along <= edge["hi"]) & (u >= -max_in - bin_size) & (u <= max_out + bin_size)
+    if near.sum() < 3:
+        return None
+    u, along = u[near], along[near]
+    n_u = int(np.ceil((max_in + max_out) / bin_size)) + 3
+    iu = np.clip(np.floor((u + max_in + bin_size) / bin_size).astype(np.int64), 0, n_u - 1)
+    n_a = max(int(np.ceil((edge["hi"] - edge["lo"]) / cover_step)), 1)
+    ia = np.clip(((along - edge["lo"]) / cover_step).astype(np.int64), 0, n_a - 1)
+    seen = np.zeros((n_u, n_a), dtype=bool)
+    seen[iu, ia] = True
+    seen = seen | np.roll(seen, 1, axis=0) | np.roll(seen, -1, axis=0)  # a face straddling two bins
+    cover = seen.mean(axis=1)
+    centres = (np.arange(n_u) + 0.5) * bin_size - max_in - bin_size
+    faces = (cover >= min_cover) & (centres >= -max_in) & (centres <= max_out)
+    if not faces.any():
+        return None
+    # the best-covered bin of each run of face bins
+    runs = np.split(np.flatnonzero(faces), np.flatnonzero(np.diff(np.flatnonzero(faces)) > 1) + 1)
+    peaks = np.array([r[np.argmax(cover[r])] for r in runs])
+    inside = peaks[centres[peaks] <= 0]
+    peak = inside[np.argmax(centres[inside])] if len(inside) else peaks[np.argmin(centres[peaks])]
+    at = np.abs(u - centres[peak]) <= 2 * bin_size
+    return float(edge["coord"] + side * np.median(u[at]))
+
+
+def polygon_from_edge_coords(edges: list[dict], coords: list[float]) -> Polygon | None:
+    """A rectilinear polygon rebuilt after moving its edges to new coordinates.
+
+    Edges that shrink to nothing are dropped; None if the result is not one valid polygon
+    with the same turning (an edge moved past its neighbours).
+    """
+    n = len(edges)
+    vertices = []
+    for k in range(n):
+        e, f = edges[k], edges[(k + 1) % n]
+        if e["axis"] == f["axis"]:
+            return None
+        x = coords[k] if e["axis"] == 1 else coords[(k + 1) % n]
+        y = coords[k] if e["axis"] == 0 else coords[(k + 1) % n]
+        vertices.append((x, y))
+    ring = shapely.geometry.LinearRing(vertices)
+    # the edges come counter-clockwise (rectilinear_edges); one moved past its neighbours
+    # turns the ring round, or through itself
+    if not ring.is_valid or not ring.is_ccw:
+        return None
+    poly = Polygon(shapely.simplify(Polygon(ring), 1e-9).exterior)
+    return poly if poly.is_valid and poly.area > 0 else None
 
 
 def rectilinear_edges(polygon: Polygon) -> list[dict]:
@@ -250,8 +313,12 @@ def extract_footprints(
     min_width: float,
     notch_support: float,
     max_clip: float,
-    face_fraction: float,
-    notch_wall_band: float,
+    max_extend: float,
+    face_cover: float,
+    wall_band: float,
+    face_verticality: float = 0.0,
+    face_bin: float = 0.02,
+    nz: np.ndarray | None = None,
 ) -> dict[int, dict]:
     """The footprint of every space, from its ceiling, floor and wall points.
 
@@ -267,11 +334,18 @@ def extract_footprints(
         See :func:`grid_footprint`.
     notch_support : float
         See :func:`fill_unsupported_notches` (``min_support``); 0 keeps every notch, as the paper.
-    max_clip, face_fraction : float
-        See :func:`clip_to_wall_faces` (``max_depth``, ``min_fraction``); 0 clips nothing.
-    notch_wall_band : float
-        Only wall points within this of the space's ceiling (metres) bound a notch: a wall
-        runs up to the ceiling, a cabinet called a wall does not.
+    max_clip, max_extend, face_cover : float
+        See :func:`snap_edges_to_faces` (``max_in``, ``max_out``, ``min_cover``); 0 and 0
+        snap nothing, as the paper.
+    wall_band : float
+        Only wall points within this of the space's ceiling (metres) mark its faces and bound
+        a notch: a wall runs up to the ceiling, a cabinet called a wall, or a door, does not.
+    face_verticality, nz
+        And only those whose normal's ``1 - |nz|`` is at least this: far from the scanner, the
+        ceiling's rings seen at grazing incidence are sometimes called wall, and a ring
+        across a narrow room looks like a face in plan.
+    face_bin : float
+        Resolution of a face across its edge, metres (see :func:`snap_edges_to_faces`).
 
     Returns
     -------
@@ -293,10 +367,11 @@ def extract_footprints(
             continue
         polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, close_gap, min_width)
         own_walls = (space == s) & is_wall
-        walls_xy = local_xy[own_walls]
-        polygon, clipped = clip_to_wall_faces(polygon, walls_xy, max_clip, face_fraction)
         ceiling_z = z[(space == s) & (cls == PointClass.CEILING)]
-        high = own_walls & (z >= (np.median(ceiling_z) if len(ceiling_z) else z[mine].max()) - notch_wall_band)
+        high = own_walls & (z >= (np.median(ceiling_z) if len(ceiling_z) else z[mine].max()) - wall_band)
+        if nz is not None and face_verticality > 0:
+            high &= (1.0 - np.abs(nz)) >= face_verticality
+        polygon, clipped = snap_edges_to_faces(polygon, local_xy[high], max_clip, max_extend, face_cover, face_bin)
         polygon, filled = fill_unsupported_notches(polygon, local_xy[high], 0.75 * grid_size, notch_support)
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
         out[int(s)] = {

@@ -152,6 +152,8 @@ def spread_within_walls(
     cell: float,
     barrier_min_points: int,
     barrier_close: float = 0.0,
+    domain_xy: np.ndarray | None = None,
+    domain_reach: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Carry each space's label from its ceiling patch to the whole room, without crossing walls.
 
@@ -163,7 +165,10 @@ def spread_within_walls(
     ``barrier_min_points`` wall points; a door's lintel closes its doorway in plan): each cell
     takes the label of the patch nearest along such a path. Far from the scanner a wall's
     points thin out into a dotted line in plan; gaps up to ``barrier_close`` metres in the
-    walls are closed first, so labels do not leak through them.
+    walls are closed first, so labels do not leak through them. Where ``domain_xy`` is given
+    (the storey's floor, ceiling and furniture points), labels spread only over cells within
+    ``domain_reach`` of one of them: the scanned inside of the building, and not, through an
+    entrance door, the unscanned ground around it.
 
     Returns
     -------
@@ -191,6 +196,17 @@ def spread_within_walls(
         k = 2 * int(round(barrier_close / (2 * cell))) + 1
         wall = ndimage.binary_closing(np.pad(wall, k), np.ones((k, k), dtype=bool))[k:-k, k:-k]
     free = ~wall
+    if domain_xy is not None and len(domain_xy):
+        from scipy import ndimage
+
+        inside = np.zeros(shape, dtype=bool)
+        d = index(domain_xy)
+        ok = (d >= 0).all(axis=1) & (d[:, 0] < shape[0]) & (d[:, 1] < shape[1])
+        inside[d[ok, 0], d[ok, 1]] = True
+        k = int(round(domain_reach / cell))
+        if k > 0:
+            inside = ndimage.binary_dilation(inside, np.ones((2 * k + 1, 2 * k + 1), dtype=bool))
+        free &= inside
     s = index(seeds_xy)
     seed_flat = np.unique(s[:, 0] * shape[1] + s[:, 1])
     free.flat[seed_flat] = True  # a patch's own cells are never walls
@@ -249,6 +265,8 @@ def parse_storey(
     barrier_close: float = 0.0,
     nearest_radius: float = 1.0,
     wall_min_neighbours: int = 1,
+    face_probe: float = 0.0,
+    face_depth: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Algorithm 1 on one storey's points (columns x, y, z, class, and nz if known).
 
@@ -293,7 +311,8 @@ def parse_storey(
     first, second, d_first, d_second = nearest_spaces(xyz[:, :2], core, labels, n_spaces)
     if label_cell > 0:
         cells, cell_labels, label_at = spread_within_walls(
-            core, labels, xyz[cutting, :2], label_cell, barrier_min_points, barrier_close
+            core, labels, xyz[cutting, :2], label_cell, barrier_min_points, barrier_close,
+            domain_xy=xyz[~is_wall, :2] if face_probe > 0 else None, domain_reach=face_probe,
         )
         first = first.copy()
         # a floor, ceiling or furniture point takes the space spread to its cell (or the
@@ -306,8 +325,77 @@ def parse_storey(
         rest = ~inside & (~is_wall | (d_first > nearest_radius))
         if rest.any():
             first[rest] = nearest_spaces(xyz[rest, :2], cells, cell_labels, n_spaces)[0]
+        if face_probe > 0 and {"nx", "ny"} <= set(points.columns):
+            walls = np.flatnonzero(is_wall)
+            own, other, d_other = wall_face_sides(
+                xyz[walls, :2], points[["nx", "ny"]].to_numpy()[walls], label_at, label_cell, face_probe, face_depth
+            )
+            decided = own >= 0
+            w = walls[decided]
+            old_first = first[w]
+            first[w] = own[decided]
+            # the other side's space when the probe saw one, else the one the face no longer takes
+            swapped = np.where(old_first != own[decided], old_first, second[w])
+            second = second.copy()
+            d_second = d_second.copy()
+            seen = other[decided] >= 0
+            second[w] = np.where(seen, other[decided], swapped)
+            d_swapped = np.where(old_first != own[decided], d_first[w], d_second[w])
+            d_second[w] = np.where(seen, d_other[decided], d_swapped)
+    second = np.where(second == first, -1, second)
     space2 = np.where(is_wall, second, -1)
     return first, space2, d_second
+
+
+def wall_face_sides(
+    xy: np.ndarray, normals_xy: np.ndarray, label_at, step: float, reach: float, depth: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The space on each side of wall points, looked up along their normals.
+
+    A wall point lies on one face of a wall; the room that face bounds is the one in front of
+    it, whichever room's ceiling patch is nearer. (Far from the scanner a room's ceiling patch
+    thins out, and the wall closing that end of the room is nearer the patch of the room
+    behind it.) From each point, the grid of spread labels is probed along the normal, both
+    ways, every ``step`` up to ``reach`` metres; the first labelled cell on each side is that
+    side's space, if the cell ``depth`` metres further on has it too: a room is deeper than
+    the strip of ground an entrance door lets the labels onto outside the building. Inside a
+    wall the cells are walls themselves or were never reached.
+
+    Returns
+    -------
+    own : ndarray of int, shape (n,)
+        The space of the nearer side (ties, and points with no usable normal, -1).
+    other : ndarray of int, shape (n,)
+        The other side's space where it was seen and differs, else -1.
+    d_other : ndarray of float, shape (n,)
+        How far along the normal the other side's space was found, metres (inf if not).
+    """
+    n = len(xy)
+    length = np.linalg.norm(normals_xy, axis=1)
+    usable = length > 0.5  # a vertical surface; a wall point with a tilted normal says little
+    unit = np.where(usable[:, None], normals_xy / np.maximum(length, 1e-12)[:, None], 0.0)
+    hit = np.full((2, n), -1, dtype=np.int64)
+    dist = np.full((2, n), np.inf)
+    for k in range(1, int(np.floor(reach / step + 1e-9)) + 1):
+        for side, sign in enumerate((1.0, -1.0)):
+            todo = usable & (hit[side] < 0)
+            if not todo.any():
+                continue
+            found = label_at(xy[todo] + sign * k * step * unit[todo])
+            beyond = label_at(xy[todo] + sign * (k * step + depth) * unit[todo])
+            found = np.where(beyond == found, found, -1)
+            idx = np.flatnonzero(todo)[found >= 0]
+            hit[side, idx] = found[found >= 0]
+            dist[side, idx] = k * step
+    front_wins = (hit[0] >= 0) & (dist[0] < dist[1])
+    back_wins = (hit[1] >= 0) & (dist[1] < dist[0])
+    same = (hit[0] >= 0) & (hit[0] == hit[1])
+    own = np.where(front_wins, hit[0], np.where(back_wins, hit[1], np.where(same, hit[0], -1)))
+    other_side = np.where(front_wins, 1, 0)
+    other = hit[other_side, np.arange(n)]
+    d_other = dist[other_side, np.arange(n)]
+    differs = (own >= 0) & (other >= 0) & (other != own)
+    return own, np.where(differs, other, -1), np.where(differs, d_other, np.inf)
 
 
 def parse_spaces(
@@ -324,6 +412,8 @@ def parse_spaces(
     barrier_close: float = 0.0,
     nearest_radius: float = 1.0,
     wall_min_neighbours: int = 1,
+    face_probe: float = 0.0,
+    face_depth: float = 0.0,
 ) -> tuple[pd.DataFrame, nx.Graph]:
     """Label every point with its space and build the room adjacency graph.
 
@@ -355,6 +445,13 @@ def parse_spaces(
     wall_min_neighbours : int
         A wall point cuts the ceiling only with at least this many wall points within a third
         of ``ceiling_wall_distance`` (itself included); 1 lets every one cut, as Algorithm 1.
+    face_probe : float
+        A wall point with a normal (columns ``nx``, ``ny``) takes the space in front of its
+        face, found along the normal within this distance (metres; see
+        :func:`wall_face_sides`), and the space behind as its second; 0 keeps the nearest
+        patch's, as Algorithm 1. Needs ``label_cell``.
+    face_depth : float
+        ... and only a space at least this deep (metres) in front of the face counts.
 
     Returns
     -------
@@ -386,7 +483,8 @@ def parse_spaces(
             )
         local, local2, d_second = parse_storey(
             part, ceiling_wall_distance, dbscan_eps, dbscan_min_samples, min_points, hole_gap, wall_min_verticality,
-            label_cell, barrier_min_points, barrier_close, nearest_radius, wall_min_neighbours,
+            label_cell, barrier_min_points, barrier_close, nearest_radius, wall_min_neighbours, face_probe,
+            face_depth,
         )
         ids = next_id + local
         ids2 = np.where(local2 >= 0, next_id + local2, -1)
