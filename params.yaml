@@ -126,7 +126,7 @@ extract_footprints:
   max_extend: 2.5             # or out onto it from up to this far in (a long room's far end, where the ceiling thins out)
   face_cover: 0.3             # a face covers at least this fraction of the edge (one seen through a door does not)
   wall_band: 0.5              # only wall points this close to the ceiling mark faces and bound notches (furniture and doors stop lower)
-  face_verticality: 0.5       # and only those on a vertical surface (1 - |nz|): far ceiling rings called wall are not faces
+  face_verticality: 0.2       # and only those on a vertical surface (1 - |nz|): far ceiling rings called wall are not faces
   face_bin: 0.02              # resolution of a face across its edge, metres
 
 place_floorplan:
@@ -149,6 +149,7 @@ fit_model:
   max_thickness: 0.6          # the thickest wall looked for in reveals
   min_reveal_points: 40       # reveal points needed to measure an exterior wall
   exterior_per_wall: false    # false: every exterior wall takes the median of those measured at reveals
+  reveal_cluster: 10          # the outer face is the deepest reveal point with this many others within 2 cm before it
   search: 0.45                # half-width of the band searched for a wall's face points
   end_margin: 0.3             # wall ends left out of the face fit (the perpendicular walls are there)
   min_face_points: 30         # a face needs this many points to count as seen

@@ -53,6 +53,7 @@ def main(argv=None):
         min_wall_length=p.min_wall_length,
         min_thickness=p.min_thickness,
         exterior_per_wall=p.exterior_per_wall,
+        reveal_cluster=p.reveal_cluster,
     )
     walls, spaces, slabs = model_to_world(walls, spaces, slabs, frame)
     model = {

@@ -231,3 +231,14 @@ def test_ceiling_rings_called_wall_do_not_stop_a_footprint_short():
     vertical = extract_footprints(*args, face_verticality=0.5, nz=nz)[0]["polygon"]
     assert fooled.bounds[2] == pytest.approx(9.2, abs=0.02)
     assert vertical.bounds[2] == pytest.approx(11.5, abs=0.01)
+
+
+def test_the_outer_face_is_where_the_reveals_end_not_a_quantile_of_them():
+    """A jamb 0.35 m deep, seen ever more obliquely toward the outer face, and two stray returns beyond."""
+    from orthobim.fitting import outer_face
+
+    rng = np.random.default_rng(7)
+    depths = np.concatenate([rng.uniform(0.02, 0.175, 1400), rng.uniform(0.02, 0.35, 600), [0.47, 0.52]])
+    assert np.quantile(depths, 0.98) < 0.335
+    assert outer_face(depths, min_points=40, cluster=10) == pytest.approx(0.35, abs=0.005)
+    assert outer_face(depths[:30], min_points=40, cluster=10) is None

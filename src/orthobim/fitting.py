@@ -86,20 +86,30 @@ def face_position(u: np.ndarray, window: float = 0.05, rounds: int = 2) -> float
     return f
 
 
-def reveal_thickness(u: np.ndarray, face: float, outward: int, max_thickness: float, min_points: int,
-                     noise: float = 0.02, quantile: float = 0.98) -> float | None:
-    """An exterior wall's thickness from the reveals of its openings, or None if too few.
+def reveal_depths(u: np.ndarray, face: float, outward: int, max_thickness: float, noise: float = 0.02) -> np.ndarray:
+    """How deep into an exterior wall each point beyond its inner face lies, metres.
 
     Seen from inside, a wall shows one face; but the jambs, sill and head of a window or an
     outside door span its whole depth. The points beyond the inner face (by more than
-    ``noise``) and within ``max_thickness`` of it are those reveals; their far end is the
-    outer face.
+    ``noise``) and within ``max_thickness`` of it are those reveals.
     """
     depth = (u - face) * outward
-    reveal = depth[(depth > noise) & (depth <= max_thickness)]
-    if len(reveal) < min_points:
+    return depth[(depth > noise) & (depth <= max_thickness)]
+
+
+def outer_face(depths: np.ndarray, min_points: int, cluster: int, window: float = 0.02) -> float | None:
+    """The outer face behind the reveals: the deepest depth with ``cluster`` others within ``window`` before it.
+
+    A jamb is seen more and more obliquely towards the outer face, so its points thin out
+    there and a high quantile of their depths falls short of it (by 2-4 cm on the
+    benchmark's buildings); the deepest point that still has neighbours does not, while a
+    stray mixed pixel beyond has none. None with fewer than ``min_points`` depths.
+    """
+    if len(depths) < max(min_points, cluster + 1):
         return None
-    return float(np.quantile(reveal, quantile))
+    r = np.sort(depths)
+    dense = np.flatnonzero(r[cluster:] - r[:-cluster] <= window)
+    return float(r[dense[-1] + cluster]) if len(dense) else None
 
 
 def fit_line(
@@ -232,13 +242,14 @@ def space_elevations(points: pd.DataFrame) -> dict[int, dict]:
     return out
 
 
-def _model_exterior_thickness(given: float | None, measured: dict, shared: list[float]) -> float | None:
-    """The thickness of walls seen from one side: given, else the median measured at reveals,
-    else the smallest fitted shared wall (the paper's rule); None if there is none of these."""
+def _model_exterior_thickness(given: float | None, pooled: float | None, shared: list[float]) -> float | None:
+    """The thickness of walls seen from one side: given, else the outer face of all exterior
+    walls' reveals together, else the smallest fitted shared wall (the paper's rule); None if
+    there is none of these."""
     if given is not None:
         return given
-    if measured:
-        return float(np.median(list(measured.values())))
+    if pooled is not None:
+        return pooled
     return min(shared) if shared else None
 
 
@@ -258,6 +269,7 @@ def fit_plan(
     min_reveal_points: int,
     min_thickness: float = 0.0,
     exterior_per_wall: bool = False,
+    reveal_cluster: int = 1,
 ) -> dict:
     """Fit one storey's plan to its points; returns the fitted lines and walls (local frame).
 
@@ -271,17 +283,19 @@ def fit_plan(
         The same points with z, ``class`` and ``space``.
     exterior_thickness : float or None
         Thickness of walls seen from one side. None measures it: from the reveals of the
-        wall's own openings where it has some, else the median of the other exterior walls'
-        reveals, else the smallest fitted shared-wall thickness, as the paper does.
+        wall's openings (all exterior walls' reveals together, or each wall's own with
+        ``exterior_per_wall``), else the smallest fitted shared-wall thickness, as the paper does.
     max_thickness : float
         The thickest wall looked for in reveals, metres.
     min_reveal_points : int
         Reveal points needed to measure a wall's thickness from them.
     exterior_per_wall : bool
         Give each exterior wall with enough reveals its own measured thickness; by default
-        every exterior wall takes the median of those measured, which is steadier (a few
-        reveal points seen at grazing incidence mislead) and keeps collinear pieces of one
-        outer wall on one centre-line.
+        every exterior wall takes the one measured from all reveals together, which is
+        steadier (a wall whose windows were seen obliquely shows little of their depth) and
+        keeps collinear pieces of one outer wall on one centre-line.
+    reveal_cluster : int
+        See :func:`outer_face` (``cluster``).
 
     Returns
     -------
@@ -313,14 +327,18 @@ def fit_plan(
             faces[i] = face_points(plan, plan.walls[i], u, s, wall_space[band], search, end_margin)
 
     # exterior walls with openings: their reveals tell their thickness
-    measured = {}
+    measured, depths = {}, []
     for i, f in faces.items():
         seen = {k: v for k, v in f.items() if len(v) >= min_face_points}
         if len(seen) == 1:
             (side, u_face), = seen.items()
-            t = reveal_thickness(u_face, face_position(u_face), -side, max_thickness, min_reveal_points)
+            d = reveal_depths(u_face, face_position(u_face), -side, max_thickness)
+            t = outer_face(d, min_reveal_points, reveal_cluster)
             if t is not None:
                 measured[i] = t
+                depths.append(d)
+    # every reveal ends at the outer face: together they show it best
+    pooled = outer_face(np.concatenate(depths), min_reveal_points, reveal_cluster) if depths else None
 
     # shared lines first: their thicknesses give the paper's exterior thickness if nothing else does
     shared_t: list[float] = []
@@ -329,7 +347,7 @@ def fit_plan(
     source = "params" if exterior_thickness is not None else ("reveals" if measured else "smallest_shared")
     for line_index in order:
         walls = by_line[line_index]
-        default = _model_exterior_thickness(exterior_thickness, measured, shared_t)
+        default = _model_exterior_thickness(exterior_thickness, pooled, shared_t)
         if default is None:  # no shared wall fitted yet: the plan's own estimate
             default = float(np.median([plan.walls[i]["thickness"] for i in walls]))
         per_wall = [measured.get(i, default) if (exterior_per_wall and exterior_thickness is None) else default
@@ -349,7 +367,7 @@ def fit_plan(
         fitted[line_index] = (coord, thickness, report)
         shared_t += [t for t, r in zip(thickness, report) if len(r["faces"]) == 2]
 
-    t_exterior = _model_exterior_thickness(exterior_thickness, measured, shared_t)
+    t_exterior = _model_exterior_thickness(exterior_thickness, pooled, shared_t)
     lines = [dict(line) for line in plan.lines]
     walls = [dict(w) for w in plan.walls]
     for line_index, (coord, thickness, report) in fitted.items():
@@ -484,6 +502,7 @@ def fit_model(
     min_wall_length: float,
     min_thickness: float = 0.0,
     exterior_per_wall: bool = False,
+    reveal_cluster: int = 1,
 ) -> tuple[list, list, list, dict]:
     """Fit every storey's plan; returns local walls, spaces, slabs and a report.
 
@@ -497,7 +516,7 @@ def fit_model(
         pts = pd.DataFrame({"z": local_xyz[sel, 2], "class": cls[sel], "space": space[sel]})
         fit = fit_plan(
             plan, local_xyz[sel, :2], pts, exterior_thickness, method, xtol, ftol, max_iter, search, end_margin,
-            min_face_points, max_thickness, min_reveal_points, min_thickness, exterior_per_wall,
+            min_face_points, max_thickness, min_reveal_points, min_thickness, exterior_per_wall, reveal_cluster,
         )
         elevations = space_elevations(pts)
         info = table.get(plan.storey, {})

@@ -195,10 +195,11 @@ def snap_edges_to_faces(
 
 
 def _merge_steps(edges: list[dict], coords: list[float], tol: float) -> list[float]:
-    """Edges on either side of a short step that now lie within ``tol`` of each other are one face.
+    """Parallel edges facing the same way that now lie within ``tol`` of each other are one face.
 
-    Each chain of such edges takes their length-weighted mean, so the steps between them
-    vanish instead of leaving walls a few millimetres long.
+    Each group of such edges takes their length-weighted mean, so the steps between them
+    vanish instead of leaving walls a few millimetres long (or, between two pieces of one
+    side either side of a notch, a sliver along the wall).
     """
     n = len(edges)
     group = list(range(n))
@@ -210,10 +211,10 @@ def _merge_steps(edges: list[dict], coords: list[float], tol: float) -> list[flo
         return i
 
     for i in range(n):
-        j = (i + 2) % n
-        e, f = edges[i], edges[j]
-        if i != j and e["axis"] == f["axis"] and e["side"] == f["side"] and abs(coords[i] - coords[j]) <= tol:
-            group[find(i)] = find(j)
+        for j in range(i + 1, n):
+            e, f = edges[i], edges[j]
+            if e["axis"] == f["axis"] and e["side"] == f["side"] and abs(coords[i] - coords[j]) <= tol:
+                group[find(i)] = find(j)
     out = list(coords)
     roots = [find(i) for i in range(n)]
     for r in set(roots):
