@@ -1,6 +1,7 @@
 """Benchmark: the whole pipeline on synthetic buildings it was never trained or tuned on.
 
     python benchmarks/bench_buildings.py [--seeds 301 302 303] [--out metrics/bench/buildings.json]
+                                         [--keep DIR [--from STAGE]]
 
 Each building is made by the simulator with the demo building's settings and a new seed (plus
 the demo building itself turned by 30 degrees and moved to georeferenced coordinates), then
@@ -101,7 +102,12 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=str(ROOT / "metrics/bench/buildings.json"))
     parser.add_argument("--keep", help="keep the scratch folder here")
     parser.add_argument("--no-check", action="store_true", help="exit 0 even if a target is missed")
+    parser.add_argument("--from", dest="start", metavar="STAGE",
+                        help="with --keep DIR of an earlier run: rerun only the stages from STAGE on "
+                             "(after a change to the geometry, say: --from extract_footprints)")
     args = parser.parse_args(argv)
+    if args.start and not (args.keep and Path(args.keep, "data").is_dir()):
+        parser.error("--from needs --keep DIR of an earlier run, whose outputs it starts from")
 
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())
@@ -115,7 +121,7 @@ def main(argv=None) -> int:
     work = make_scratch(params, args.keep)
     results, timings = {}, {}
     for name in buildings:
-        timings[name], error = run_dataset(work, dvc, name)
+        timings[name], error = run_dataset(work, dvc, name, start=args.start)
         if error:
             print(f"bench_buildings: {error}", file=sys.stderr)
             return 2
@@ -127,6 +133,7 @@ def main(argv=None) -> int:
         "buildings": results,
         "mean_unseen": mean_of(unseen) if unseen else None,
         "timings_s": timings,
+        "rerun_from": args.start,  # None: every stage ran; else only those from this one on
         "targets": [{"metric": p, "op": op, "value": v} for p, op, v in TARGETS],
         "missed": {n: check(r) for n, r in results.items()},
     }

@@ -52,10 +52,17 @@ def remove_scratch(work: Path) -> None:
     shutil.rmtree(work, ignore_errors=True)
 
 
-def run_dataset(work: Path, dvc: dict, name: str, skip=SKIP) -> tuple[dict, str | None]:
-    """Run every stage of one dataset; returns seconds per stage and the error, if one failed."""
+def run_dataset(work: Path, dvc: dict, name: str, skip=SKIP, start: str | None = None) -> tuple[dict, str | None]:
+    """Run every stage of one dataset (or those from ``start`` on, over the outputs of an
+    earlier run kept in ``work``); returns seconds per stage and the error, if one failed."""
     timings = {}
-    for stage, cmd in stage_commands(dvc, name, skip):
+    commands = stage_commands(dvc, name, skip)
+    if start is not None:
+        names = [stage for stage, _ in commands]
+        if start not in names:
+            return timings, f"no stage {start!r}: the stages are {', '.join(names)}"
+        commands = commands[names.index(start):]
+    for stage, cmd in commands:
         if stage == "synthesize" and (work / "data/raw" / name).exists() and not (work / "data/raw" / name / "reference.json").exists():
             continue  # a user's scan, not a synthetic building
         for out_dir in ("data", "metrics"):

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import shapely
-from shapely.geometry import box
+from shapely.geometry import Polygon, box
 
 from conftest import sample_room
 from orthobim.fitting import fit_model
@@ -203,17 +203,29 @@ def test_a_window_reveal_beyond_the_face_pulls_the_edge_back_in():
     poly, _ = snap_edges_to_faces(bulge, np.vstack([walls, jambs]), max_in=0.6, max_out=2.5, min_cover=0.3)
     assert poly.bounds == pytest.approx((0.0, 0.0, 4.0, 3.0), abs=0.005)
     assert len(rectilinear_edges(poly)) == 4
+    # a window up to the ceiling leaves no face behind the bulge: the step is taken out
+    no_head = np.vstack([walls, jambs])
+    no_head = no_head[~((no_head[:, 1] > 2.95) & (no_head[:, 1] < 3.05) & (no_head[:, 0] > 1.5) & (no_head[:, 0] < 2.7))]
+    kept, _ = snap_edges_to_faces(bulge, no_head, max_in=0.6, max_out=2.5, min_cover=0.3)
+    flat, _ = snap_edges_to_faces(bulge, no_head, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2)
+    assert len(rectilinear_edges(kept)) == 8
+    assert flat.bounds == pytest.approx((0.0, 0.0, 4.0, 3.0), abs=0.005)
+    assert len(rectilinear_edges(flat)) == 4
 
 
 def test_a_wall_seen_through_a_door_is_not_a_face():
-    """The corridor's far wall (y = 5) seen through a 0.9 m door covers too little of the edge."""
+    """The corridor's far wall (y = 4) seen through a 0.9 m door covers too little of the edge."""
     from orthobim.footprints import snap_edges_to_faces
 
     rng = np.random.default_rng(5)
-    walls = np.vstack([_wall_line(rng, 0, 0, 4, 0), _wall_line(rng, 0, 0, 0, 3), _wall_line(rng, 4, 0, 4, 3),
-                       _wall_line(rng, 1.5, 4.0, 2.4, 4.0, 500)])
-    poly, _ = snap_edges_to_faces(box(0, 0, 4, 3), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    through_door = _wall_line(rng, 1.5, 4.0, 2.4, 4.0, 500)
+    walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 0, 0, 3), _wall_line(rng, 6, 0, 6, 3), through_door])
+    poly, _ = snap_edges_to_faces(box(0, 0, 6, 3), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
     assert poly.bounds[3] == pytest.approx(3.0)
+    # with the room's own wall there (the door in it), an edge short of it moves onto it, not beyond
+    own = np.vstack([_wall_line(rng, 0, 3, 1.5, 3, 700), _wall_line(rng, 2.4, 3, 6, 3, 1700)])
+    poly, _ = snap_edges_to_faces(box(0, 0, 6, 2.4), np.vstack([walls, own]), max_in=0.6, max_out=2.5, min_cover=0.3)
+    assert poly.bounds[3] == pytest.approx(3.0, abs=0.005)
 
 
 def test_ceiling_rings_called_wall_do_not_stop_a_footprint_short():
@@ -242,3 +254,19 @@ def test_the_outer_face_is_where_the_reveals_end_not_a_quantile_of_them():
     assert np.quantile(depths, 0.98) < 0.335
     assert outer_face(depths, min_points=40, cluster=10) == pytest.approx(0.35, abs=0.005)
     assert outer_face(depths[:30], min_points=40, cluster=10) is None
+
+
+def test_a_corner_cell_the_grid_missed_leaves_no_step():
+    """The room's corner lost a cell: a 0.15 x 0.3 step whose short edges see no face of their own."""
+    from orthobim.footprints import snap_edges_to_faces
+
+    rng = np.random.default_rng(8)
+    walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 4, 6, 4), _wall_line(rng, 0, 0, 0, 4),
+                       _wall_line(rng, 6, 0, 6, 4)])
+    stepped = Polygon([(0.15, 0), (6, 0), (6, 4), (0, 4), (0, 0.3), (0.15, 0.3)])
+    walls = walls[~((walls[:, 0] < 0.2) & (walls[:, 1] < 0.35))]  # the corner itself unseen
+    kept, _ = snap_edges_to_faces(stepped, walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    flat, _ = snap_edges_to_faces(stepped, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2)
+    assert len(rectilinear_edges(kept)) == 6
+    assert len(rectilinear_edges(flat)) == 4
+    assert flat.bounds == pytest.approx((0.0, 0.0, 6.0, 4.0), abs=0.005)

@@ -96,7 +96,7 @@ def grid_footprint(
 
 
 def fill_unsupported_notches(
-    polygon: Polygon, wall_xy: np.ndarray, band: float, min_support: float, step: float = 0.1
+    polygon: Polygon, wall_xy: np.ndarray, band: float, min_support: float, step: float = 0.1, min_depth: float = 0.0
 ) -> tuple[Polygon, int]:
     """Fill the notches of a footprint that no wall bounds: unscanned corners, not room shape.
 
@@ -104,7 +104,9 @@ def fill_unsupported_notches(
     way, the ceiling seen at grazing incidence far from the scanner) that cuts a false notch.
     A real notch, as of an L-shaped room, is bounded by walls, which the scan sees. So each
     notch (a piece of the bounding box outside the polygon) is kept only if wall points lie
-    within ``band`` of at least ``min_support`` of its inner boundary, sampled every ``step``.
+    within ``band`` of at least ``min_support`` of its inner boundary, sampled every ``step``,
+    and if it is deeper than ``min_depth`` both ways: a notch of one grid cell in a corner is
+    a cell the grid missed there, and the walls beside it support it all the same.
 
     Returns
     -------
@@ -125,6 +127,11 @@ def fill_unsupported_notches(
     filled = 0
     out = polygon
     for notch in pieces:
+        x0, y0, x1, y1 = notch.bounds
+        if min(x1 - x0, y1 - y0) <= min_depth:
+            out = out.union(notch)
+            filled += 1
+            continue
         inner = notch.exterior.difference(outline)  # the notch's edges inside the box
         if inner.is_empty or inner.length <= 0:
             continue
@@ -147,6 +154,8 @@ def snap_edges_to_faces(
     min_cover: float,
     bin_size: float = 0.02,
     cover_step: float = 0.1,
+    step_depth: float = 0.0,
+    step_length: float = 0.0,
 ) -> tuple[Polygon, list[float]]:
     """Move each edge of a footprint onto the wall face that bounds the room there.
 
@@ -161,6 +170,11 @@ def snap_edges_to_faces(
     edge's length (in steps of ``cover_step``). The edge moves onto the nearest face on the
     room's side of it, up to ``max_in`` inside, else onto the nearest one beyond it, up to
     ``max_out`` outside. A face seen through a doorway covers the door's width only.
+    Then a step between two edges on one side, less than ``step_depth`` deep, is taken out
+    where the shorter of them is shorter than ``step_length`` or found no face: it moves onto
+    the longer one's line. A short edge is too short to find a face of its own (the walls at
+    its ends run across it) and to be a room's side: a corner cell the grid missed; an edge
+    with no face behind it is the bulge of an opening, a window up to the ceiling, say.
 
     Returns
     -------
@@ -173,11 +187,13 @@ def snap_edges_to_faces(
     if len(wall_xy) < 10 or (max_in <= 0 and max_out <= 0) or not edges:
         return polygon, moved
     coords = [e["coord"] for e in edges]
+    found = [False] * len(edges)
     for i, e in enumerate(edges):
         face = _face_of_edge(e, wall_xy, max_in, max_out, min_cover, bin_size, cover_step)
         if face is not None:
-            coords[i] = face
+            coords[i], found[i] = face, True
     coords = _merge_steps(edges, coords, 3.0 * bin_size)
+    coords = _flatten_steps(edges, coords, found, step_depth, step_length)
     out = polygon
     trial = polygon_from_edge_coords(edges, coords)
     if trial is not None:
@@ -227,19 +243,48 @@ def _merge_steps(edges: list[dict], coords: list[float], tol: float) -> list[flo
     return out
 
 
+def _flatten_steps(edges: list[dict], coords: list[float], found: list[bool], depth: float, length: float) -> list[float]:
+    """Edges two apart on one side, less than ``depth`` apart: the shorter takes the longer's
+    line if it is shorter than ``length`` or found no face."""
+    n = len(edges)
+    coords = list(coords)
+    if depth <= 0 or n <= 4:
+        return coords
+    size = [e["hi"] - e["lo"] for e in edges]
+    for _ in range(n):
+        changed = False
+        for i in range(n):
+            j = (i + 2) % n
+            e, f = edges[i], edges[j]
+            if e["axis"] != f["axis"] or e["side"] != f["side"] or not 0 < abs(coords[i] - coords[j]) < depth:
+                continue
+            short, long_ = (j, i) if size[i] >= size[j] else (i, j)
+            if size[short] < length or not found[short]:
+                coords[short] = coords[long_]
+                changed = True
+        if not changed:
+            break
+    return coords
+
+
 def _face_of_edge(edge, wall_xy, max_in, max_out, min_cover, bin_size, cover_step) -> float | None:
     """The coordinate of the face that ``edge`` should lie on, or None."""
     axis, side = edge["axis"], edge["side"]
     along, across = wall_xy[:, axis], wall_xy[:, 1 - axis]
     u = (across - edge["coord"]) * side  # > 0 beyond the edge, outside the room
-    near = (along >= edge["lo"]) & (along <= edge["hi"]) & (u >= -max_in - bin_size) & (u <= max_out + bin_size)
+    # the walls at the edge's ends run across it: their points would look like a face to a
+    # short edge, so the ends are left out (and an edge too short to leave anything keeps its place)
+    lo, hi = edge["lo"] + 2 * cover_step, edge["hi"] - 2 * cover_step
+    if hi <= lo:
+        return None
+    near = (along >= lo) & (along <= hi) & (u >= -max_in - bin_size) & (u <= max_out + bin_size)
     if near.sum() < 3:
         return None
     u, along = u[near], along[near]
     n_u = int(np.ceil((max_in + max_out) / bin_size)) + 3
     iu = np.clip(np.floor((u + max_in + bin_size) / bin_size).astype(np.int64), 0, n_u - 1)
-    n_a = max(int(np.ceil((edge["hi"] - edge["lo"]) / cover_step)), 1)
-    ia = np.clip(((along - edge["lo"]) / cover_step).astype(np.int64), 0, n_a - 1)
+    n_a = max(int(np.ceil((hi - lo) / cover_step)), 1)
+    ia = np.clip(((along - lo) / cover_step).astype(np.int64), 0, n_a - 1)
     seen = np.zeros((n_u, n_a), dtype=bool)
     seen[iu, ia] = True
     seen = seen | np.roll(seen, 1, axis=0) | np.roll(seen, -1, axis=0)  # a face straddling two bins
@@ -372,8 +417,10 @@ def extract_footprints(
         high = own_walls & (z >= (np.median(ceiling_z) if len(ceiling_z) else z[mine].max()) - wall_band)
         if nz is not None and face_verticality > 0:
             high &= (1.0 - np.abs(nz)) >= face_verticality
-        polygon, clipped = snap_edges_to_faces(polygon, local_xy[high], max_clip, max_extend, face_cover, face_bin)
-        polygon, filled = fill_unsupported_notches(polygon, local_xy[high], 0.75 * grid_size, notch_support)
+        polygon, clipped = snap_edges_to_faces(polygon, local_xy[high], max_clip, max_extend, face_cover, face_bin,
+                                               step_depth=max_clip, step_length=min_width)
+        polygon, filled = fill_unsupported_notches(polygon, local_xy[high], 0.75 * grid_size, notch_support,
+                                                   min_depth=grid_size if notch_support > 0 else 0.0)
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
         out[int(s)] = {
             "storey": int(st),
