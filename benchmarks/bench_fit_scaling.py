@@ -4,7 +4,7 @@
 
 Builds rows of hand-sampled rooms (floor, ceiling, four walls each, 0.2 m walls between
 them, seeded) with about 10, 40 and 160 walls, runs footprints, the floor plan and the model
-fit on their true labels, and times the fit. Prints walls, seconds and seconds per wall; exits
+fit on their true labels (with the settings in params.yaml), and times the fit. Prints walls, seconds and seconds per wall; exits
 1 if the time per wall at 160 walls is more than twice that at 40 (unless --no-check).
 """
 
@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -28,11 +29,10 @@ from orthobim.fitting import fit_model  # noqa: E402
 from orthobim.floorplan import place_floorplan  # noqa: E402
 from orthobim.footprints import extract_footprints  # noqa: E402
 
-PLAN = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, sample_points=5000, max_wall_gap=0.6,
-            min_overlap=0.3, snap_tolerance=0.05, exterior_thickness=0.3)
-FIT = dict(method="least_squares", xtol=1e-4, ftol=1e-4, max_iter=50, exterior_thickness=None, search=0.45,
-           end_margin=0.3, min_face_points=30, max_thickness=0.6, min_reveal_points=40, slab_thickness=0.25,
-           min_wall_length=0.1, min_thickness=0.05)
+def stage_settings() -> tuple[dict, dict, dict]:
+    """The settings of extract_footprints, place_floorplan and fit_model, as params.yaml has them."""
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    return params["extract_footprints"], params["place_floorplan"], params["fit_model"]
 
 
 def grid_building(rows: int, cols: int, rng) -> tuple[pd.DataFrame, list[tuple[int, int]]]:
@@ -57,16 +57,17 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=str(ROOT / "metrics/bench/fit_scaling.json"))
     parser.add_argument("--no-check", action="store_true")
     args = parser.parse_args(argv)
+    footprints, plan, fit = stage_settings()
     rows = []
     for shape in ((1, 3), (3, 5), (8, 10)):
         rng = np.random.default_rng(0)
         df, adjacent = grid_building(*shape, rng)
         xyz = df[["x", "y", "z"]].to_numpy()
         cls, space, storey = df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy()
-        fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, 0.25, 3, 0.25, 1.2, 0.5, 0.6, 0.1, 0.5)
-        plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, adjacent, np.random.default_rng(0), **PLAN)
+        fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, **footprints)
+        plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, adjacent, np.random.default_rng(0), **plan)
         start = time.perf_counter()
-        walls, _, _, _ = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 2.8}], 0.0, **FIT)
+        walls, _, _, _ = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 2.8}], 0.0, **fit)
         seconds = time.perf_counter() - start
         rows.append({"rooms": shape[0] * shape[1], "walls": len(walls), "points": len(df), "seconds": round(seconds, 3),
                      "seconds_per_wall": round(seconds / max(len(walls), 1), 5)})
