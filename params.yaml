@@ -93,6 +93,9 @@ sample_training:
 train_classifier:
   criterion: entropy
   max_depth: 10               # Table 14 (5)
+  # Ours (1 reproduces the paper's tree, grown as deep as max_depth lets it): leaves of one or
+  # two training rows are guesses, and the real S3DIS room put a fifth of its ceiling in one.
+  min_samples_leaf: 100
   test_size: 0.2              # the paper's 80/20 split
   svm_max_train: 20000        # the Table 6 SVM trains on a stratified sample of this many rows (libsvm is quadratic)
 

@@ -50,6 +50,7 @@ def main(argv=None):
         test_size=p.test_size,
         rng=np.random.default_rng(seed),
         svm_max_train=p.svm_max_train,
+        min_samples_leaf=p.min_samples_leaf,
     )
     save_classifier(args.model, models["decision_tree"], features)
     write_json(args.report, report)

@@ -348,6 +348,24 @@ def test_training_needs_every_class_and_enough_rows():
         train_classifiers(table, FEATURES, "entropy", 10, 20, np.random.default_rng(0))
 
 
+def test_min_samples_leaf_keeps_every_leaf_that_large(room):
+    sample = sample_training(room, FEATURES, 500, np.random.default_rng(1))
+    models, report = train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(5),
+                                       svm_max_train=300, min_samples_leaf=40)
+    tree = models["decision_tree"].tree_
+    leaves = tree.children_left == -1
+    # 1,600 training rows (80% of 4 x 500) in leaves of at least 40
+    assert int(tree.n_node_samples[leaves].sum()) == 1600
+    assert int(tree.n_node_samples[leaves].min()) >= 40
+    assert report["models"]["decision_tree"]["min_samples_leaf"] == 40
+    assert report["models"]["decision_tree"]["n_leaves"] <= 1600 // 40
+    _, plain = train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(5), svm_max_train=300)
+    assert plain["models"]["decision_tree"]["min_samples_leaf"] == 1
+    assert plain["models"]["decision_tree"]["n_leaves"] > report["models"]["decision_tree"]["n_leaves"]
+    with pytest.raises(ParamsError, match="min_samples_leaf must be a positive integer"):
+        train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(5), min_samples_leaf=0)
+
+
 # --- the model file and classify ---------------------------------------------------------------------
 
 
@@ -434,6 +452,7 @@ sample_training:
 train_classifier:
   criterion: entropy
   max_depth: 10
+  min_samples_leaf: 1
   test_size: 0.2
   svm_max_train: 1000
 classify_points: {}

@@ -260,13 +260,14 @@ def _seed(rng: np.random.Generator) -> int:
     return int(rng.integers(0, 2**31 - 1))
 
 
-def _candidates(key: str, criterion: str, max_depth: int | None, seed: int | None) -> dict:
+def _candidates(key: str, criterion: str, max_depth: int | None, seed: int | None, min_samples_leaf: int = 1) -> dict:
     """Factories of each model without and with class balancing, "none" first (it wins ties)."""
     if key == "decision_tree":
 
         def make(weight):
             return DecisionTreeClassifier(
-                criterion=criterion, max_depth=max_depth, class_weight=weight, random_state=seed
+                criterion=criterion, max_depth=max_depth, min_samples_leaf=min_samples_leaf, class_weight=weight,
+                random_state=seed,
             )
 
     elif key == "gaussian_nb":
@@ -305,7 +306,7 @@ def _choose_weighting(candidates: dict, X: np.ndarray, y: np.ndarray, test_size:
     return best, scores
 
 
-def _check_training_params(criterion, max_depth, test_size, svm_max_train):
+def _check_training_params(criterion, max_depth, test_size, svm_max_train, min_samples_leaf=1):
     where = "train_classifier"
     if criterion not in _CRITERIA:
         raise ParamsError(f"{where}.criterion must be one of {', '.join(_CRITERIA)}, got {criterion!r}")
@@ -315,6 +316,8 @@ def _check_training_params(criterion, max_depth, test_size, svm_max_train):
         raise ParamsError(f"{where}.test_size must be a fraction between 0 and 1 (0.2 for 80/20), got {test_size!r}")
     if not _is_positive_int(svm_max_train):
         raise ParamsError(f"{where}.svm_max_train must be a positive integer, got {svm_max_train!r}")
+    if not _is_positive_int(min_samples_leaf):
+        raise ParamsError(f"{where}.min_samples_leaf must be a positive integer (1: no limit), got {min_samples_leaf!r}")
 
 
 def train_classifiers(
@@ -325,6 +328,7 @@ def train_classifiers(
     test_size: float,
     rng: np.random.Generator,
     svm_max_train: int = 20_000,
+    min_samples_leaf: int = 1,
 ) -> tuple[dict, dict]:
     """Fit the decision tree and the two comparison models of Table 6; score them on held-out data.
 
@@ -356,6 +360,11 @@ def train_classifiers(
         The only source of randomness (splits, subsample, the tree's tie-breaking).
     svm_max_train : int
         Cap on the SVM's training rows.
+    min_samples_leaf : int
+        Fewest training rows in a leaf of the tree (1: as deep as ``max_depth`` lets it grow,
+        scikit-learn's default). A leaf that holds one or two rows is a guess about a corner
+        of feature space the training scans barely reach, and a real scan can land there in
+        thousands.
 
     Returns
     -------
@@ -378,7 +387,7 @@ def train_classifiers(
     ParamsError
         If a parameter is out of range.
     """
-    _check_training_params(criterion, max_depth, test_size, svm_max_train)
+    _check_training_params(criterion, max_depth, test_size, svm_max_train, min_samples_leaf)
     if "gt_class" not in table.columns:
         raise SchemaError("the training table has no gt_class column: rerun sample_training")
     check_feature_columns(table, feature_names, name="the training table")
@@ -418,7 +427,7 @@ def train_classifiers(
     models, model_reports = {}, {}
     for key, label in MODELS.items():
         Xk, yk = fit_data[key]
-        candidates = _candidates(key, criterion, max_depth, seeds[key])
+        candidates = _candidates(key, criterion, max_depth, seeds[key], min_samples_leaf)
         log.info("%s: choosing the class weighting on an inner split of %d rows", label, yk.size)
         weighting, validation = _choose_weighting(candidates, Xk, yk, test_size, inner_seed)
         model = candidates[weighting]().fit(Xk, yk)
@@ -442,6 +451,7 @@ def train_classifiers(
     model_reports["decision_tree"].update(
         criterion=criterion,
         max_depth=max_depth,
+        min_samples_leaf=int(min_samples_leaf),
         depth=int(tree.get_depth()),
         n_leaves=int(tree.get_n_leaves()),
         feature_importances={f: float(v) for f, v in zip(feature_names, tree.feature_importances_)},
