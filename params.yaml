@@ -84,7 +84,12 @@ compute_features:
   extra_features: [column_top, column_bottom]
   column_cell: 0.125          # XY cell of the column features
   column_min_verticality: 0.8 # a point is on a vertical surface above this verticality
-  column_span_cells: 1        # a column's floor and ceiling: its lowest and highest points within this many cells
+  # A column's floor is its lowest point within this many cells (a table hides the floor right
+  # under it), its ceiling its highest point within this many (0: its own cell; across a thin
+  # wall the next room's higher ceiling made a lower room's walls look short, like furniture).
+  # Both 1: the column features as first written.
+  column_floor_span_cells: 4
+  column_ceiling_span_cells: 0
 
 sample_training:
   datasets: [train_1, train_2, train_3]

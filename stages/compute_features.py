@@ -46,7 +46,8 @@ def main(argv=None):
         storeys=levels["storeys"],
         column_cell=p.column_cell,
         column_min_verticality=p.column_min_verticality,
-        column_span_cells=p.column_span_cells,
+        column_floor_span_cells=p.column_floor_span_cells,
+        column_ceiling_span_cells=p.column_ceiling_span_cells,
     )
     log.info("wrote %d points with %d feature columns", len(out), len(names))
     write_points(args.out, out)

@@ -208,7 +208,68 @@ def test_column_features_do_not_depend_on_the_rooms_ceiling_height():
     pts["storey"] = np.int16(0)
     storeys = [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [4.5, 1.5, 1.5]}]
     out = compute_features(pts, 0.25, ["column_top"], storeys=storeys, column_cell=0.125,
-                           column_min_verticality=0.8, column_span_cells=1)
+                           column_min_verticality=0.8)
     wall = (out["gt_class"] == 2) & out["z"].between(0.5, 1.9) & (out["y"] == 0.0)
     assert out.loc[wall & (out["gt_space"] == 1), "column_top"].median() > 0.9
     assert out.loc[wall & (out["gt_space"] == 0), "column_top"].median() > 0.9
+
+
+def _two_rooms_with_a_shared_wall(rng):
+    """A 3.0 m room at x 0..4 and a 2.4 m room at x 4.2..8 behind a 0.2 m wall, one storey."""
+    from conftest import sample_room
+
+    high = sample_room(rng, 0.0, 0.0, 4.0, 3.0, 3.0, space=0)
+    low = sample_room(rng, 4.2, 0.0, 8.0, 3.0, 2.4, space=1)
+    pts = pd.concat([high, low], ignore_index=True)
+    pts["storey"] = np.int16(0)
+    return pts, [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [4.1, 1.5, 1.5]}]
+
+
+def test_a_wall_beside_a_higher_room_reaches_its_own_ceiling():
+    """The lower room's face of the shared wall runs to its ceiling: column_top 1, not 2.4 / 3.0."""
+    pts, storeys = _two_rooms_with_a_shared_wall(np.random.default_rng(8))
+    face = (pts["gt_class"] == 2) & (pts["x"] == 4.2) & pts["z"].between(0.5, 1.9) & pts["y"].between(0.5, 2.5)
+    out = compute_features(pts, 0.25, ["column_top", "column_bottom"], storeys=storeys, column_cell=0.125,
+                           column_min_verticality=0.8, column_floor_span_cells=4, column_ceiling_span_cells=0)
+    # the face's vertical points stop about 0.22 m short of the ceiling, where the sphere takes
+    # in the ceiling and the normals tilt: (2.4 - 0.22) / 2.4
+    top = out.loc[face, "column_top"].median()
+    assert top == pytest.approx(0.91, abs=0.01)
+    # and as short of the floor
+    assert out.loc[face, "column_bottom"].median() == pytest.approx(1.0 - top, abs=0.01)
+    # the ceiling looked for one cell around takes in the next room's, 0.6 m higher: (2.4 - 0.22) / 3.0
+    old = compute_features(pts, 0.25, ["column_top"], storeys=storeys, column_cell=0.125,
+                           column_min_verticality=0.8, column_floor_span_cells=1, column_ceiling_span_cells=1)
+    assert old.loc[face, "column_top"].median() == pytest.approx(top * 2.4 / 3.0, abs=0.005)
+
+
+def test_a_table_top_over_an_unseen_floor_keeps_its_height():
+    """A 1.6 x 1.0 m desk top at 0.75 m with no floor seen under it: its column's floor is found
+    0.5 m around, so column_bottom is 0.75 / 3.0 in the middle of the desk, not 0."""
+    rng = np.random.default_rng(9)
+    from conftest import sample_room
+
+    room = sample_room(rng, 0.0, 0.0, 4.0, 3.0, 3.0, space=0)
+    under = room["x"].between(1.0, 2.6) & room["y"].between(1.0, 2.0) & (room["gt_class"] == 1)
+    u, v = np.meshgrid(np.arange(1.0, 2.6, 0.04), np.arange(1.0, 2.0, 0.04))
+    top = pd.DataFrame({"x": u.ravel(), "y": v.ravel(), "z": 0.75, "gt_class": 3, "gt_space": 0})
+    pts = pd.concat([room[~under], top], ignore_index=True)
+    pts["storey"] = np.int16(0)
+    storeys = [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [0.5, 0.5, 1.5]}]
+    middle = (pts["gt_class"] == 3) & pts["x"].between(1.6, 2.0) & pts["y"].between(1.3, 1.7)
+    out = compute_features(pts, 0.25, ["column_top", "column_bottom"], storeys=storeys, column_cell=0.125,
+                           column_min_verticality=0.8, column_floor_span_cells=4, column_ceiling_span_cells=0)
+    # no vertical surface in the column: both features are the point's own height
+    assert out.loc[middle, "column_bottom"].median() == pytest.approx(0.25, abs=0.01)
+    assert out.loc[middle, "column_top"].median() == pytest.approx(0.25, abs=0.01)
+    near = compute_features(pts, 0.25, ["column_bottom"], storeys=storeys, column_cell=0.125,
+                            column_min_verticality=0.8, column_floor_span_cells=1, column_ceiling_span_cells=0)
+    assert near.loc[middle, "column_bottom"].median() == pytest.approx(0.0, abs=0.01)
+
+
+@pytest.mark.parametrize("key, value", [("column_floor_span_cells", -1), ("column_ceiling_span_cells", 0.5)])
+def test_column_spans_must_be_whole_numbers(key, value):
+    pts, storeys = _two_rooms_with_a_shared_wall(np.random.default_rng(3))
+    with pytest.raises(ParamsError, match=key):
+        compute_features(pts, 0.25, ["column_top"], storeys=storeys, **{key: value})
+

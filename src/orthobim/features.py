@@ -224,7 +224,8 @@ def compute_features(
     storeys: Sequence[Mapping] | None = None,
     column_cell: float = 0.125,
     column_min_verticality: float = 0.8,
-    column_span_cells: int = 1,
+    column_floor_span_cells: int = 4,
+    column_ceiling_span_cells: int = 0,
 ) -> pd.DataFrame:
     """Add normals and geometric features (section 3.3.1) to a point table.
 
@@ -251,16 +252,24 @@ def compute_features(
         Side of the XY cells of ``column_top`` and ``column_bottom``.
     column_min_verticality : float
         A point counts as on a vertical surface for the column features above this verticality.
-    column_span_cells : int
-        The floor and ceiling of a column are its lowest and highest points within this many
-        cells on each side.
+    column_floor_span_cells : int
+        The floor under a column is its lowest point within this many cells on each side.
+    column_ceiling_span_cells : int
+        The ceiling over a column is its highest point within this many cells on each side
+        (0: in the point's own cell).
 
     The column features look up, in the point's XY cell of its storey, how high and how low
-    the vertical surfaces there reach, as a fraction of the column's height (its lowest to its
-    highest point: the floor and the ceiling there). A wall runs from
-    floor to ceiling; a desk, a chair or a bookshelf stops well below the ceiling. It is the
-    context that a 0.25 m sphere cannot see, and what tells furniture against a wall from the
-    wall behind it. A point with no vertical surface in its cell takes its own height.
+    the vertical surfaces there reach, as a fraction of the column's height (its floor to its
+    ceiling). A wall runs from floor to ceiling; a desk, a chair or a bookshelf stops well
+    below the ceiling. It is the context that a 0.25 m sphere cannot see, and what tells
+    furniture against a wall from the wall behind it. A point with no vertical surface in its
+    cell takes its own height.
+
+    The floor and the ceiling are looked for differently. Floors are level across a storey,
+    so the floor is sought some way around (a table top or a chair seat hides the floor right
+    under it, and a scan seldom sees there). Ceilings are not: beside a thin wall, the
+    neighbouring cells are the next room's, whose ceiling may be higher, and a wall face that
+    reaches its own room's lower ceiling would seem to stop short of it, like a bookshelf.
 
     Returns
     -------
@@ -300,11 +309,16 @@ def compute_features(
     view = _viewpoints_per_point(points, viewpoints, storeys, centre)
     floors_ceilings = _storey_heights(points, storeys) if any(f in STOREY_FEATURES for f in names) else None
 
-    if any(f in COLUMN_FEATURES for f in names) and not (column_cell > 0 and 0 <= column_min_verticality <= 1):
-        raise ParamsError(
-            f"compute_features: column_cell must be > 0 and column_min_verticality in [0, 1], "
-            f"not {column_cell!r} and {column_min_verticality!r}"
-        )
+    if any(f in COLUMN_FEATURES for f in names):
+        if not (column_cell > 0 and 0 <= column_min_verticality <= 1):
+            raise ParamsError(
+                f"compute_features: column_cell must be > 0 and column_min_verticality in [0, 1], "
+                f"not {column_cell!r} and {column_min_verticality!r}"
+            )
+        for key, value in (("column_floor_span_cells", column_floor_span_cells),
+                           ("column_ceiling_span_cells", column_ceiling_span_cells)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise ParamsError(f"compute_features: {key} must be a whole number >= 0, not {value!r}")
     geometry = local_geometry(rel, radius)
     lam, valid = geometry.eigenvalues, geometry.valid
     normals = orient_normals(geometry.normals, rel, view)
@@ -322,6 +336,7 @@ def compute_features(
     def shape(values: np.ndarray, default: float) -> np.ndarray:
         return np.where(valid, values, default).astype(np.float32)
 
+    columns = None
     for name in names:
         if name == "planarity":
             column = shape((l2 - l3) / safe_l1, 0.0)
@@ -352,8 +367,10 @@ def compute_features(
             floor, ceiling = floors_ceilings
             column = ((xyz[:, 2] - floor) / (ceiling - floor)).astype(np.float32)
         elif name in COLUMN_FEATURES:
-            top, bottom = _columns(points, xyz, normals, column_cell, column_min_verticality, column_span_cells)
-            column = (top if name == "column_top" else bottom).astype(np.float32)
+            if columns is None:  # both column features come from one pass
+                columns = _columns(points, xyz, normals, column_cell, column_min_verticality,
+                                   column_floor_span_cells, column_ceiling_span_cells)
+            column = columns[COLUMN_FEATURES.index(name)].astype(np.float32)
         else:  # pragma: no cover - _feature_names already refused it
             raise ParamsError(f"unknown feature {name}")
         out[name] = column
@@ -361,14 +378,16 @@ def compute_features(
     return out
 
 
-def _columns(points, xyz, normals, cell, min_verticality, span_cells):
+def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_span):
     """Highest and lowest vertical-surface point in each point's XY column, relative to the column.
 
-    Heights are measured from the lowest to the highest point of the column and its
-    ``span_cells`` neighbours on each side (in the point's storey): the floor and the ceiling
-    above that spot, whatever the room's own ceiling height. Measuring from the storey's
-    floor and ceiling instead taught the tree the training buildings' ceiling heights, and it
-    called a room's lower ceiling a wall.
+    Heights are measured from the column's floor (its lowest point within ``floor_span``
+    cells on each side, in the point's storey) to its ceiling (its highest point within
+    ``ceiling_span`` cells): the floor and the ceiling above that spot, whatever the room's
+    own ceiling height. Measuring from the storey's floor and ceiling instead taught the tree
+    the training buildings' ceiling heights, and it called a room's lower ceiling a wall.
+
+    Returns two arrays of shape (n,): top and bottom.
     """
     from scipy import ndimage
 
@@ -379,7 +398,6 @@ def _columns(points, xyz, normals, cell, min_verticality, span_cells):
     vertical = (1.0 - np.abs(normals[:, 2])) > min_verticality
     top = np.empty(len(z))
     bottom = np.empty(len(z))
-    k = 2 * span_cells + 1
     for s in np.unique(storey):
         m = storey == s
         i, j, zs, vs = ij[m, 0], ij[m, 1], z[m], vertical[m]
@@ -387,9 +405,10 @@ def _columns(points, xyz, normals, cell, min_verticality, span_cells):
         low = np.full(shape, np.inf)
         np.maximum.at(high, (i, j), zs)
         np.minimum.at(low, (i, j), zs)
-        if k > 1:
-            high = ndimage.maximum_filter(high, size=k, mode="constant", cval=-np.inf)
-            low = ndimage.minimum_filter(low, size=k, mode="constant", cval=np.inf)
+        if ceiling_span > 0:
+            high = ndimage.maximum_filter(high, size=2 * ceiling_span + 1, mode="constant", cval=-np.inf)
+        if floor_span > 0:
+            low = ndimage.minimum_filter(low, size=2 * floor_span + 1, mode="constant", cval=np.inf)
         base = low[i, j]
         height = np.maximum(high[i, j] - base, 1e-3)
         v_high = np.full(shape, -np.inf)
