@@ -78,10 +78,11 @@ compute_features:
   radius: 0.25                # Table 14 (4)
   features: [planarity, verticality, normal_z, normal_change_rate]   # the paper's four
   # Ours on top (set to [] to reproduce the paper): how high and low the vertical surfaces in
-  # the point's XY column reach, which tells furniture from the walls behind it. Also known:
+  # the point's XY column reach, which tells furniture from the walls behind it, and how high
+  # the column itself reaches (lower under a door's or window's head: sills and jambs are wall). Also known:
   # height_above_floor, relative_height (they learn the training buildings' ceiling heights and
   # call a lower ceiling a wall), linearity, sphericity, omnivariance, eigenentropy, neighbour_count.
-  extra_features: [column_top, column_bottom]
+  extra_features: [column_top, column_bottom, column_cover]
   column_cell: 0.125          # XY cell of the column features
   column_min_verticality: 0.8 # a point is on a vertical surface above this verticality
   # A column's floor is its lowest point within this many cells (a table hides the floor right
@@ -90,6 +91,7 @@ compute_features:
   # Both 1: the column features as first written.
   column_floor_span_cells: 4
   column_ceiling_span_cells: 0
+  column_cover_span_cells: 2  # column_cover: the column's top against the highest point within this many cells
 
 sample_training:
   datasets: [train_1, train_2, train_3]

@@ -48,6 +48,7 @@ def main(argv=None):
         column_min_verticality=p.column_min_verticality,
         column_floor_span_cells=p.column_floor_span_cells,
         column_ceiling_span_cells=p.column_ceiling_span_cells,
+        column_cover_span_cells=p.column_cover_span_cells,
     )
     log.info("wrote %d points with %d feature columns", len(out), len(names))
     write_points(args.out, out)

@@ -273,3 +273,44 @@ def test_column_spans_must_be_whole_numbers(key, value):
     with pytest.raises(ParamsError, match=key):
         compute_features(pts, 0.25, ["column_top"], storeys=storeys, **{key: value})
 
+
+def _surface(u0, u1, v0, v1, make_xyz, cls, step=0.04):
+    u, v = np.meshgrid(np.arange(u0 + step / 2, u1, step), np.arange(v0 + step / 2, v1, step))
+    x, y, z = make_xyz(u.ravel(), v.ravel())
+    return pd.DataFrame({"x": x, "y": y, "z": z, "gt_class": cls, "gt_space": 0})
+
+
+def test_column_cover_is_lower_in_a_window_than_over_a_desk():
+    """A 3 m room with a 1 m wide window (sill 0.9 m, head 2.4 m) in a 0.3 m wall, and a desk
+    top at 0.75 m: the sill and the desk are both level surfaces under no vertical one, but the
+    sill's column is covered by the window head, 2.4 / 3.0 of the way up, the desk's by the ceiling."""
+    rng = np.random.default_rng(4)
+    from conftest import sample_room
+
+    room = sample_room(rng, 0.0, 0.0, 4.0, 3.0, 3.0, space=0)
+    # the wall at y = 3 gets a hole from x 1.5 to 2.5, z 0.9 to 2.4
+    hole = (room["y"] == 3.0) & room["x"].between(1.5, 2.5) & room["z"].between(0.9, 2.4)
+    level = lambda z: (lambda u, v: (u, v, np.full_like(u, z)))  # noqa: E731
+    parts = [
+        room[~hole],
+        _surface(1.5, 2.5, 3.0, 3.3, level(0.9), 2),  # sill
+        _surface(1.5, 2.5, 3.0, 3.3, level(2.4), 2),  # head
+        _surface(3.0, 3.3, 0.9, 2.4, lambda u, v: (np.full_like(u, 1.5), u, v), 2),  # jambs
+        _surface(3.0, 3.3, 0.9, 2.4, lambda u, v: (np.full_like(u, 2.5), u, v), 2),
+        _surface(0.5, 1.7, 0.8, 1.6, level(0.75), 3),  # desk top
+    ]
+    pts = pd.concat(parts, ignore_index=True)
+    pts["storey"] = np.int16(0)
+    storeys = [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [2.0, 1.5, 1.5]}]
+    out = compute_features(pts, 0.25, ["column_top", "column_cover"], storeys=storeys, column_cell=0.125,
+                           column_min_verticality=0.8, column_floor_span_cells=4, column_ceiling_span_cells=0,
+                           column_cover_span_cells=2)
+    # inside the reveal: the cells at the face (y 3.0 to 3.125) hold the wall above the head
+    sill = (out["z"] == 0.9) & out["x"].between(1.8, 2.2) & out["y"].between(3.15, 3.24)
+    desk = (out["z"] == 0.75) & out["x"].between(0.9, 1.3) & out["y"].between(1.0, 1.4)
+    assert out.loc[sill, "column_cover"].median() == pytest.approx(2.4 / 3.0, abs=0.01)
+    assert out.loc[desk, "column_cover"].median() == pytest.approx(1.0, abs=0.001)
+    # both are level surfaces with nothing vertical in their column: column_top is their own
+    # height, in the sill's column measured up to the window head
+    assert out.loc[sill, "column_top"].median() == pytest.approx(0.9 / 2.4, abs=0.01)
+    assert out.loc[desk, "column_top"].median() == pytest.approx(0.75 / 3.0, abs=0.01)

@@ -82,13 +82,14 @@ KNOWN_FEATURES: dict[str, str] = {
     "relative_height": "(z - floor) / (ceiling - floor) of the point's storey",
     "column_top": "height of the highest vertical-surface point in the point's XY column, 0 floor, 1 ceiling",
     "column_bottom": "height of the lowest vertical-surface point in the point's XY column, 0 floor, 1 ceiling",
+    "column_cover": "height of the highest point of the point's XY column, 0 floor, 1 the highest point around",
 }
 
 #: Features that need the storey table (floor and ceiling elevations).
 STOREY_FEATURES = ("height_above_floor", "relative_height")
 
 #: Features that need the verticality of every point (they look at vertical surfaces only).
-COLUMN_FEATURES = ("column_top", "column_bottom")
+COLUMN_FEATURES = ("column_top", "column_bottom", "column_cover")
 
 # Points per eigen-decomposition batch: large enough to amortise numpy's per-call overhead,
 # small enough that the batch's temporaries stay at a few tens of megabytes.
@@ -226,6 +227,7 @@ def compute_features(
     column_min_verticality: float = 0.8,
     column_floor_span_cells: int = 4,
     column_ceiling_span_cells: int = 0,
+    column_cover_span_cells: int = 2,
 ) -> pd.DataFrame:
     """Add normals and geometric features (section 3.3.1) to a point table.
 
@@ -257,6 +259,9 @@ def compute_features(
     column_ceiling_span_cells : int
         The ceiling over a column is its highest point within this many cells on each side
         (0: in the point's own cell).
+    column_cover_span_cells : int
+        ``column_cover`` compares the top of the point's own cell with the highest point
+        within this many cells on each side.
 
     The column features look up, in the point's XY cell of its storey, how high and how low
     the vertical surfaces there reach, as a fraction of the column's height (its floor to its
@@ -270,6 +275,12 @@ def compute_features(
     under it, and a scan seldom sees there). Ceilings are not: beside a thin wall, the
     neighbouring cells are the next room's, whose ceiling may be higher, and a wall face that
     reaches its own room's lower ceiling would seem to stop short of it, like a bookshelf.
+
+    ``column_cover`` is what covers the column: the height of its highest point, 0 at the
+    floor, 1 at the highest point within ``column_cover_span_cells``. It is 1 under the open
+    ceiling, over furniture as over the floor, and less inside an opening, under a door's or a
+    window's head: a window sill or a door's jamb is a wall's, though its surface and its
+    column look like a desk's or a cabinet's.
 
     Returns
     -------
@@ -316,7 +327,8 @@ def compute_features(
                 f"not {column_cell!r} and {column_min_verticality!r}"
             )
         for key, value in (("column_floor_span_cells", column_floor_span_cells),
-                           ("column_ceiling_span_cells", column_ceiling_span_cells)):
+                           ("column_ceiling_span_cells", column_ceiling_span_cells),
+                           ("column_cover_span_cells", column_cover_span_cells)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
                 raise ParamsError(f"compute_features: {key} must be a whole number >= 0, not {value!r}")
     geometry = local_geometry(rel, radius)
@@ -367,9 +379,9 @@ def compute_features(
             floor, ceiling = floors_ceilings
             column = ((xyz[:, 2] - floor) / (ceiling - floor)).astype(np.float32)
         elif name in COLUMN_FEATURES:
-            if columns is None:  # both column features come from one pass
+            if columns is None:  # the column features come from one pass
                 columns = _columns(points, xyz, normals, column_cell, column_min_verticality,
-                                   column_floor_span_cells, column_ceiling_span_cells)
+                                   column_floor_span_cells, column_ceiling_span_cells, column_cover_span_cells)
             column = columns[COLUMN_FEATURES.index(name)].astype(np.float32)
         else:  # pragma: no cover - _feature_names already refused it
             raise ParamsError(f"unknown feature {name}")
@@ -378,16 +390,17 @@ def compute_features(
     return out
 
 
-def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_span):
-    """Highest and lowest vertical-surface point in each point's XY column, relative to the column.
+def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_span, cover_span):
+    """Highest and lowest vertical-surface point in each point's XY column, and the column's top.
 
     Heights are measured from the column's floor (its lowest point within ``floor_span``
     cells on each side, in the point's storey) to its ceiling (its highest point within
     ``ceiling_span`` cells): the floor and the ceiling above that spot, whatever the room's
     own ceiling height. Measuring from the storey's floor and ceiling instead taught the tree
     the training buildings' ceiling heights, and it called a room's lower ceiling a wall.
+    The column's own highest point is measured against the highest within ``cover_span``.
 
-    Returns two arrays of shape (n,): top and bottom.
+    Returns three arrays of shape (n,): top, bottom and cover.
     """
     from scipy import ndimage
 
@@ -398,6 +411,7 @@ def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_sp
     vertical = (1.0 - np.abs(normals[:, 2])) > min_verticality
     top = np.empty(len(z))
     bottom = np.empty(len(z))
+    cover = np.empty(len(z))
     for s in np.unique(storey):
         m = storey == s
         i, j, zs, vs = ij[m, 0], ij[m, 1], z[m], vertical[m]
@@ -405,6 +419,8 @@ def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_sp
         low = np.full(shape, np.inf)
         np.maximum.at(high, (i, j), zs)
         np.minimum.at(low, (i, j), zs)
+        own_top = high[i, j]
+        around = ndimage.maximum_filter(high, size=2 * cover_span + 1, mode="constant", cval=-np.inf)[i, j]
         if ceiling_span > 0:
             high = ndimage.maximum_filter(high, size=2 * ceiling_span + 1, mode="constant", cval=-np.inf)
         if floor_span > 0:
@@ -419,7 +435,8 @@ def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_sp
         b = np.minimum(np.where(np.isfinite(v_low[i, j]), v_low[i, j], zs), zs)
         top[m] = (t - base) / height
         bottom[m] = (b - base) / height
-    return top, bottom
+        cover[m] = (own_top - base) / np.maximum(around - base, 1e-3)
+    return top, bottom, cover
 
 
 def _feature_names(features: Sequence[str]) -> list[str]:
