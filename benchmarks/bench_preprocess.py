@@ -9,7 +9,8 @@ then measures in points per second of wall-clock time:
 
 * ``subsample`` (0.05 m) on the raw cloud, target >= 3,000,000 points/s;
 * ``remove_noise`` (0.25 m) on the subsampled cloud;
-* ``compute_features`` (radius 0.25 m, the default feature set) on the subsampled cloud,
+* ``compute_features`` (radius 0.25 m; the paper's four features, and the pipeline's set with the
+  column features) on the subsampled cloud,
   target >= 100,000 points/s;
 
 and, in a fresh process, the peak resident memory (``ru_maxrss``: everything, interpreter,
@@ -44,6 +45,8 @@ DISTANCE = 0.25
 MIN_POINTS = 20_000
 RADIUS = 0.25
 FEATURES = ["planarity", "verticality", "normal_z", "normal_change_rate"]
+#: The pipeline's own set (params.yaml's compute_features.extra_features): the target is checked on it.
+PIPELINE_FEATURES = FEATURES + ["column_top", "column_bottom", "column_cover"]
 TARGETS = {
     "subsample_points_per_second": 3_000_000,
     "features_points_per_second": 100_000,
@@ -147,6 +150,7 @@ def main(argv=None) -> int:
     t_sub, c_sub, sub = timed(lambda: subsample(raw, CELL), args.repeat)
     t_noise, c_noise, (clean, noise_report) = timed(lambda: remove_noise(sub, DISTANCE, MIN_POINTS), args.repeat)
     t_feat, c_feat, _ = timed(lambda: compute_features(clean, RADIUS, FEATURES), 1)
+    t_full, c_full, _ = timed(lambda: compute_features(clean, RADIUS, PIPELINE_FEATURES), 1)
     memory = features_memory(args.memory_points, args.seed)
 
     results = {
@@ -163,12 +167,17 @@ def main(argv=None) -> int:
             "n_points": len(clean), "radius": RADIUS, "features": FEATURES, "seconds": t_feat,
             "cpu_seconds": c_feat, "points_per_second": len(clean) / t_feat,
         },
+        "compute_features_pipeline": {
+            "n_points": len(clean), "radius": RADIUS, "features": PIPELINE_FEATURES, "seconds": t_full,
+            "cpu_seconds": c_full, "points_per_second": len(clean) / t_full,
+        },
         "features_memory": memory,
         "targets": TARGETS,
     }
     checks = {
         "subsample_points_per_second": results["subsample"]["points_per_second"] >= TARGETS["subsample_points_per_second"],
-        "features_points_per_second": results["compute_features"]["points_per_second"]
+        "features_points_per_second": min(results["compute_features"]["points_per_second"],
+                                          results["compute_features_pipeline"]["points_per_second"])
         >= TARGETS["features_points_per_second"],
         "features_peak_rss_bytes": memory["peak_rss_bytes"] < TARGETS["features_peak_rss_bytes"],
     }
@@ -177,7 +186,8 @@ def main(argv=None) -> int:
     rows = [
         ("subsample", len(raw), t_sub, c_sub, f"{len(raw) / t_sub:,.0f} pts/s", checks["subsample_points_per_second"]),
         ("remove_noise", len(sub), t_noise, c_noise, f"{len(sub) / t_noise:,.0f} pts/s", None),
-        ("compute_features", len(clean), t_feat, c_feat, f"{len(clean) / t_feat:,.0f} pts/s",
+        ("features (paper)", len(clean), t_feat, c_feat, f"{len(clean) / t_feat:,.0f} pts/s", None),
+        ("features (pipeline)", len(clean), t_full, c_full, f"{len(clean) / t_full:,.0f} pts/s",
          checks["features_points_per_second"]),
         ("features memory", memory["n_points"], memory["seconds"], float("nan"),
          f"{memory['peak_rss_bytes'] / 2**20:,.0f} MiB peak", checks["features_peak_rss_bytes"]),

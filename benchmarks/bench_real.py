@@ -20,6 +20,7 @@ from pathlib import Path
 
 import yaml
 
+from orthobim.ifc import validate_ifc
 from scratch import ROOT, make_scratch, remove_scratch, run_dataset
 
 REAL = ROOT.parent / "shared" / "data" / "real"
@@ -40,6 +41,7 @@ def summarise(work: Path, name: str) -> dict:
     ingest, noise, cls = _read(m / "ingest.json"), _read(m / "remove_noise.json"), _read(m / "classification.json")
     spaces, model = _read(m / "spaces.json"), _read(m / "model.json")
     storeys = _read(work / "data" / name / "storeys.json")
+    ifc = work / "data" / name / "model.ifc"
     out = {
         "points": ingest and ingest.get("n_points"),
         "kept_after_noise": noise and noise.get("n_out"),
@@ -47,7 +49,9 @@ def summarise(work: Path, name: str) -> dict:
         "storey_warnings": storeys and storeys.get("warnings"),
         "spaces": spaces and spaces.get("n_spaces"),
         "walls": model and model.get("n_walls"),
-        "ifc_bytes": (work / "data" / name / "model.ifc").stat().st_size if (work / "data" / name / "model.ifc").is_file() else None,
+        "ifc_bytes": ifc.stat().st_size if ifc.is_file() else None,
+        # IFC4 schema and EXPRESS rules, as export_ifc checks them: 0 is a valid file
+        "ifc_problems": len(validate_ifc(ifc)) if ifc.is_file() else None,
     }
     if cls and cls.get("has_ground_truth"):
         out["classification"] = {
