@@ -217,27 +217,23 @@ def _merge_steps(edges: list[dict], coords: list[float], tol: float) -> list[flo
     vanish instead of leaving walls a few millimetres long (or, between two pieces of one
     side either side of a notch, a sliver along the wall).
     """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     n = len(edges)
-    group = list(range(n))
-
-    def find(i):
-        while group[i] != i:
-            group[i] = group[group[i]]
-            i = group[i]
-        return i
-
-    for i in range(n):
-        for j in range(i + 1, n):
-            e, f = edges[i], edges[j]
-            if e["axis"] == f["axis"] and e["side"] == f["side"] and abs(coords[i] - coords[j]) <= tol:
-                group[find(i)] = find(j)
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)
+             if edges[i]["axis"] == edges[j]["axis"] and edges[i]["side"] == edges[j]["side"]
+             and abs(coords[i] - coords[j]) <= tol]
     out = list(coords)
-    roots = [find(i) for i in range(n)]
-    for r in set(roots):
-        members = [i for i in range(n) if roots[i] == r]
+    if not pairs:
+        return out
+    a, b = np.array(pairs).T
+    _, group = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), directed=False)
+    length = np.array([e["hi"] - e["lo"] for e in edges])
+    for g in np.unique(group):
+        members = np.flatnonzero(group == g)
         if len(members) > 1:
-            w = np.array([edges[i]["hi"] - edges[i]["lo"] for i in members])
-            mean = float(np.average([coords[i] for i in members], weights=w))
+            mean = float(np.average(np.asarray(coords)[members], weights=length[members]))
             for i in members:
                 out[i] = mean
     return out
