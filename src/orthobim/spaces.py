@@ -178,6 +178,7 @@ def spread_within_walls(
     label_at : callable
         ``label_at(xy)`` gives the label of the cell each point lies in, -1 for none.
     """
+    from scipy import ndimage
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
@@ -191,14 +192,10 @@ def spread_within_walls(
         np.add.at(blocked, (b[:, 0], b[:, 1]), 1)
     wall = blocked >= barrier_min_points
     if barrier_close > 0:
-        from scipy import ndimage
-
         k = 2 * int(round(barrier_close / (2 * cell))) + 1
         wall = ndimage.binary_closing(np.pad(wall, k), np.ones((k, k), dtype=bool))[k:-k, k:-k]
     free = ~wall
     if domain_xy is not None and len(domain_xy):
-        from scipy import ndimage
-
         inside = np.zeros(shape, dtype=bool)
         d = index(domain_xy)
         ok = (d >= 0).all(axis=1) & (d[:, 0] < shape[0]) & (d[:, 1] < shape[1])
@@ -312,6 +309,7 @@ def parse_storey(
     if label_cell > 0:
         cells, cell_labels, label_at = spread_within_walls(
             core, labels, xyz[cutting, :2], label_cell, barrier_min_points, barrier_close,
+            # the faces' probes must not find the ground outside: labels stay near scanned points
             domain_xy=xyz[~is_wall, :2] if face_probe > 0 else None, domain_reach=face_probe,
         )
         first = first.copy()
