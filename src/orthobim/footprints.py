@@ -194,20 +194,16 @@ def snap_edges_to_faces(
             coords[i], found[i] = face, True
     coords = _merge_steps(edges, coords, 3.0 * bin_size)
     coords = _flatten_steps(edges, coords, found, step_depth, step_length)
-    out = polygon
-    trial = polygon_from_edge_coords(edges, coords)
-    if trial is not None:
-        out, moved = trial, [(c - e["coord"]) * e["side"] for c, e in zip(coords, edges)]
-    else:  # the moves together break the polygon: make them one at a time, smallest first
+    out = polygon_from_edge_coords(edges, coords)
+    if out is None:  # the moves together break the polygon: make them one at a time, smallest first
         current = [e["coord"] for e in edges]
         for i in sorted(range(len(edges)), key=lambda k: abs(coords[k] - edges[k]["coord"])):
-            attempt = list(current)
-            attempt[i] = coords[i]
+            attempt = current[:i] + [coords[i]] + current[i + 1:]
             if polygon_from_edge_coords(edges, attempt) is not None:
                 current = attempt
-        out = polygon_from_edge_coords(edges, current) or polygon
-        moved = [(c - e["coord"]) * e["side"] for c, e in zip(current, edges)]
-    return Polygon(shapely.simplify(out, 1e-9).exterior), moved
+        coords = current
+        out = polygon_from_edge_coords(edges, coords) or polygon
+    return out, [(c - e["coord"]) * e["side"] for c, e in zip(coords, edges)]
 
 
 def _merge_steps(edges: list[dict], coords: list[float], tol: float) -> list[float]:
@@ -230,10 +226,11 @@ def _merge_steps(edges: list[dict], coords: list[float], tol: float) -> list[flo
     a, b = np.array(pairs).T
     _, group = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), directed=False)
     length = np.array([e["hi"] - e["lo"] for e in edges])
+    values = np.asarray(coords)
     for g in np.unique(group):
         members = np.flatnonzero(group == g)
         if len(members) > 1:
-            mean = float(np.average(np.asarray(coords)[members], weights=length[members]))
+            mean = float(np.average(values[members], weights=length[members]))
             for i in members:
                 out[i] = mean
     return out
@@ -416,7 +413,7 @@ def extract_footprints(
         polygon, clipped = snap_edges_to_faces(polygon, local_xy[high], max_clip, max_extend, face_cover, face_bin,
                                                step_depth=max_clip, step_length=min_width)
         polygon, filled = fill_unsupported_notches(polygon, local_xy[high], 0.75 * grid_size, notch_support,
-                                                   min_depth=grid_size if notch_support > 0 else 0.0)
+                                                   min_depth=grid_size)
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
         out[int(s)] = {
             "storey": int(st),
