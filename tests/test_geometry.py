@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import shapely
+from shapely.affinity import translate
 from shapely.geometry import Polygon, box
 
 from conftest import sample_room
@@ -270,3 +271,78 @@ def test_a_corner_cell_the_grid_missed_leaves_no_step():
     assert len(rectilinear_edges(kept)) == 6
     assert len(rectilinear_edges(flat)) == 4
     assert flat.bounds == pytest.approx((0.0, 0.0, 6.0, 4.0), abs=0.005)
+
+
+def test_a_staircase_of_missed_cells_along_a_thinly_scanned_wall_is_taken_out():
+    """The bottom wall is seen for x > 1.5 only; the grid missed cells in three steps before it.
+
+    The middle step already lies on the face's line but is shorter than its neighbour up the
+    stairs: taken two edges at a time, the steps moved back and forth and one stayed.
+    """
+    from orthobim.footprints import snap_edges_to_faces
+
+    rng = np.random.default_rng(9)
+    walls = np.vstack([_wall_line(rng, 1.5, 0, 6, 0), _wall_line(rng, 0, 4, 6, 4), _wall_line(rng, 0, 0, 0, 4),
+                       _wall_line(rng, 6, 0, 6, 4)])
+    stairs = Polygon([(0, 0.5), (0.5, 0.5), (0.5, 0.25), (1.25, 0.25), (1.25, 0.0), (1.5, 0.0), (1.5, -0.2),
+                      (6, -0.2), (6, 4), (0, 4)])
+    flat, _ = snap_edges_to_faces(stairs, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2)
+    assert len(rectilinear_edges(flat)) == 4
+    assert flat.bounds == pytest.approx((0.0, 0.0, 6.0, 4.0), abs=0.005)
+
+
+def test_nelder_mead_keeps_a_footprint_that_holds_all_its_points():
+    """A room's ceiling seen five times as densely along one wall: the smoothed objective leans there."""
+    from orthobim.floorplan import place_footprint
+
+    rng = np.random.default_rng(10)
+    uniform = rng.uniform((0, 0), (5, 3), (3000, 2))
+    xy = np.vstack([uniform, rng.uniform((0, 0), (5, 0.1), (3000, 2))])
+    room = box(0, 0, 5, 3)
+    settings = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, step=0.05)
+    placed, report = place_footprint(room, xy, **settings)
+    assert report["shift"] == pytest.approx([0.0, 0.0], abs=1e-9)
+    assert placed.equals(room)
+    # a footprint found off its points is moved onto them
+    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **settings)
+    assert report["shift"] == pytest.approx([-0.2, -0.1], abs=0.03)
+    # but not along an axis fixed by a wall face the footprint lies on
+    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **settings, pinned=(True, False))
+    assert report["shift"][0] == 0.0
+    assert report["shift"][1] == pytest.approx(-0.1, abs=0.03)
+    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **settings, pinned=(True, True))
+    assert report["shift"] == [0.0, 0.0] and report["iterations"] == 0
+
+
+def test_a_footprint_on_its_wall_faces_is_pinned_both_ways():
+    from orthobim.footprints import pinned_axes
+
+    rng = np.random.default_rng(11)
+    walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 0, 0, 4)])
+    assert pinned_axes(box(0, 0, 6, 4), walls, 0.3) == [True, True]
+    assert pinned_axes(box(0, 0.2, 6, 4), walls, 0.3) == [True, False]  # 0.2 m off the y = 0 face
+    assert pinned_axes(box(0, 0, 6, 4), walls[:5], 0.3) == [False, False]
+
+
+def test_a_vertex_in_the_middle_of_a_side_does_not_stop_the_edges_moving():
+    """The grid left a vertex halfway along the left side; the walls are 0.1 m outside the footprint."""
+    from orthobim.footprints import snap_edges_to_faces
+
+    rng = np.random.default_rng(12)
+    walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 4, 6, 4), _wall_line(rng, 0, 0, 0, 4),
+                       _wall_line(rng, 6, 0, 6, 4)])
+    split = Polygon([(0.1, 0.1), (5.9, 0.1), (5.9, 3.9), (0.1, 3.9), (0.1, 2.0)])
+    assert len(rectilinear_edges(split)) == 4
+    poly, _ = snap_edges_to_faces(split, walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    assert poly.bounds == pytest.approx((0.0, 0.0, 6.0, 4.0), abs=0.005)
+
+
+def test_behind_a_face_seen_all_along_the_edge_a_second_face_bounds_nothing():
+    """The room's face y = 3 is seen all along; half of the wall's far face (y = 3.15) came labelled with it."""
+    from orthobim.footprints import snap_edges_to_faces
+
+    rng = np.random.default_rng(13)
+    walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 3, 6, 3), _wall_line(rng, 0, 0, 0, 3),
+                       _wall_line(rng, 6, 0, 6, 3), _wall_line(rng, 2, 3.15, 5, 3.15, 1000)])
+    poly, _ = snap_edges_to_faces(box(0, 0, 6, 3.2), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    assert poly.bounds[3] == pytest.approx(3.0, abs=0.005)

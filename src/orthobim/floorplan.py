@@ -60,6 +60,7 @@ def place_footprint(
     max_iter: int,
     softness: float,
     step: float,
+    pinned: tuple[bool, bool] = (False, False),
 ) -> tuple[Polygon, dict]:
     """Nelder-Mead over the footprint's centre, starting at the centroid of the space's points.
 
@@ -76,33 +77,56 @@ def place_footprint(
     step : float
         Size of the initial simplex, metres: large enough that the search sees past the
         footprint's own grid cell.
+    pinned : (bool, bool)
+        Whether x and y are fixed (an edge lies on a wall face: see
+        :func:`orthobim.footprints.pinned_axes`); the search moves the centre along the others.
+        The paper's grid footprints have no faces and move both ways.
 
     Returns
     -------
     Polygon, dict
         The placed footprint and a report (start, end, shift, iterations, objective before/after).
+
+    The smoothing is for the search only. Each face's points count about half at the edge,
+    so the smoothed optimum leans toward the room's more densely scanned side; objective 9
+    itself (the share of points inside) decides whether the move is made, and a tie keeps the
+    footprint where it was found.
     """
     centre0 = np.asarray(polygon.centroid.coords[0])
-    start = xy.mean(axis=0)
+    free = np.flatnonzero(~np.asarray(pinned, dtype=bool))
+    start = np.where(np.asarray(pinned, dtype=bool), centre0, xy.mean(axis=0))
+
+    def at(values):
+        centre = centre0.copy()
+        centre[free] = values
+        return centre
 
     def objective(centre):
         return outside_fraction(translate(polygon, *(centre - centre0)), xy, softness)
 
-    simplex = np.array([start, start + [step, 0.0], start + [0.0, step]])
-    res = minimize(
-        objective,
-        start,
-        method="Nelder-Mead",
-        options={"xatol": xtol, "fatol": ftol, "maxiter": max_iter, "initial_simplex": simplex},
-    )
-    best = res.x if res.fun <= objective(centre0) else centre0
+    def inside(centre):
+        return 1.0 - outside_fraction(translate(polygon, *(centre - centre0)), xy, 0.0)
+
+    best, iterations, converged = centre0, 0, True
+    if len(free):
+        simplex = np.vstack([start[free], start[free] + step * np.eye(len(free))])
+        res = minimize(
+            lambda v: objective(at(v)),
+            start[free],
+            method="Nelder-Mead",
+            options={"xatol": xtol, "fatol": ftol, "maxiter": max_iter, "initial_simplex": simplex},
+        )
+        iterations, converged = int(res.nit), bool(res.success)
+        if res.fun <= objective(centre0) and inside(at(res.x)) > inside(centre0):
+            best = at(res.x)
     placed = translate(polygon, *(best - centre0))
     return placed, {
         "start": start.tolist(),
         "centre": best.tolist(),
         "shift": (best - centre0).tolist(),
-        "iterations": int(res.nit),
-        "converged": bool(res.success),
+        "pinned": [bool(v) for v in pinned],
+        "iterations": iterations,
+        "converged": converged,
         "objective_start": objective(start),
         "objective": objective(best),
     }
@@ -376,7 +400,8 @@ def place_floorplan(
             if len(mine) > sample_points:
                 mine = np.sort(rng.choice(mine, sample_points, replace=False))
             samples[s] = local_xy[mine]
-            placed[s], rep = place_footprint(f["polygon"], samples[s], xtol, ftol, max_iter, softness, step=softness)
+            placed[s], rep = place_footprint(f["polygon"], samples[s], xtol, ftol, max_iter, softness, step=softness,
+                                             pinned=tuple(f.get("pinned", (False, False))))
             report["spaces"][int(s)] = rep
         ids = set(placed)
         pairs = facing_pairs(placed, [(a, b) for a, b in adjacent if a in ids and b in ids], max_wall_gap, min_overlap)

@@ -105,8 +105,10 @@ def fill_unsupported_notches(
     A real notch, as of an L-shaped room, is bounded by walls, which the scan sees. So each
     notch (a piece of the bounding box outside the polygon) is kept only if wall points lie
     within ``band`` of at least ``min_support`` of its inner boundary, sampled every ``step``,
-    and if it is deeper than ``min_depth`` both ways: a notch of one grid cell in a corner is
-    a cell the grid missed there, and the walls beside it support it all the same.
+    and if it is larger than ``min_depth`` one way or the other: a notch of one grid cell in a
+    corner is a cell the grid missed there, and the walls beside it support it all the same.
+    A long shallow one is kept when walls bound it: beside a room's bump into a doorway, the
+    rest of the side is such a notch, and filling it moved the whole side out to the bump.
 
     Returns
     -------
@@ -128,7 +130,7 @@ def fill_unsupported_notches(
     out = polygon
     for notch in pieces:
         x0, y0, x1, y1 = notch.bounds
-        if min(x1 - x0, y1 - y0) <= min_depth:
+        if max(x1 - x0, y1 - y0) <= min_depth:
             out = out.union(notch)
             filled += 1
             continue
@@ -167,9 +169,10 @@ def snap_edges_to_faces(
     way. So for every edge the room's wall points ``wall_xy`` (best the upper part of the
     walls: furniture stops lower, and so do doors) along the edge are binned across it; a
     *face* is a bin whose points, with its neighbours', cover at least ``min_cover`` of the
-    edge's length (in steps of ``cover_step``). The edge moves onto the nearest face on the
-    room's side of it, up to ``max_in`` inside, else onto the nearest one beyond it, up to
-    ``max_out`` outside. A face seen through a doorway covers the door's width only.
+    edge's length (in steps of ``cover_step``). The edge moves onto the best covered face on
+    the room's side of it (the nearest of equals), up to ``max_in`` inside, else onto the
+    nearest one beyond it, up to ``max_out`` outside. A face seen through a doorway covers the
+    door's width only.
     Then a step between two edges on one side, less than ``step_depth`` deep, is taken out
     where the shorter of them is shorter than ``step_length`` or found no face: it moves onto
     the longer one's line. A short edge is too short to find a face of its own (the walls at
@@ -193,7 +196,6 @@ def snap_edges_to_faces(
         if face is not None:
             coords[i], found[i] = face, True
     coords = _merge_steps(edges, coords, 3.0 * bin_size)
-    coords = _flatten_steps(edges, coords, found, step_depth, step_length)
     out = polygon_from_edge_coords(edges, coords)
     if out is None:  # the moves together break the polygon: make them one at a time, smallest first
         current = [e["coord"] for e in edges]
@@ -203,6 +205,8 @@ def snap_edges_to_faces(
                 current = attempt
         coords = current
         out = polygon_from_edge_coords(edges, coords) or polygon
+    faces = [dict(e, coord=c) for e, c, f in zip(edges, coords, found) if f]
+    out = _flatten_steps(out, faces, step_depth, step_length)
     return out, [(c - e["coord"]) * e["side"] for c, e in zip(coords, edges)]
 
 
@@ -236,28 +240,50 @@ def _merge_steps(edges: list[dict], coords: list[float], tol: float) -> list[flo
     return out
 
 
-def _flatten_steps(edges: list[dict], coords: list[float], found: list[bool], depth: float, length: float) -> list[float]:
-    """Edges two apart on one side, less than ``depth`` apart: the shorter takes the longer's
-    line if it is shorter than ``length`` or found no face."""
-    n = len(edges)
-    coords = list(coords)
-    if depth <= 0 or n <= 4:
-        return coords
-    size = [e["hi"] - e["lo"] for e in edges]
-    for _ in range(n):
-        changed = False
+def _flatten_steps(polygon: Polygon, faces: list[dict], depth: float, length: float) -> Polygon:
+    """Take out the steps less than ``depth`` deep whose shorter edge is shorter than ``length``
+    or lies on none of ``faces`` (edges that found their wall's face): it moves onto the longer
+    one's line.
+
+    One step at a time, the shallowest first, and the edges are read again from the polygon
+    after each: a staircase of cells the grid missed along a thinly scanned wall becomes, step
+    by step, one edge too long to count as short that still has no face behind it.
+    """
+    if depth <= 0:
+        return polygon
+    for _ in range(len(polygon.exterior.coords)):
+        edges = rectilinear_edges(polygon)
+        n = len(edges)
+        if n <= 4:
+            break
+        size = [e["hi"] - e["lo"] for e in edges]
+        found = [any(_same_line(e, f) for f in faces) for e in edges]
+        steps = []
         for i in range(n):
             j = (i + 2) % n
             e, f = edges[i], edges[j]
-            if e["axis"] != f["axis"] or e["side"] != f["side"] or not 0 < abs(coords[i] - coords[j]) < depth:
+            gap = abs(e["coord"] - f["coord"])
+            if e["axis"] != f["axis"] or e["side"] != f["side"] or not 0 < gap < depth:
                 continue
             short, long_ = (j, i) if size[i] >= size[j] else (i, j)
             if size[short] < length or not found[short]:
-                coords[short] = coords[long_]
-                changed = True
-        if not changed:
+                steps.append((gap, size[short], short, long_))
+        for _, _, short, long_ in sorted(steps):
+            coords = [e["coord"] for e in edges]
+            coords[short] = coords[long_]
+            flat = polygon_from_edge_coords(edges, coords)
+            if flat is not None:
+                polygon = flat
+                break
+        else:
             break
-    return coords
+    return polygon
+
+
+def _same_line(edge: dict, face: dict) -> bool:
+    """Whether ``edge`` lies on ``face``'s line, facing the same way, and overlaps it."""
+    return (edge["axis"] == face["axis"] and edge["side"] == face["side"]
+            and abs(edge["coord"] - face["coord"]) < 1e-6 and edge["lo"] < face["hi"] and face["lo"] < edge["hi"])
 
 
 def _face_of_edge(edge, wall_xy, max_in, max_out, min_cover, bin_size, cover_step) -> float | None:
@@ -289,10 +315,31 @@ def _face_of_edge(edge, wall_xy, max_in, max_out, min_cover, bin_size, cover_ste
     # the best-covered bin of each run of face bins
     runs = np.split(np.flatnonzero(faces), np.flatnonzero(np.diff(np.flatnonzero(faces)) > 1) + 1)
     peaks = np.array([r[np.argmax(cover[r])] for r in runs])
+    # inside, the best covered face, the nearest of equals: behind a face seen along the whole
+    # edge, a second one (the wall's far face, its points given this room) bounds nothing here
     inside = peaks[centres[peaks] <= 0]
-    peak = inside[np.argmax(centres[inside])] if len(inside) else peaks[np.argmin(centres[peaks])]
+    if len(inside):
+        peak = max(inside, key=lambda k: (cover[k], centres[k]))
+    else:
+        peak = peaks[np.argmin(centres[peaks])]
     at = np.abs(u - centres[peak]) <= 2 * bin_size
     return float(edge["coord"] + side * np.median(u[at]))
+
+
+def pinned_axes(polygon: Polygon, wall_xy: np.ndarray, min_cover: float, bin_size: float = 0.02) -> list[bool]:
+    """Whether the footprint's place along x and along y is fixed by a wall face it lies on.
+
+    An edge on a face (one within two ``bin_size`` of it covering ``min_cover`` of the edge,
+    as :func:`snap_edges_to_faces` finds them) was measured; moving the footprint across it
+    would move it off the wall. ``[x, y]``: an edge at constant x fixes x.
+    """
+    pinned = [False, False]
+    if len(wall_xy) < 10:
+        return pinned
+    for e in rectilinear_edges(polygon):
+        if not pinned[1 - e["axis"]] and _face_of_edge(e, wall_xy, 2 * bin_size, 2 * bin_size, min_cover, bin_size, 0.1) is not None:
+            pinned[1 - e["axis"]] = True
+    return pinned
 
 
 def polygon_from_edge_coords(edges: list[dict], coords: list[float]) -> Polygon | None:
@@ -337,7 +384,22 @@ def rectilinear_edges(polygon: Polygon) -> list[dict]:
             edges.append({"axis": 0, "coord": y0, "lo": min(x0, x1), "hi": max(x0, x1), "side": -1 if x1 > x0 else 1})
         elif abs(x1 - x0) < 1e-9 and abs(y1 - y0) > 1e-9:  # along y; CCW: moving +y means interior left
             edges.append({"axis": 1, "coord": x0, "lo": min(y0, y1), "hi": max(y0, y1), "side": 1 if y1 > y0 else -1})
-    return edges
+    # a vertex in the middle of a straight side (shapely's simplify keeps some) splits it in
+    # two edges on one line: one edge, or no edge could move without breaking the ring
+    merged: list[dict] = []
+    for e in edges:
+        if merged and _collinear(merged[-1], e):
+            merged[-1] = dict(merged[-1], lo=min(merged[-1]["lo"], e["lo"]), hi=max(merged[-1]["hi"], e["hi"]))
+        else:
+            merged.append(e)
+    if len(merged) > 1 and _collinear(merged[-1], merged[0]):
+        last = merged.pop()
+        merged[0] = dict(merged[0], lo=min(last["lo"], merged[0]["lo"]), hi=max(last["hi"], merged[0]["hi"]))
+    return merged
+
+
+def _collinear(e: dict, f: dict) -> bool:
+    return e["axis"] == f["axis"] and e["side"] == f["side"] and abs(e["coord"] - f["coord"]) < 1e-9
 
 
 def extract_footprints(
@@ -389,7 +451,9 @@ def extract_footprints(
     Returns
     -------
     dict
-        Space id to ``{"storey", "polygon" (local), "n_points"}``.
+        Space id to ``{"storey", "polygon" (local), "n_points", "pinned"}``; ``pinned`` says
+        whether the footprint's x and y are fixed by a wall face it lies on
+        (:func:`pinned_axes`), so that :func:`orthobim.floorplan.place_footprint` leaves them.
 
     Clutter is left out (a desk says little about where a room ends). The walls matter: far
     from the scanner the ceiling is seen at grazing incidence and its returns thin out, while
@@ -414,6 +478,7 @@ def extract_footprints(
                                                step_depth=max_clip, step_length=min_width)
         polygon, filled = fill_unsupported_notches(polygon, local_xy[high], 0.75 * grid_size, notch_support,
                                                    min_depth=grid_size)
+        pinned = pinned_axes(polygon, local_xy[high], face_cover, face_bin) if max_clip > 0 or max_extend > 0 else [False, False]
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
         out[int(s)] = {
             "storey": int(st),
@@ -421,5 +486,6 @@ def extract_footprints(
             "n_points": int(mine.sum()),
             "filled_notches": filled,
             "clipped": clipped,
+            "pinned": pinned,
         }
     return out

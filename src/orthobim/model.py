@@ -150,7 +150,7 @@ def footprints_to_geojson(footprints: dict[int, dict], frame: Frame) -> dict:
         for s, f in sorted(footprints.items())
     ]
     local = {
-        str(s): {"storey": f["storey"], "n_points": f["n_points"],
+        str(s): {"storey": f["storey"], "n_points": f["n_points"], "pinned": [bool(v) for v in f.get("pinned", (False, False))],
                  "polygon": [list(map(float, c)) for c in f["polygon"].exterior.coords[:-1]]}
         for s, f in sorted(footprints.items())
     }
@@ -160,6 +160,7 @@ def footprints_to_geojson(footprints: dict[int, dict], frame: Frame) -> dict:
 def footprints_from_geojson(data: dict) -> tuple[Frame, dict[int, dict]]:
     meta = data["orthobim"]
     return Frame.from_dict(meta["frame"]), {
-        int(s): {"storey": f["storey"], "n_points": f["n_points"], "polygon": Polygon(f["polygon"])}
+        int(s): {"storey": f["storey"], "n_points": f["n_points"], "pinned": list(f.get("pinned", (False, False))),
+                 "polygon": Polygon(f["polygon"])}
         for s, f in meta["footprints"].items()
     }
