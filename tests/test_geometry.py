@@ -346,3 +346,17 @@ def test_behind_a_face_seen_all_along_the_edge_a_second_face_bounds_nothing():
                        _wall_line(rng, 6, 0, 6, 3), _wall_line(rng, 2, 3.15, 5, 3.15, 1000)])
     poly, _ = snap_edges_to_faces(box(0, 0, 6, 3.2), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
     assert poly.bounds[3] == pytest.approx(3.0, abs=0.005)
+
+
+def test_a_short_edge_does_not_jump_to_a_stray_point_beyond_it():
+    """A 0.5 m edge of a notch leaves one 0.1 m step between its ends: a few points 0.5 m off are no face."""
+    from orthobim.footprints import snap_edges_to_faces
+
+    rng = np.random.default_rng(14)
+    walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 4, 6, 4), _wall_line(rng, 0, 0, 0, 1.5),
+                       _wall_line(rng, 0, 2.25, 0, 4), _wall_line(rng, 6, 0, 6, 4), _wall_line(rng, 0.5, 1.5, 0.5, 2.25),
+                       _wall_line(rng, 0.22, 1.0, 0.28, 1.0, 20)])
+    notched = Polygon([(0, 0), (6, 0), (6, 4), (0, 4), (0, 2.25), (0.5, 2.25), (0.5, 1.5), (0, 1.5)])
+    poly, _ = snap_edges_to_faces(notched, walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    assert poly.difference(box(0, 0, 6, 4)).area == pytest.approx(0.0, abs=0.005)
+    assert box(0, 0, 6, 4).difference(poly).area == pytest.approx(0.5 * 0.75, abs=0.01)

@@ -292,9 +292,10 @@ def _face_of_edge(edge, wall_xy, max_in, max_out, min_cover, bin_size, cover_ste
     along, across = wall_xy[:, axis], wall_xy[:, 1 - axis]
     u = (across - edge["coord"]) * side  # > 0 beyond the edge, outside the room
     # the walls at the edge's ends run across it: their points would look like a face to a
-    # short edge, so the ends are left out (and an edge too short to leave anything keeps its place)
+    # short edge, so the ends are left out; an edge that leaves less than three steps keeps its
+    # place (in one step, a single stray point covers all there is to cover)
     lo, hi = edge["lo"] + 2 * cover_step, edge["hi"] - 2 * cover_step
-    if hi <= lo:
+    if hi - lo < 3 * cover_step - 1e-9:
         return None
     near = (along >= lo) & (along <= hi) & (u >= -max_in - bin_size) & (u <= max_out + bin_size)
     if near.sum() < 3:
