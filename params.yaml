@@ -78,11 +78,12 @@ compute_features:
   radius: 0.25                # Table 14 (4)
   features: [planarity, verticality, normal_z, normal_change_rate]   # the paper's four
   # Ours on top (set to [] to reproduce the paper): how high and low the vertical surfaces in
-  # the point's XY column reach, which tells furniture from the walls behind it, and how high
-  # the column itself reaches (lower under a door's or window's head: sills and jambs are wall). Also known:
+  # the point's XY column reach, which tells furniture from the walls behind it, how high
+  # the column itself reaches (lower under a door's or window's head: sills and jambs are wall),
+  # and how high the vertical surfaces in line with the point's own reach. Also known:
   # height_above_floor, relative_height (they learn the training buildings' ceiling heights and
   # call a lower ceiling a wall), linearity, sphericity, omnivariance, eigenentropy, neighbour_count.
-  extra_features: [column_top, column_bottom, column_cover]
+  extra_features: [column_top, column_bottom, column_cover, plane_top]
   column_cell: 0.125          # XY cell of the column features
   column_min_verticality: 0.8 # a point is on a vertical surface above this verticality
   # A column's floor is its lowest point within this many cells (a table hides the floor right
@@ -92,6 +93,10 @@ compute_features:
   column_floor_span_cells: 4
   column_ceiling_span_cells: 0
   column_cover_span_cells: 2  # column_cover: the column's top against the highest point within this many cells
+  # plane_top: column_top along the point's own vertical surface, this far each way (metres). A
+  # wall's face under a window stops at the sill, as a cabinet's front does, but beside the
+  # window (up to 2 m wide) it runs on to the ceiling.
+  plane_reach: 2.0
 
 sample_training:
   datasets: [train_1, train_2, train_3]

@@ -1,6 +1,6 @@
 """Benchmark: the whole pipeline on synthetic buildings it was never trained or tuned on.
 
-    python benchmarks/bench_buildings.py [--seeds 701 702 703] [--out metrics/bench/buildings.json]
+    python benchmarks/bench_buildings.py [--seeds 701 702 703 801 802 803] [--out metrics/bench/buildings.json]
                                          [--keep DIR [--from STAGE]]
 
 Each building is made by the simulator with the demo building's settings and a new seed (plus
@@ -97,7 +97,7 @@ def mean_of(summaries: list[dict]) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, nargs="+", default=[701, 702, 703], help="seeds of the new buildings")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[701, 702, 703, 801, 802, 803], help="seeds of the new buildings")
     parser.add_argument("--no-georef", action="store_true", help="skip the rotated, georeferenced demo building")
     parser.add_argument("--out", default=str(ROOT / "metrics/bench/buildings.json"))
     parser.add_argument("--keep", help="keep the scratch folder here")

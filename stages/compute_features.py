@@ -49,6 +49,7 @@ def main(argv=None):
         column_floor_span_cells=p.column_floor_span_cells,
         column_ceiling_span_cells=p.column_ceiling_span_cells,
         column_cover_span_cells=p.column_cover_span_cells,
+        plane_reach=p.plane_reach,
     )
     log.info("wrote %d points with %d feature columns", len(out), len(names))
     write_points(args.out, out)

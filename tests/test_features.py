@@ -314,3 +314,48 @@ def test_column_cover_is_lower_in_a_window_than_over_a_desk():
     # height, in the sill's column measured up to the window head
     assert out.loc[sill, "column_top"].median() == pytest.approx(0.9 / 2.4, abs=0.01)
     assert out.loc[desk, "column_top"].median() == pytest.approx(0.75 / 3.0, abs=0.01)
+
+
+def _window_and_cabinet_scene(rng, angle_deg, offset):
+    """A 6 x 3 x 3 m room; a window (x 2-3.5, z 1-2.8) in the wall y = 3; a 1 m cabinet before it
+    (front y = 2.5, x 4.2-5.2) whose side x = 4.2 runs back to the wall. Turned and moved."""
+    from conftest import sample_room
+
+    room = sample_room(rng, 0.0, 0.0, 6.0, 3.0, 3.0, space=0)
+    hole = (room["y"] == 3.0) & room["x"].between(2.0, 3.5) & room["z"].between(1.0, 2.8)
+    room = room[~hole]
+    u, v = np.meshgrid(np.arange(4.2, 5.2, 0.03), np.arange(0.0, 1.0, 0.03))
+    front = pd.DataFrame({"x": u.ravel(), "y": 2.5, "z": v.ravel(), "gt_class": 3, "gt_space": 0})
+    u, v = np.meshgrid(np.arange(2.5, 2.99, 0.03), np.arange(0.0, 1.0, 0.03))
+    side = pd.DataFrame({"x": 4.2, "y": u.ravel(), "z": v.ravel(), "gt_class": 3, "gt_space": 0})
+    pts = pd.concat([room, front, side], ignore_index=True)
+    a = np.deg2rad(angle_deg)
+    x, y = pts["x"].to_numpy(), pts["y"].to_numpy()
+    pts["lx"], pts["ly"] = x, y
+    pts["x"] = offset[0] + x * np.cos(a) - y * np.sin(a)
+    pts["y"] = offset[1] + x * np.sin(a) + y * np.cos(a)
+    pts["storey"] = np.int16(0)
+    c = (offset[0] + 3 * np.cos(a) - 1.5 * np.sin(a), offset[1] + 3 * np.sin(a) + 1.5 * np.cos(a))
+    return pts, [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [c[0], c[1], 1.5]}]
+
+
+@pytest.mark.parametrize("angle, offset", [(0.0, (0.0, 0.0)), (25.0, (512000.0, 5405000.0))])
+def test_plane_top_tells_the_wall_under_a_window_from_a_cabinet(angle, offset):
+    pts, storeys = _window_and_cabinet_scene(np.random.default_rng(5), angle, offset)
+    out = compute_features(pts, 0.25, ["column_top", "plane_top"], storeys=storeys, column_cell=0.125,
+                           column_min_verticality=0.8, plane_reach=2.0)
+    under_sill = (out["gt_class"] == 2) & (out["ly"] == 3.0) & out["lx"].between(2.4, 3.1) & out["z"].between(0.3, 0.7)
+    front = (out["gt_class"] == 3) & (out["ly"] == 2.5) & out["lx"].between(4.5, 4.9) & out["z"].between(0.3, 0.7)
+    side = (out["gt_class"] == 3) & (out["lx"] == 4.2) & out["ly"].between(2.6, 2.8) & out["z"].between(0.3, 0.7)
+    # in its own column the wall under the sill looks like the cabinet's front ...
+    assert out.loc[under_sill, "column_top"].median() == pytest.approx(1.0 / 3.0, abs=0.03)
+    assert out.loc[front, "column_top"].median() == pytest.approx(1.0 / 3.0, abs=0.03)
+    # ... but in line with it, beside the window, the same face runs up to the ceiling
+    assert out.loc[under_sill, "plane_top"].median() > 0.9
+    assert out.loc[front, "plane_top"].median() == pytest.approx(1.0 / 3.0, abs=0.03)
+    assert out.loc[side, "plane_top"].median() == pytest.approx(1.0 / 3.0, abs=0.03)
+    # a point off vertical surfaces takes its column_top
+    top = (out["gt_class"] == 0) & out["lx"].between(1.0, 1.5)
+    assert np.allclose(out.loc[top, "plane_top"], out.loc[top, "column_top"])
+    with pytest.raises(ParamsError, match="plane_reach"):
+        compute_features(pts, 0.25, ["plane_top"], storeys=storeys, plane_reach=-1.0)

@@ -83,13 +83,14 @@ KNOWN_FEATURES: dict[str, str] = {
     "column_top": "height of the highest vertical-surface point in the point's XY column, 0 floor, 1 ceiling",
     "column_bottom": "height of the lowest vertical-surface point in the point's XY column, 0 floor, 1 ceiling",
     "column_cover": "height of the highest point of the point's XY column, 0 floor, 1 the highest point around",
+    "plane_top": "height of the highest vertical-surface point in line with the point's own surface, 0 floor, 1 ceiling",
 }
 
 #: Features that need the storey table (floor and ceiling elevations).
 STOREY_FEATURES = ("height_above_floor", "relative_height")
 
 #: Features that need the verticality of every point (they look at vertical surfaces only).
-COLUMN_FEATURES = ("column_top", "column_bottom", "column_cover")
+COLUMN_FEATURES = ("column_top", "column_bottom", "column_cover", "plane_top")
 
 # Points per eigen-decomposition batch: large enough to amortise numpy's per-call overhead,
 # small enough that the batch's temporaries stay at a few tens of megabytes.
@@ -228,6 +229,7 @@ def compute_features(
     column_floor_span_cells: int = 4,
     column_ceiling_span_cells: int = 0,
     column_cover_span_cells: int = 2,
+    plane_reach: float = 2.0,
 ) -> pd.DataFrame:
     """Add normals and geometric features (section 3.3.1) to a point table.
 
@@ -262,6 +264,8 @@ def compute_features(
     column_cover_span_cells : int
         ``column_cover`` compares the top of the point's own cell with the highest point
         within this many cells on each side.
+    plane_reach : float, metres
+        ``plane_top`` looks this far along the point's vertical surface, each way.
 
     The column features look up, in the point's XY cell of its storey, how high and how low
     the vertical surfaces there reach, as a fraction of the column's height (its floor to its
@@ -281,6 +285,15 @@ def compute_features(
     ceiling, over furniture as over the floor, and less inside an opening, under a door's or a
     window's head: a window sill or a door's jamb is a wall's, though its surface and its
     column look like a desk's or a cabinet's.
+
+    ``plane_top`` is ``column_top`` taken along the point's own vertical surface: the highest
+    point, within ``plane_reach`` each way along it (and one cell either side across it), of
+    the vertical surfaces that face the same way, of the building's two axes (the storey's
+    dominant wall direction). Under a window the wall's face stops at the sill, like a
+    cabinet's front, but beside the window the same face runs up to the ceiling; a cabinet's
+    front has no wall in line with it. And the side of a cabinet against a wall, in the wall's
+    own column, faces across the wall, not the way the wall does, and reaches no higher than the
+    cabinet. A point off vertical surfaces takes its ``column_top``.
 
     Returns
     -------
@@ -326,6 +339,8 @@ def compute_features(
                 f"compute_features: column_cell must be > 0 and column_min_verticality in [0, 1], "
                 f"not {column_cell!r} and {column_min_verticality!r}"
             )
+        if not plane_reach >= 0:
+            raise ParamsError(f"compute_features: plane_reach must be >= 0 metres, not {plane_reach!r}")
         for key, value in (("column_floor_span_cells", column_floor_span_cells),
                            ("column_ceiling_span_cells", column_ceiling_span_cells),
                            ("column_cover_span_cells", column_cover_span_cells)):
@@ -381,7 +396,8 @@ def compute_features(
         elif name in COLUMN_FEATURES:
             if columns is None:  # the column features come from one pass
                 columns = _columns(points, xyz, normals, column_cell, column_min_verticality,
-                                   column_floor_span_cells, column_ceiling_span_cells, column_cover_span_cells)
+                                   column_floor_span_cells, column_ceiling_span_cells, column_cover_span_cells,
+                                   plane_reach)
             column = columns[COLUMN_FEATURES.index(name)].astype(np.float32)
         else:  # pragma: no cover - _feature_names already refused it
             raise ParamsError(f"unknown feature {name}")
@@ -390,7 +406,7 @@ def compute_features(
     return out
 
 
-def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_span, cover_span):
+def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_span, cover_span, plane_reach):
     """Highest and lowest vertical-surface point in each point's XY column, and the column's top.
 
     Heights are measured from the column's floor (its lowest point within ``floor_span``
@@ -400,9 +416,11 @@ def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_sp
     the training buildings' ceiling heights, and it called a room's lower ceiling a wall.
     The column's own highest point is measured against the highest within ``cover_span``.
 
-    Returns three arrays of shape (n,): top, bottom and cover.
+    Returns four arrays of shape (n,): top, bottom, cover and plane top.
     """
     from scipy import ndimage
+
+    from orthobim.frame import dominant_rotation
 
     storey = points["storey"].to_numpy().astype(np.int64) if "storey" in points else np.zeros(len(points), np.int64)
     ij = np.floor((xyz[:, :2] - xyz[:, :2].min(axis=0)) / cell).astype(np.int64)
@@ -412,6 +430,7 @@ def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_sp
     top = np.empty(len(z))
     bottom = np.empty(len(z))
     cover = np.empty(len(z))
+    plane = np.empty(len(z))
     for s in np.unique(storey):
         m = storey == s
         i, j, zs, vs = ij[m, 0], ij[m, 1], z[m], vertical[m]
@@ -436,7 +455,34 @@ def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_sp
         top[m] = (t - base) / height
         bottom[m] = (b - base) / height
         cover[m] = (own_top - base) / np.maximum(around - base, 1e-3)
-    return top, bottom, cover
+        p = _plane_tops(xyz[m, :2], zs, normals[m], vs, cell, plane_reach, dominant_rotation, ndimage)
+        plane[m] = np.where(vs, (p - base) / height, top[m])
+    return top, bottom, cover, plane
+
+
+def _plane_tops(xy, z, normals, vertical, cell, reach, dominant_rotation, ndimage) -> np.ndarray:
+    """For each vertical point, the highest vertical point facing its way in line with it (metres)."""
+    out = z.copy()
+    if not vertical.any():
+        return out
+    angle = dominant_rotation(normals[vertical, :2])
+    c, s = np.cos(angle), np.sin(angle)
+    uv = np.column_stack([xy[:, 0] * c + xy[:, 1] * s, -xy[:, 0] * s + xy[:, 1] * c])
+    kk = np.floor((uv - uv.min(axis=0)) / cell).astype(np.int64)
+    shape = tuple(kk.max(axis=0) + 1)
+    n_u = normals[:, 0] * c + normals[:, 1] * s
+    n_v = -normals[:, 0] * s + normals[:, 1] * c
+    along = int(round(reach / cell))
+    # a surface facing u lies across u and runs along v, and the other way round
+    for faces_u, size in ((True, (3, 2 * along + 1)), (False, (2 * along + 1, 3))):
+        sel = vertical & ((np.abs(n_u) >= np.abs(n_v)) == faces_u)
+        if not sel.any():
+            continue
+        high = np.full(shape, -np.inf)
+        np.maximum.at(high, (kk[sel, 0], kk[sel, 1]), z[sel])
+        high = ndimage.maximum_filter(high, size=size, mode="constant", cval=-np.inf)
+        out[sel] = np.maximum(high[kk[sel, 0], kk[sel, 1]], z[sel])
+    return out
 
 
 def _feature_names(features: Sequence[str]) -> list[str]:
