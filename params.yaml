@@ -143,6 +143,7 @@ extract_footprints:
   wall_band: 0.5              # only wall points this close to the ceiling mark faces and bound notches (furniture and doors stop lower)
   face_verticality: 0.2       # and only those on a vertical surface (1 - |nz|): far ceiling rings called wall are not faces
   face_bin: 0.02              # resolution of a face across its edge, metres
+  face_step: 0.1              # and along it: its cover is counted in steps of this (an edge needs 7 to find one)
 
 place_floorplan:
   xtol: 0.0001                # Table 8
@@ -164,7 +165,9 @@ fit_model:
   max_thickness: 0.6          # the thickest wall looked for in reveals
   min_reveal_points: 40       # reveal points needed to measure an exterior wall
   exterior_per_wall: false    # false: every exterior wall takes the median of those measured at reveals
-  reveal_cluster: 10          # the outer face is the deepest reveal point with this many others within 2 cm before it
+  reveal_cluster: 10          # the outer face is the deepest reveal point with this many others within `noise` before it
+  noise: 0.02                 # the scan's range noise: reveals lie beyond it; the paper's Nelder-Mead loss is quadratic within it
+  face_window: 0.05           # a face's own returns lie within this of it (its position is their median)
   search: 0.45                # half-width of the band searched for a wall's face points
   end_margin: 0.3             # wall ends left out of the face fit (the perpendicular walls are there)
   min_face_points: 30         # a face needs this many points to count as seen

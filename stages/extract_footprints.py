@@ -50,6 +50,7 @@ def main(argv=None):
         wall_band=p.wall_band,
         face_verticality=p.face_verticality,
         face_bin=p.face_bin,
+        face_step=p.face_step,
         nz=points["nz"].to_numpy(),
     )
     log.info("%d footprints at a %.2f m grid", len(footprints), p.grid_size)

@@ -54,6 +54,8 @@ def main(argv=None):
         min_thickness=p.min_thickness,
         exterior_per_wall=p.exterior_per_wall,
         reveal_cluster=p.reveal_cluster,
+        face_window=p.face_window,
+        noise=p.noise,
     )
     walls, spaces, slabs = model_to_world(walls, spaces, slabs, frame)
     model = {

@@ -123,6 +123,8 @@ def fit_line(
     max_iter: int,
     min_face_points: int,
     min_thickness: float = 0.0,
+    face_window: float = 0.05,
+    noise: float = 0.02,
 ) -> tuple[float, list[float], list[dict]]:
     """The coordinate of one line and the thickness of each of its walls.
 
@@ -138,6 +140,10 @@ def fit_line(
         Per wall, the thickness to give it if only one of its faces is seen.
     min_thickness : float
         A fitted thickness below this is no wall's: the plan's (or the exterior one) is kept.
+    face_window : float
+        A face's own returns lie within this of it, metres (see :func:`face_position`).
+    noise : float
+        The scan's range noise, metres: Nelder-Mead's robust loss is quadratic within it.
 
     Returns
     -------
@@ -147,7 +153,7 @@ def fit_line(
         Per wall: face positions, support counts, RMS residual.
     """
     faces_by_wall = [{k: v for k, v in f.items() if len(v) >= min_face_points} for f in faces_by_wall]
-    medians = [{k: face_position(v) for k, v in faces.items()} for faces in faces_by_wall]
+    medians = [{k: face_position(v, face_window) for k, v in faces.items()} for faces in faces_by_wall]
     centres, weights = [], []
     for faces, med in zip(faces_by_wall, medians):
         if -1 in med and 1 in med and med[1] > med[-1]:
@@ -173,7 +179,7 @@ def fit_line(
             thickness.append(t0)
 
     if method == "nelder_mead":
-        coord, thickness = _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter)
+        coord, thickness = _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter, noise)
     elif method != "least_squares":
         raise ValueError(f"fit method must be one of {METHODS}, not {method!r}")
     # two faces that are really one (both sides' points on the same face), or a one-sided wall
@@ -187,22 +193,22 @@ def fit_line(
     for faces, t in zip(faces_by_wall, thickness):
         res = [v - (coord + k * t / 2.0) for k, v in faces.items()]
         r = np.concatenate(res) if res else np.empty(0)
-        r = r[np.abs(r) <= 0.05]  # the face's own returns, as face_position counts them
+        r = r[np.abs(r) <= face_window]  # the face's own returns, as face_position counts them
         report.append({
-            "faces": {int(k): face_position(v) for k, v in faces.items()},
+            "faces": {int(k): face_position(v, face_window) for k, v in faces.items()},
             "n_points": int(len(r)),
             "residual": float(np.sqrt(np.mean(r * r))) if len(r) else None,
         })
     return coord, thickness, report
 
 
-def _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter):
+def _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter, delta):
     """Nelder-Mead over (line coordinate, thickness of each two-faced wall)."""
     free = [i for i, f in enumerate(faces_by_wall) if -1 in f and 1 in f]
     if not any(faces_by_wall):
         return coord, thickness
     n_total = sum(len(v) for f in faces_by_wall for v in f.values())
-    delta = 0.02  # metres: the robust loss is quadratic within range noise, linear beyond
+    # the robust loss is quadratic within the range noise ``delta``, linear beyond
 
     def objective(x):
         c = x[0]
@@ -270,6 +276,8 @@ def fit_plan(
     min_thickness: float = 0.0,
     exterior_per_wall: bool = False,
     reveal_cluster: int = 1,
+    face_window: float = 0.05,
+    noise: float = 0.02,
 ) -> dict:
     """Fit one storey's plan to its points; returns the fitted lines and walls (local frame).
 
@@ -296,6 +304,9 @@ def fit_plan(
         keeps collinear pieces of one outer wall on one centre-line.
     reveal_cluster : int
         See :func:`outer_face` (``cluster``).
+    face_window, noise : float
+        See :func:`fit_line`; a point is a reveal's beyond ``noise`` of the face, and the outer
+        face's points cluster within ``noise`` (:func:`outer_face`'s ``window``).
 
     Returns
     -------
@@ -332,13 +343,13 @@ def fit_plan(
         seen = {k: v for k, v in f.items() if len(v) >= min_face_points}
         if len(seen) == 1:
             (side, u_face), = seen.items()
-            d = reveal_depths(u_face, face_position(u_face), -side, max_thickness)
-            t = outer_face(d, min_reveal_points, reveal_cluster)
+            d = reveal_depths(u_face, face_position(u_face, face_window), -side, max_thickness, noise)
+            t = outer_face(d, min_reveal_points, reveal_cluster, noise)
             if t is not None:
                 measured[i] = t
                 depths.append(d)
     # every reveal ends at the outer face: together they show it best
-    pooled = outer_face(np.concatenate(depths), min_reveal_points, reveal_cluster) if depths else None
+    pooled = outer_face(np.concatenate(depths), min_reveal_points, reveal_cluster, noise) if depths else None
 
     # shared lines first: their thicknesses give the paper's exterior thickness if nothing else does
     shared_t: list[float] = []
@@ -363,6 +374,8 @@ def fit_plan(
             max_iter,
             min_face_points,
             min_thickness,
+            face_window=face_window,
+            noise=noise,
         )
         fitted[line_index] = (coord, thickness, report)
         shared_t += [t for t, r in zip(thickness, report) if len(r["faces"]) == 2]
@@ -503,6 +516,8 @@ def fit_model(
     min_thickness: float = 0.0,
     exterior_per_wall: bool = False,
     reveal_cluster: int = 1,
+    face_window: float = 0.05,
+    noise: float = 0.02,
 ) -> tuple[list, list, list, dict]:
     """Fit every storey's plan; returns local walls, spaces, slabs and a report.
 
@@ -517,6 +532,7 @@ def fit_model(
         fit = fit_plan(
             plan, local_xyz[sel, :2], pts, exterior_thickness, method, xtol, ftol, max_iter, search, end_margin,
             min_face_points, max_thickness, min_reveal_points, min_thickness, exterior_per_wall, reveal_cluster,
+            face_window=face_window, noise=noise,
         )
         elevations = space_elevations(pts)
         info = table.get(plan.storey, {})

@@ -327,7 +327,8 @@ def _face_of_edge(edge, wall_xy, max_in, max_out, min_cover, bin_size, cover_ste
     return float(edge["coord"] + side * np.median(u[at]))
 
 
-def pinned_axes(polygon: Polygon, wall_xy: np.ndarray, min_cover: float, bin_size: float = 0.02) -> list[bool]:
+def pinned_axes(polygon: Polygon, wall_xy: np.ndarray, min_cover: float, bin_size: float = 0.02,
+                cover_step: float = 0.1) -> list[bool]:
     """Whether the footprint's place along x and along y is fixed by a wall face it lies on.
 
     An edge on a face (one within two ``bin_size`` of it covering ``min_cover`` of the edge,
@@ -338,7 +339,7 @@ def pinned_axes(polygon: Polygon, wall_xy: np.ndarray, min_cover: float, bin_siz
     if len(wall_xy) < 10:
         return pinned
     for e in rectilinear_edges(polygon):
-        if not pinned[1 - e["axis"]] and _face_of_edge(e, wall_xy, 2 * bin_size, 2 * bin_size, min_cover, bin_size, 0.1) is not None:
+        if not pinned[1 - e["axis"]] and _face_of_edge(e, wall_xy, 2 * bin_size, 2 * bin_size, min_cover, bin_size, cover_step) is not None:
             pinned[1 - e["axis"]] = True
     return pinned
 
@@ -421,6 +422,7 @@ def extract_footprints(
     face_verticality: float = 0.0,
     face_bin: float = 0.02,
     nz: np.ndarray | None = None,
+    face_step: float = 0.1,
 ) -> dict[int, dict]:
     """The footprint of every space, from its ceiling, floor and wall points.
 
@@ -448,6 +450,8 @@ def extract_footprints(
         across a narrow room looks like a face in plan.
     face_bin : float
         Resolution of a face across its edge, metres (see :func:`snap_edges_to_faces`).
+    face_step : float
+        And along it: a face's cover is counted in steps of this, metres (``cover_step``).
 
     Returns
     -------
@@ -476,10 +480,11 @@ def extract_footprints(
         if nz is not None and face_verticality > 0:
             high &= (1.0 - np.abs(nz)) >= face_verticality
         polygon, clipped = snap_edges_to_faces(polygon, local_xy[high], max_clip, max_extend, face_cover, face_bin,
-                                               step_depth=max_clip, step_length=min_width)
+                                               face_step, step_depth=max_clip, step_length=min_width)
         polygon, filled = fill_unsupported_notches(polygon, local_xy[high], 0.75 * grid_size, notch_support,
                                                    min_depth=grid_size)
-        pinned = pinned_axes(polygon, local_xy[high], face_cover, face_bin) if max_clip > 0 or max_extend > 0 else [False, False]
+        pinned = (pinned_axes(polygon, local_xy[high], face_cover, face_bin, face_step)
+                  if max_clip > 0 or max_extend > 0 else [False, False])
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
         out[int(s)] = {
             "storey": int(st),
