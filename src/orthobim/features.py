@@ -61,6 +61,7 @@ import numpy as np
 import pandas as pd
 
 from orthobim.errors import EmptyInputError, ParamsError, SchemaError
+from orthobim.frame import dominant_rotation
 from orthobim.pipeline import positive_length
 from orthobim.preprocess import cell_order
 from orthobim.schema import XYZ
@@ -420,8 +421,6 @@ def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_sp
     """
     from scipy import ndimage
 
-    from orthobim.frame import dominant_rotation
-
     storey = points["storey"].to_numpy().astype(np.int64) if "storey" in points else np.zeros(len(points), np.int64)
     ij = np.floor((xyz[:, :2] - xyz[:, :2].min(axis=0)) / cell).astype(np.int64)
     shape = tuple(ij.max(axis=0) + 1)
@@ -455,13 +454,15 @@ def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_sp
         top[m] = (t - base) / height
         bottom[m] = (b - base) / height
         cover[m] = (own_top - base) / np.maximum(around - base, 1e-3)
-        p = _plane_tops(xyz[m, :2], zs, normals[m], vs, cell, plane_reach, dominant_rotation, ndimage)
+        p = _plane_tops(xyz[m, :2], zs, normals[m], vs, cell, plane_reach)
         plane[m] = np.where(vs, (p - base) / height, top[m])
     return top, bottom, cover, plane
 
 
-def _plane_tops(xy, z, normals, vertical, cell, reach, dominant_rotation, ndimage) -> np.ndarray:
+def _plane_tops(xy, z, normals, vertical, cell, reach) -> np.ndarray:
     """For each vertical point, the highest vertical point facing its way in line with it (metres)."""
+    from scipy import ndimage
+
     out = z.copy()
     if not vertical.any():
         return out

@@ -182,8 +182,9 @@ def snap_edges_to_faces(
     Returns
     -------
     Polygon, list of float
-        The footprint and how far each of its original edges moved outward, metres (negative
-        inward; 0 where no face was found or the move would break the polygon).
+        The footprint and how far each of its original edges moved outward onto its face,
+        metres (negative inward; 0 where no face was found or the move would break the
+        polygon); steps taken out afterwards are not counted.
     """
     edges = rectilinear_edges(polygon)
     moved = [0.0] * len(edges)
