@@ -360,3 +360,18 @@ def test_a_short_edge_does_not_jump_to_a_stray_point_beyond_it():
     poly, _ = snap_edges_to_faces(notched, walls, max_in=0.6, max_out=2.5, min_cover=0.3)
     assert poly.difference(box(0, 0, 6, 4)).area == pytest.approx(0.0, abs=0.005)
     assert box(0, 0, 6, 4).difference(poly).area == pytest.approx(0.5 * 0.75, abs=0.01)
+
+
+def test_a_long_shallow_notch_beside_a_doorway_bump_is_kept_where_walls_bound_it():
+    """The footprint bulges 0.2 m into a doorway; the rest of that side, on its wall, is a 0.2 m deep notch."""
+    from orthobim.footprints import fill_unsupported_notches
+
+    rng = np.random.default_rng(16)
+    bump = shapely.union_all([box(0, 0, 6, 3), box(2.5, 3.0, 3.5, 3.2)])
+    walls = np.vstack([_wall_line(rng, 0, 3, 2.5, 3), _wall_line(rng, 3.5, 3, 6, 3), _wall_line(rng, 0, 0, 6, 0)])
+    kept, n = fill_unsupported_notches(bump, walls, band=0.19, min_support=0.5, min_depth=0.25)
+    assert n == 0 and kept.area == pytest.approx(bump.area)
+    # a corner cell the grid missed is filled all the same
+    corner = box(0, 0, 6, 3).difference(box(5.8, 2.8, 6, 3))
+    filled, n = fill_unsupported_notches(corner, walls, band=0.19, min_support=0.5, min_depth=0.25)
+    assert n == 1 and filled.area == pytest.approx(18.0)
