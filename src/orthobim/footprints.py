@@ -283,8 +283,7 @@ def _flatten_steps(polygon: Polygon, faces: list[dict], depth: float, length: fl
 
 def _same_line(edge: dict, face: dict) -> bool:
     """Whether ``edge`` lies on ``face``'s line, facing the same way, and overlaps it."""
-    return (edge["axis"] == face["axis"] and edge["side"] == face["side"]
-            and abs(edge["coord"] - face["coord"]) < 1e-6 and edge["lo"] < face["hi"] and face["lo"] < edge["hi"])
+    return _collinear(edge, face, tol=1e-6) and edge["lo"] < face["hi"] and face["lo"] < edge["hi"]
 
 
 def _face_of_edge(edge, wall_xy, max_in, max_out, min_cover, bin_size, cover_step) -> float | None:
@@ -401,8 +400,9 @@ def rectilinear_edges(polygon: Polygon) -> list[dict]:
     return merged
 
 
-def _collinear(e: dict, f: dict) -> bool:
-    return e["axis"] == f["axis"] and e["side"] == f["side"] and abs(e["coord"] - f["coord"]) < 1e-9
+def _collinear(e: dict, f: dict, tol: float = 1e-9) -> bool:
+    """Whether two edges lie on one line and face the same way."""
+    return e["axis"] == f["axis"] and e["side"] == f["side"] and abs(e["coord"] - f["coord"]) < tol
 
 
 def extract_footprints(
