@@ -2,17 +2,32 @@
 # Per-dataset stages run `foreach` dataset in params.yaml: `dvc repro` builds them all,
 # `dvc repro compute_features@demo` one stage of one dataset (and what it needs).
 # Products of dataset NAME land in data/NAME/, its metrics in metrics/NAME/.
+# Every command runs its script with PYTHONPATH=src, so that a run imports the library of the
+# copy it runs in (an experiment's temporary copy included), not the editable install's.
+# Code deps (the stage script and every module it imports) are written by
+# `python scripts/stage_deps.py`, never by hand; tests/test_cache.py checks them.
 
 stages:
   # The scanner simulator: a synthetic building with exact ground truth in data/raw/NAME/.
   synthesize:
     foreach: ${synthesize.buildings}
     do:
-      cmd: python stages/synthesize.py --name ${key} --out data/raw/${key} --preview data/${key}/scan_truth.png
+      cmd: PYTHONPATH=src python stages/synthesize.py --name ${key} --out data/raw/${key} --preview data/${key}/scan_truth.png
       deps:
         - stages/synthesize.py
-        - src/orthobim/synth
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
         - src/orthobim/plots.py
+        - src/orthobim/schema.py
+        - src/orthobim/synth/__init__.py
+        - src/orthobim/synth/clutter.py
+        - src/orthobim/synth/layout.py
+        - src/orthobim/synth/mesh.py
+        - src/orthobim/synth/params.py
+        - src/orthobim/synth/reference.py
+        - src/orthobim/synth/scanner.py
       params:
         - synthesize.layout
         - synthesize.scanner
@@ -26,10 +41,15 @@ stages:
   ingest:
     foreach: ${datasets}
     do:
-      cmd: python stages/ingest.py --name ${key} data/raw/${key} data/${key}/points.parquet metrics/${key}/ingest.json
+      cmd: PYTHONPATH=src python stages/ingest.py --name ${key} data/raw/${key} data/${key}/points.parquet metrics/${key}/ingest.json
       deps:
         - stages/ingest.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
         - src/orthobim/readers.py
+        - src/orthobim/schema.py
         - data/raw/${key}
       params:
         - datasets.${key}
@@ -42,10 +62,15 @@ stages:
   subsample:
     foreach: ${datasets}
     do:
-      cmd: python stages/subsample.py data/${key}/points.parquet data/${key}/subsampled.parquet metrics/${key}/subsample.json
+      cmd: PYTHONPATH=src python stages/subsample.py data/${key}/points.parquet data/${key}/subsampled.parquet metrics/${key}/subsample.json
       deps:
         - stages/subsample.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
         - src/orthobim/preprocess.py
+        - src/orthobim/schema.py
         - data/${key}/points.parquet
       params:
         - subsample
@@ -58,10 +83,15 @@ stages:
   remove_noise:
     foreach: ${datasets}
     do:
-      cmd: python stages/remove_noise.py data/${key}/subsampled.parquet data/${key}/denoised.parquet metrics/${key}/remove_noise.json
+      cmd: PYTHONPATH=src python stages/remove_noise.py data/${key}/subsampled.parquet data/${key}/denoised.parquet metrics/${key}/remove_noise.json
       deps:
         - stages/remove_noise.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
         - src/orthobim/preprocess.py
+        - src/orthobim/schema.py
         - data/${key}/subsampled.parquet
       params:
         - remove_noise
@@ -74,11 +104,18 @@ stages:
   separate_levels:
     foreach: ${datasets}
     do:
-      cmd: python stages/separate_levels.py data/${key}/denoised.parquet data/${key}/levels.parquet data/${key}/storeys.json
+      cmd: PYTHONPATH=src python stages/separate_levels.py data/${key}/denoised.parquet data/${key}/levels.parquet data/${key}/storeys.json
       deps:
         - stages/separate_levels.py
-        - src/orthobim/levels.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
         - src/orthobim/features.py
+        - src/orthobim/frame.py
+        - src/orthobim/io.py
+        - src/orthobim/levels.py
+        - src/orthobim/pipeline.py
+        - src/orthobim/preprocess.py
+        - src/orthobim/schema.py
         - data/${key}/denoised.parquet
       params:
         - separate_levels
@@ -89,10 +126,17 @@ stages:
   compute_features:
     foreach: ${datasets}
     do:
-      cmd: python stages/compute_features.py data/${key}/levels.parquet data/${key}/storeys.json data/${key}/features.parquet
+      cmd: PYTHONPATH=src python stages/compute_features.py data/${key}/levels.parquet data/${key}/storeys.json data/${key}/features.parquet
       deps:
         - stages/compute_features.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
         - src/orthobim/features.py
+        - src/orthobim/frame.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
+        - src/orthobim/preprocess.py
+        - src/orthobim/schema.py
         - data/${key}/levels.parquet
         - data/${key}/storeys.json
       params:
@@ -104,10 +148,19 @@ stages:
   sample_training:
     foreach: ${sample_training.datasets}
     do:
-      cmd: python stages/sample_training.py --name ${item} data/${item}/features.parquet data/training/${item}.parquet
+      cmd: PYTHONPATH=src python stages/sample_training.py --name ${item} data/${item}/features.parquet data/training/${item}.parquet
       deps:
         - stages/sample_training.py
+        - src/orthobim/__init__.py
         - src/orthobim/classify.py
+        - src/orthobim/errors.py
+        - src/orthobim/evaluate/__init__.py
+        - src/orthobim/evaluate/classification.py
+        - src/orthobim/evaluate/model.py
+        - src/orthobim/evaluate/spaces.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
+        - src/orthobim/schema.py
         - data/${item}/features.parquet
       params:
         - seed
@@ -118,12 +171,20 @@ stages:
         - data/training/${item}.parquet
 
   train_classifier:
-    cmd: python stages/train_classifier.py data/training data/classifier/tree.joblib metrics/train/classifier.json data/classifier/confusion.png
+    cmd: PYTHONPATH=src python stages/train_classifier.py data/training data/classifier/tree.joblib metrics/train/classifier.json data/classifier/confusion.png
     deps:
       - stages/train_classifier.py
+      - src/orthobim/__init__.py
       - src/orthobim/classify.py
-      - src/orthobim/evaluate
+      - src/orthobim/errors.py
+      - src/orthobim/evaluate/__init__.py
+      - src/orthobim/evaluate/classification.py
+      - src/orthobim/evaluate/model.py
+      - src/orthobim/evaluate/spaces.py
+      - src/orthobim/io.py
+      - src/orthobim/pipeline.py
       - src/orthobim/plots.py
+      - src/orthobim/schema.py
       - data/training
     params:
       - seed
@@ -140,10 +201,19 @@ stages:
   classify_points:
     foreach: ${datasets}
     do:
-      cmd: python stages/classify_points.py data/${key}/features.parquet data/classifier/tree.joblib data/${key}/classified.parquet
+      cmd: PYTHONPATH=src python stages/classify_points.py data/${key}/features.parquet data/classifier/tree.joblib data/${key}/classified.parquet
       deps:
         - stages/classify_points.py
+        - src/orthobim/__init__.py
         - src/orthobim/classify.py
+        - src/orthobim/errors.py
+        - src/orthobim/evaluate/__init__.py
+        - src/orthobim/evaluate/classification.py
+        - src/orthobim/evaluate/model.py
+        - src/orthobim/evaluate/spaces.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
+        - src/orthobim/schema.py
         - data/${key}/features.parquet
         - data/classifier/tree.joblib
       outs:
@@ -154,12 +224,17 @@ stages:
     foreach: ${datasets}
     do:
       cmd: >-
-        python stages/parse_spaces.py data/${key}/classified.parquet
+        PYTHONPATH=src python stages/parse_spaces.py data/${key}/classified.parquet
         data/${key}/spaces.parquet data/${key}/adjacency.json data/${key}/spaces.png
       deps:
         - stages/parse_spaces.py
-        - src/orthobim/spaces.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
         - src/orthobim/plots.py
+        - src/orthobim/schema.py
+        - src/orthobim/spaces.py
         - data/${key}/classified.parquet
       params:
         - parse_spaces
@@ -173,12 +248,18 @@ stages:
   extract_footprints:
     foreach: ${datasets}
     do:
-      cmd: python stages/extract_footprints.py data/${key}/spaces.parquet data/${key}/footprints.geojson
+      cmd: PYTHONPATH=src python stages/extract_footprints.py data/${key}/spaces.parquet data/${key}/footprints.geojson
       deps:
         - stages/extract_footprints.py
-        - src/orthobim/frame.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
+        - src/orthobim/floorplan.py
         - src/orthobim/footprints.py
+        - src/orthobim/frame.py
+        - src/orthobim/io.py
         - src/orthobim/model.py
+        - src/orthobim/pipeline.py
+        - src/orthobim/schema.py
         - data/${key}/spaces.parquet
       params:
         - extract_footprints
@@ -189,12 +270,20 @@ stages:
     foreach: ${datasets}
     do:
       cmd: >-
-        python stages/place_floorplan.py data/${key}/spaces.parquet data/${key}/footprints.geojson
+        PYTHONPATH=src python stages/place_floorplan.py data/${key}/spaces.parquet data/${key}/footprints.geojson
         data/${key}/adjacency.json data/${key}/floorplan.geojson metrics/${key}/floorplan.json
       deps:
         - stages/place_floorplan.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
         - src/orthobim/floorplan.py
+        - src/orthobim/footprints.py
+        - src/orthobim/frame.py
+        - src/orthobim/io.py
         - src/orthobim/model.py
+        - src/orthobim/pipeline.py
+        - src/orthobim/schema.py
+        - src/orthobim/spaces.py
         - data/${key}/spaces.parquet
         - data/${key}/footprints.geojson
         - data/${key}/adjacency.json
@@ -211,13 +300,21 @@ stages:
     foreach: ${datasets}
     do:
       cmd: >-
-        python stages/fit_model.py --name ${key} data/${key}/spaces.parquet data/${key}/floorplan.geojson
+        PYTHONPATH=src python stages/fit_model.py --name ${key} data/${key}/spaces.parquet data/${key}/floorplan.geojson
         data/${key}/storeys.json data/${key}/model.json data/${key}/model.geojson --picture data/${key}/plan.png
       deps:
         - stages/fit_model.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
         - src/orthobim/fitting.py
+        - src/orthobim/floorplan.py
+        - src/orthobim/footprints.py
+        - src/orthobim/frame.py
+        - src/orthobim/io.py
         - src/orthobim/model.py
+        - src/orthobim/pipeline.py
         - src/orthobim/plots.py
+        - src/orthobim/schema.py
         - data/${key}/spaces.parquet
         - data/${key}/floorplan.geojson
         - data/${key}/storeys.json
@@ -232,11 +329,16 @@ stages:
   export_ifc:
     foreach: ${datasets}
     do:
-      cmd: python stages/export_ifc.py data/${key}/model.json data/${key}/model.ifc --name ${key} --picture data/${key}/model_3d.png
+      cmd: PYTHONPATH=src python stages/export_ifc.py data/${key}/model.json data/${key}/model.ifc --name ${key} --picture data/${key}/model_3d.png
       deps:
         - stages/export_ifc.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
         - src/orthobim/ifc.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
         - src/orthobim/plots.py
+        - src/orthobim/schema.py
         - data/${key}/model.json
       outs:
         - data/${key}/model.ifc
@@ -247,14 +349,22 @@ stages:
     foreach: ${datasets}
     do:
       cmd: >-
-        python stages/evaluate.py --name ${key}
+        PYTHONPATH=src python stages/evaluate.py --name ${key}
         data/${key}/spaces.parquet metrics/${key}/classification.json data/${key}/confusion.png
         --spaces-json metrics/${key}/spaces.json
         --model data/${key}/model.json --raw data/raw/${key} --model-json metrics/${key}/model.json
       deps:
         - stages/evaluate.py
-        - src/orthobim/evaluate
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
+        - src/orthobim/evaluate/__init__.py
+        - src/orthobim/evaluate/classification.py
+        - src/orthobim/evaluate/model.py
+        - src/orthobim/evaluate/spaces.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
         - src/orthobim/plots.py
+        - src/orthobim/schema.py
         - data/${key}/spaces.parquet
         - data/${key}/model.json
         - data/raw/${key}
