@@ -114,6 +114,25 @@ def test_same_seed_same_bytes(tiny, tmp_path):
     assert dumps_json(tiny.reference) == dumps_json(again.reference)
 
 
+def test_same_scan_whatever_the_last_bits_of_embrees_distances(tiny, monkeypatch):
+    # Embree's float32 distances differ in their last bits between instruction sets; a scan
+    # that kept them moved a point across a subsampling cell on another machine.
+    from orthobim.synth import scanner
+
+    cast = scanner._cast
+    rng = np.random.default_rng(3)
+
+    def jittered(scene, origin, directions):
+        t, prim = cast(scene, origin, directions)
+        step = rng.choice(np.array([-1, 1], dtype=np.int32), len(t))
+        return np.where(np.isfinite(t), (t.view(np.int32) + step).view(np.float32), t), prim
+
+    monkeypatch.setattr(scanner, "_cast", jittered)
+    again = synthesize(TINY, LAYOUT, SCANNER)
+    surface = tiny.points["gt_class"] != PointClass.OUTLIER  # mixed pixels are scaled from the distance
+    pd.testing.assert_frame_equal(tiny.points[surface], again.points[surface], check_exact=True)
+
+
 def test_different_seed_differs(tiny):
     other = synthesize({**TINY, "seed": 8}, LAYOUT, SCANNER)
     assert len(other.points) != len(tiny.points) or not np.array_equal(other.points["x"], tiny.points["x"])

@@ -157,6 +157,25 @@ def _cast(scene, origin: np.ndarray, directions: np.ndarray):
     return t, prim
 
 
+def _plane_distance(mesh: TriangleMesh, tri: np.ndarray, normal: np.ndarray, along: np.ndarray,
+                    origin: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Each ray's distance to the plane of the triangle it hit, in float64 (units of its direction).
+
+    Embree's float32 ``t_hit`` differs in its last bits from one CPU to another (its reciprocal
+    approximations depend on the instruction set), and a micrometre moves a point across a
+    subsampling cell now and then, so the same seed gave another scan elsewhere. Taken again
+    from the hit triangle's plane, the distance depends on Embree only through which triangle
+    was hit. Rays almost parallel to their triangle keep Embree's distance.
+    """
+    exact = np.abs(along) > 1e-9
+    v0 = mesh.vertices[mesh.triangles[tri[exact], 0]].astype(np.float64) - origin
+    n = normal[exact]
+    out = t.copy()
+    # written out rather than einsum, whose summation may take another path on another CPU
+    out[exact] = (n[:, 0] * v0[:, 0] + n[:, 1] * v0[:, 1] + n[:, 2] * v0[:, 2]) / along[exact]
+    return out
+
+
 def scan(mesh: TriangleMesh, stations: list[Station], sp: ScannerParams, locator: SpaceLocator,
          rng: np.random.Generator) -> dict[str, np.ndarray]:
     """Scan the mesh from every station.
@@ -188,6 +207,7 @@ def _scan_station(scene, mesh: TriangleMesh, station: Station, sp: ScannerParams
     t, tri, d = t[hit].astype(np.float64), prim[hit].astype(np.int64), directions[hit]
     normal = mesh.normals[tri]
     along = np.einsum("ij,ij->i", normal, d)
+    t = _plane_distance(mesh, tri, normal, along, origin, t)
     cos_i = np.abs(along) / np.linalg.norm(d, axis=1)
     if sp.grazing_cutoff > 0:
         lost = rng.random(len(t)) < np.clip(1.0 - cos_i / sp.grazing_cutoff, 0.0, 1.0)
