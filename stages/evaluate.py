@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from orthobim.evaluate import classification_metrics, evaluate_model, has_ground_truth, space_metrics
-from orthobim.io import read_json, read_points, write_json
+from orthobim.io import read_json, read_points, write_metrics
 from orthobim.pipeline import run_stage, stage_params
 from orthobim.plots import plot_confusion
 from orthobim.schema import CLASSES
@@ -46,7 +46,7 @@ def run_classification(args, context):
     result = {"dataset": context.name, "has_ground_truth": has_ground_truth(points), "trained_on": context.trained_on}
     if not result["has_ground_truth"]:
         log.info("%s: no ground truth in %s (%d points): nothing to score", context.name, args.classified, len(points))
-        write_json(args.classification_json, result)
+        write_metrics(args.classification_json, result)
         plot_confusion(None, CLASSES, args.confusion_png, title=f"{context.name}: classification")
         return
     if context.trained_on:
@@ -54,7 +54,7 @@ def run_classification(args, context):
         log.warning("%s: %s", context.name, result["warning"])
     metrics = classification_metrics(points["gt_class"].to_numpy(), points["class"].to_numpy())
     result.update(metrics)
-    write_json(args.classification_json, result)
+    write_metrics(args.classification_json, result)
     log.info(
         "%s: %d points scored, %d ignored (%d outliers): overall accuracy %.3f, macro F1 %.3f",
         context.name, metrics["n_scored"], metrics["n_ignored"], metrics["n_outliers"],
@@ -86,7 +86,7 @@ def run_spaces(args, context):
         )
     else:
         result["n_spaces"] = int(points.loc[points["space"] >= 0, "space"].nunique())
-    write_json(args.spaces_json, result)
+    write_metrics(args.spaces_json, result)
 
 
 # --- the fitted model (section 4.4, Tables 9-11) ----------------------------------------------
@@ -124,7 +124,7 @@ def run_model(args, context):
                 context.name, 100 * row["buffer"], row["matching"], row["n_matched"], row["n_reference"],
                 *(_cm(row[k]) for k in ("displacement", "length", "thickness", "height")),
             )
-    write_json(args.model_json, result)
+    write_metrics(args.model_json, result)
 
 
 def _cm(value):

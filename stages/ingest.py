@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from orthobim.io import write_json, write_points
+from orthobim.io import write_metrics, write_points
 from orthobim.pipeline import run_stage, stage_params
 from orthobim.readers import ingest
 
@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> None:
     p = stage_params(f"datasets.{args.name}")
     points, report = ingest(args.raw_dir, unit_scale=p.unit_scale, labels=p.labels)
     write_points(args.out_points, points)
-    write_json(args.out_report, report)
+    write_metrics(args.out_report, report)
 
 
 if __name__ == "__main__":

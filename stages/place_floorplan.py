@@ -8,7 +8,7 @@ import sys
 import numpy as np
 
 from orthobim.floorplan import place_floorplan
-from orthobim.io import read_json, read_points, write_json
+from orthobim.io import read_json, read_points, write_json, write_metrics
 from orthobim.model import footprints_from_geojson, plans_to_geojson
 from orthobim.pipeline import run_stage, stage_params
 from orthobim.spaces import graph_from_json
@@ -50,7 +50,7 @@ def main(argv=None):
     )
     info = {int(n): {"floor": d.get("floor"), "ceiling": d.get("ceiling")} for n, d in graph.nodes(data=True)}
     write_json(args.out, plans_to_geojson(plans, frame, info))
-    write_json(args.report, report)
+    write_metrics(args.report, report)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ import argparse
 import logging
 import sys
 
-from orthobim.io import read_points, write_json, write_points
+from orthobim.io import read_points, write_metrics, write_points
 from orthobim.pipeline import run_stage, stage_params
 from orthobim.preprocess import remove_noise
 
@@ -36,7 +36,7 @@ def main(argv=None):
         report["n_dropped"], report["n_dropped_components"], report["largest_dropped"],
     )
     write_points(args.out, kept)
-    write_json(args.report, report)
+    write_metrics(args.report, report)
 
 
 if __name__ == "__main__":

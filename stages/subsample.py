@@ -9,7 +9,7 @@ import argparse
 import logging
 import sys
 
-from orthobim.io import read_points, write_json, write_points
+from orthobim.io import read_points, write_metrics, write_points
 from orthobim.pipeline import run_stage, stage_params
 from orthobim.preprocess import subsample
 
@@ -32,7 +32,7 @@ def main(argv=None):
     kept = subsample(points, cell=p.cell)
     log.info("kept %d points (%.1f%%)", len(kept), 100 * len(kept) / len(points))
     write_points(args.out, kept)
-    write_json(args.report, {"n_in": len(points), "n_out": len(kept), "cell": p.cell})
+    write_metrics(args.report, {"n_in": len(points), "n_out": len(kept), "cell": p.cell})
 
 
 if __name__ == "__main__":

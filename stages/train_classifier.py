@@ -11,7 +11,7 @@ import numpy as np
 
 from orthobim.classify import MODELS, combine_training_tables, save_classifier, train_classifiers, training_features
 from orthobim.errors import EmptyInputError
-from orthobim.io import read_points, write_json
+from orthobim.io import read_points, write_metrics
 from orthobim.pipeline import run_stage, stage_params
 from orthobim.plots import plot_confusion
 from orthobim.schema import CLASSES
@@ -53,7 +53,7 @@ def main(argv=None):
         min_samples_leaf=p.min_samples_leaf,
     )
     save_classifier(args.model, models["decision_tree"], features)
-    write_json(args.report, report)
+    write_metrics(args.report, report)
     panels = {
         f"{MODELS[key]}: OA {m['test']['overall_accuracy']:.2f}": m["test"]["confusion"]["matrix"]
         for key, m in report["models"].items()

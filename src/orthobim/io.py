@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -139,6 +140,33 @@ def write_json(path: str | os.PathLike, data) -> None:
     text = dumps_json(data)
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
+
+
+#: Significant digits a metric is written with. Scores and errors are means of many
+#: measurements, meaningful to a few digits; their last bits follow the machine (a BLAS kernel or
+#: an eigen-solver's instruction set), and written in full they made `dvc metrics diff` report
+#: changes nobody made. Six digits keep micrometres of a metre-scale error.
+METRIC_DIGITS = 6
+
+
+def round_floats(data, digits: int = METRIC_DIGITS):
+    """``data`` with every float rounded to ``digits`` significant digits (ints, strings kept).
+
+    >>> round_floats({"rand_index": 0.99862511, "n": 3, "errors": [0.013154836492744654, 7.170871340556791e-05]})
+    {'rand_index': 0.998625, 'n': 3, 'errors': [0.0131548, 7.17087e-05]}
+    """
+    if isinstance(data, float):
+        return float(f"{data:.{digits}g}") if math.isfinite(data) else data
+    if isinstance(data, dict):
+        return {k: round_floats(v, digits) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [round_floats(v, digits) for v in data]
+    return data
+
+
+def write_metrics(path: str | os.PathLike, data) -> None:
+    """Write a metrics file for ``dvc metrics``: JSON with floats to :data:`METRIC_DIGITS` digits."""
+    write_json(path, round_floats(data))
 
 
 def read_json(path: str | os.PathLike):
