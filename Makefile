@@ -1,7 +1,7 @@
 # The two commands of the README. Each does all the set-up a fresh machine needs.
 #   make run    build every dataset in params.yaml (the demo building by default) with dvc repro
 #   make test   run the test suite
-.PHONY: run test setup bench clean-venv
+.PHONY: run test setup bench lock clean-venv
 
 VENV := .venv
 STAMP := $(VENV)/.installed
@@ -16,7 +16,7 @@ test: setup
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml scripts/setup.sh
+$(STAMP): pyproject.toml requirements.lock scripts/setup.sh
 	./scripts/setup.sh
 
 # speed and accuracy targets, measured on data the pipeline never trained or tuned on
@@ -26,6 +26,10 @@ bench: setup
 	$(VENV)/bin/dvc repro train_classifier
 	cd benchmarks && ../$(VENV)/bin/python bench_buildings.py
 	cd benchmarks && ../$(VENV)/bin/python bench_real.py
+
+# re-resolve the pinned dependency set (requirements.lock) from pyproject.toml's ranges
+lock:
+	./scripts/lock.sh
 
 clean-venv:
 	rm -rf $(VENV)

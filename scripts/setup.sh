@@ -25,9 +25,21 @@ if [ ! -x .venv/bin/python ]; then
     echo "setup: creating .venv with $($PYTHON --version)"
     "$PYTHON" -m venv .venv
 fi
-echo "setup: installing orthobim and its dependencies into .venv"
 .venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e ".[test]"
+# The locked set where it was made for this platform, so every machine runs the same numpy,
+# open3d and scikit-learn and reproduces the committed dvc.lock and metrics; elsewhere the
+# ranges of pyproject.toml (and a warning: results may then differ in the last digits).
+lock_platform=$(sed -n 's/^# \([a-z]* [a-z0-9_]*, CPython [0-9.]*\)).*/\1/p' requirements.lock)
+this_platform=$(.venv/bin/python -c 'import platform, sys; print(f"{sys.platform} {platform.machine()}, CPython {sys.version_info[0]}.{sys.version_info[1]}")')
+if [ "$lock_platform" = "$this_platform" ]; then
+    echo "setup: installing the locked dependencies (requirements.lock) and orthobim into .venv"
+    .venv/bin/python -m pip install -q -r requirements.lock
+    .venv/bin/python -m pip install -q --no-deps -e .
+else
+    echo "setup: warning: requirements.lock is for $lock_platform, this is $this_platform;" >&2
+    echo "       installing the newest versions pyproject.toml allows (run 'make lock' to pin them)" >&2
+    .venv/bin/python -m pip install -q -e ".[test]"
+fi
 .venv/bin/python -c "import open3d, orthobim" 
 touch .venv/.installed
 echo "setup: done"
