@@ -9,9 +9,11 @@ their centimetres.
 from __future__ import annotations
 
 import doctest
+import importlib
 import json
 import logging
 import math
+import pkgutil
 import subprocess
 import sys
 import uuid
@@ -695,8 +697,18 @@ def test_suffixes_are_the_documented_ones():
     assert SCAN_SUFFIXES == (".ply", ".pcd", ".las", ".laz", ".e57", ".xyz", ".txt", ".csv", ".pts", ".parquet")
 
 
-def test_docstring_examples():
-    assert doctest.testmod(readers).failed == 0
+READER_MODULES = [importlib.import_module(f"orthobim.readers.{m.name}") for m in pkgutil.iter_modules(readers.__path__)]
+
+
+@pytest.mark.parametrize("module", [readers, *READER_MODULES], ids=lambda m: m.__name__)
+def test_docstring_examples(module):
+    assert doctest.testmod(module).failed == 0
+
+
+def test_docstring_examples_are_found():
+    """The examples live in the submodules: a doctest run that finds none tests nothing."""
+    assert doctest.testmod(readers.labels).attempted >= 1
+    assert sum(doctest.testmod(m).attempted for m in READER_MODULES) >= 5
 
 
 # --------------------------------------------------------------------------------------------
