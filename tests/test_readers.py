@@ -164,6 +164,8 @@ BAD_INPUTS = {
     "Parquet of 0 points": (lambda d: _parquet(d / "a.parquet", pd.DataFrame({"x": [], "y": [], "z": []})), EmptyInputError, "a.parquet holds no points"),
     "all coordinates NaN or inf": (lambda d: _text(d / "a.xyz", "nan 1 2\n1 inf 2\n1 2 -inf\n"), EmptyInputError, "all 3 points of a.xyz have NaN or infinite coordinates"),
     "text colours missing in a row": (lambda d: _text(d / "a.txt", "1 2 3 10 20 30\n4 5 6 10 20\n"), SchemaError, "1 points have no valid colour"),
+    "coordinate of 1e308": (lambda d: _text(d / "a.xyz", "1 2 3\n1e308 5 6\n"), ScanReadError, r"a.xyz: x reaches 1e\+308 m, beyond 1e\+08 m .*the file is corrupt"),
+    "millimetre scan read as metres": (lambda d: write_text(d / "a.xyz", [list(p) for p in GEO * 1000]), ScanReadError, r"a.xyz: y reaches 5.335e\+09 m, .*--unit-scale 0.001"),
 }
 
 
@@ -324,6 +326,7 @@ def test_stage_writes_points_and_report(tmp_path):
         ("PLY cut in half", "demo", "is not a readable PLY file"),
         ("all coordinates NaN or inf", "demo", "have NaN or infinite coordinates"),
         ("PLY without x y z", "demo", "has no x, y, z"),
+        ("millimetre scan read as metres", "demo", "a.xyz: y reaches 5.335e+09 m"),
         ("no scans", "demo", "holds no scan file"),
         ("bad unit_scale", "bad", "unit_scale must be a number, got '1e-3'"),
         ("unknown dataset", "nosuch", "params.yaml has no datasets.nosuch"),

@@ -13,8 +13,9 @@ What every reader does the same way:
   numeric field is kept, renamed ``src_<name>`` if the pipeline predicts a column of that
   name (:mod:`~orthobim.readers.fields`).
 * Coordinates stay float64 from the file to the table; ``unit_scale`` multiplies them.
-  Points with a NaN or infinite coordinate are dropped and their count logged at WARNING
-  (:mod:`~orthobim.readers.coordinates`).
+  Points with a NaN or infinite coordinate are dropped and their count logged at WARNING.
+  Coordinates no building scan has (beyond :data:`MAX_COORDINATE`, or spanning more than
+  :data:`MAX_EXTENT`) are refused (:mod:`~orthobim.readers.coordinates`).
 * ``labels="s3dis"`` maps the S3DIS class ids of a ``class`` (or ``label``, ``classification``,
   and for LAS the point classification) field into ``gt_class`` with :data:`S3DIS_TO_CLASS`;
   the raw ids stay as ``src_class`` (:mod:`~orthobim.readers.labels`).
@@ -27,6 +28,7 @@ Modules: :mod:`~orthobim.readers.scans` (the functions above),
 ``parquet``), and what they share: ``fields``, ``coordinates``, ``labels``, ``failures``.
 """
 
+from orthobim.readers.coordinates import MAX_COORDINATE, MAX_EXTENT
 from orthobim.readers.formats import SCAN_SUFFIXES, TEXT_SUFFIXES
 from orthobim.readers.labels import LABEL_FIELDS, LABEL_SCHEMES, S3DIS_CLASSES, S3DIS_TO_CLASS, s3dis_to_class
 from orthobim.readers.scans import ingest, read_scan, read_scan_dir, scan_files
@@ -34,6 +36,8 @@ from orthobim.readers.scans import ingest, read_scan, read_scan_dir, scan_files
 __all__ = [
     "LABEL_FIELDS",
     "LABEL_SCHEMES",
+    "MAX_COORDINATE",
+    "MAX_EXTENT",
     "S3DIS_CLASSES",
     "S3DIS_TO_CLASS",
     "SCAN_SUFFIXES",

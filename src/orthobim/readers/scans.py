@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from orthobim.errors import ScanReadError, SchemaError
-from orthobim.readers.coordinates import check_unit_scale, to_metres
+from orthobim.readers.coordinates import check_same_place, check_unit_scale, to_metres
 from orthobim.readers.formats import SCAN_SUFFIXES, read_file
 from orthobim.readers.labels import check_labels
 from orthobim.schema import XYZ, PointClass, conform
@@ -48,7 +48,8 @@ def read_scan(path: str | os.PathLike, unit_scale: float = 1.0, labels: str = "n
     Raises
     ------
     ScanReadError
-        If the file is missing, of an unknown format, corrupt or truncated.
+        If the file is missing, of an unknown format, corrupt or truncated, or holds
+        coordinates no building scan has (see :data:`MAX_COORDINATE`, :data:`MAX_EXTENT`).
     SchemaError
         If it has no x, y, z, holds colours or labels it cannot interpret, or lacks the labels
         asked for.
@@ -139,6 +140,12 @@ def ingest(directory: str | os.PathLike, unit_scale: float = 1.0, labels: str = 
         ``points_per_file`` (name -> rows read), ``bbox`` (``{"min": [x, y, z], "max": [x, y, z]}``,
         metres), ``columns``, ``has_ground_truth`` (a ``gt_class`` with at least one labelled
         point), ``unit_scale`` and ``labels``.
+
+    Raises
+    ------
+    ScanReadError
+        As :func:`read_scan`, and if the files lie farther apart than one building
+        (:data:`MAX_EXTENT`): they are in different coordinate systems or units.
     """
     scale = check_unit_scale(unit_scale)
     scheme = check_labels(labels)
@@ -153,6 +160,8 @@ def ingest(directory: str | os.PathLike, unit_scale: float = 1.0, labels: str = 
         tables.append(table)
         per_file[path.name] = len(raw)
         n_read, n_dropped = n_read + len(raw), n_dropped + n_bad
+    if len(tables) > 1:
+        check_same_place(tables, list(per_file), where)
     points = conform(_combine(tables, list(per_file)), name=where)
     report = _report(points, per_file, n_dropped, scale, scheme)
     log.info(
