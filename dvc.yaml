@@ -48,7 +48,19 @@ stages:
         - src/orthobim/errors.py
         - src/orthobim/io.py
         - src/orthobim/pipeline.py
-        - src/orthobim/readers.py
+        - src/orthobim/readers/__init__.py
+        - src/orthobim/readers/coordinates.py
+        - src/orthobim/readers/e57.py
+        - src/orthobim/readers/failures.py
+        - src/orthobim/readers/fields.py
+        - src/orthobim/readers/formats.py
+        - src/orthobim/readers/labels.py
+        - src/orthobim/readers/las.py
+        - src/orthobim/readers/parquet.py
+        - src/orthobim/readers/pcd.py
+        - src/orthobim/readers/ply.py
+        - src/orthobim/readers/scans.py
+        - src/orthobim/readers/text.py
         - src/orthobim/schema.py
         - data/raw/${key}
       params:
