@@ -132,3 +132,20 @@ def test_synth_command_writes_a_raw_dataset_folder(tmp_path, capsys):
     inside = pts["gt_class"] != 4  # far-away blobs lie outside by design
     assert pts.loc[inside, "x"].between(689980, 690030).all()
     assert read_json(out / "reference.json")["transform"]["rotation"] == 30.0
+
+
+def test_register_building_adds_the_building_and_its_dataset(tmp_path):
+    from orthobim.datasets import register_building
+
+    params_path = tmp_path / "params.yaml"
+    params_path.write_text((ROOT / "params.yaml").read_text())
+    building = {"seed": 7, "storeys": 1, "rooms": 4, "size": [12.0, 9.0], "rotation": 0.0, "offset": [0.0, 0.0, 0.0]}
+    register_building("small", building, params_path)
+    params = yaml.safe_load(params_path.read_text())
+    assert params["synthesize"]["buildings"]["small"] == building
+    assert params["datasets"]["small"] == {"unit_scale": 1.0, "labels": "none"}
+    assert "# Every scan the pipeline builds" in params_path.read_text()
+    with pytest.raises(DatasetError, match="already exists"):
+        register_building("small", building, params_path)
+    with pytest.raises(DatasetError, match="cannot name a dataset"):
+        register_building("Small One", building, params_path)

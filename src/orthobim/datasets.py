@@ -102,6 +102,34 @@ def register_dataset(
         rt.dump(data, fh)
 
 
+def register_building(
+    name: str, building: Mapping, params_path: str | Path = PARAMS_FILE, force: bool = False
+) -> None:
+    """Add a synthetic building NAME to params.yaml: ``synthesize.buildings.NAME`` and ``datasets.NAME``.
+
+    ``building`` holds the simulator's settings of one building (seed, storeys, rooms, size in
+    metres, rotation in degrees, offset in metres), as the entries of ``synthesize.buildings``
+    do. ``dvc repro`` then synthesizes and builds it like any other dataset. Comments survive.
+    """
+    check_name(name)
+    params_path = Path(params_path)
+    rt = _round_trip_yaml()
+    data = rt.load(params_path.read_text(encoding="utf-8"))
+    if data is None or "datasets" not in data or "buildings" not in (data.get("synthesize") or {}):
+        raise ParamsError(f"{params_path} has no 'datasets:' or 'synthesize: buildings:' to add {name!r} to")
+    buildings = data["synthesize"]["buildings"]
+    if (name in buildings or name in data["datasets"]) and not force:
+        raise DatasetError(f"dataset {name!r} already exists in {params_path}: pick another name or pass force")
+    entry = CommentedMap(building)
+    entry.fa.set_flow_style()
+    buildings[name] = entry
+    dataset = CommentedMap(unit_scale=1.0, labels="none")  # the simulator writes metres, with its own truth
+    dataset.fa.set_flow_style()
+    data["datasets"][name] = dataset
+    with atomic_path(params_path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        rt.dump(data, fh)
+
+
 def _copy_scan(source: Path, target: Path) -> None:
     """Copy a scan file, or a folder of them, to the folder ``target`` (made afresh)."""
     staging = target.with_name(f".{target.name}.adding")
