@@ -1,15 +1,19 @@
 """Benchmark: the whole pipeline on synthetic buildings it was never trained or tuned on.
 
-    python benchmarks/bench_buildings.py [--seeds 701 702 703 801 802 803] [--out metrics/bench/buildings.json]
-                                         [--keep DIR [--from STAGE]]
+    python benchmarks/bench_buildings.py [--seeds 701 702 703 801 802 803] [--rooms N] [--no-georef]
+                                         [--out metrics/bench/buildings.json] [--keep DIR] [--cache DIR]
 
 Each building is made by the simulator with the demo building's settings and a new seed (plus
-the demo building itself turned by 30 degrees and moved to georeferenced coordinates), then
-run through every stage of dvc.yaml after the classifier, exactly as `dvc repro` would run
-them, in a scratch folder, with the classifier the project trained (data/classifier/tree.joblib:
-run `dvc repro train_classifier` first). The scores of every building and their means are
-printed and written as JSON, with the targets of the project's issues beside them; the exit
-code is 1 if a target is missed (unless --no-check).
+the demo building itself turned by 30 degrees and moved to georeferenced coordinates). They
+are added, as a user adds buildings, to the params.yaml of a scratch copy of this working tree
+that shares the project's DVC cache and takes the trained classifier from it (see scratch.py;
+run `dvc repro train_classifier` first), and `dvc repro` builds them there. The scores of every
+building and their means are printed and written as JSON, with the targets of the project's
+issues beside them; the exit code is 1 if a target is missed (unless --no-check), 2 if a
+stage fails.
+
+With --keep DIR the scratch project stays in DIR; run again with the same DIR after a change
+and `dvc repro` reruns only the stages the change affects.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from scratch import ROOT, make_scratch, remove_scratch, run_dataset
+from scratch import ROOT, ScratchError, add_building, dataset_targets, make_scratch, remove_scratch, repro
 
 #: Issue targets: (metric path, comparison, value).
 TARGETS = [
@@ -98,32 +102,50 @@ def mean_of(summaries: list[dict]) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[701, 702, 703, 801, 802, 803], help="seeds of the new buildings")
+    parser.add_argument("--rooms", type=int, help="rooms per storey of the new buildings (default: the demo's)")
     parser.add_argument("--no-georef", action="store_true", help="skip the rotated, georeferenced demo building")
     parser.add_argument("--out", default=str(ROOT / "metrics/bench/buildings.json"))
-    parser.add_argument("--keep", help="keep the scratch folder here")
+    parser.add_argument("--keep", metavar="DIR", help="keep the scratch project here; again with the same DIR: rerun what changed")
+    parser.add_argument("--cache", metavar="DIR", help="the DVC cache holding the classifier (default: the project's)")
+    parser.add_argument("--retrain", action="store_true",
+                        help="let dvc retrain the classifier in the scratch if the working tree changed what it depends on")
+    parser.add_argument("--no-run-cache", action="store_true",
+                        help="run stages dvc has run before with the same inputs, to time them (dvc repro --no-run-cache)")
     parser.add_argument("--no-check", action="store_true", help="exit 0 even if a target is missed")
-    parser.add_argument("--from", dest="start", metavar="STAGE",
-                        help="with --keep DIR of an earlier run: rerun only the stages from STAGE on "
-                             "(after a change to the geometry, say: --from extract_footprints)")
     args = parser.parse_args(argv)
-    if args.start and not (args.keep and Path(args.keep, "data").is_dir()):
-        parser.error("--from needs --keep DIR of an earlier run, whose outputs it starts from")
 
-    params = yaml.safe_load((ROOT / "params.yaml").read_text())
-    dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())
-    demo = params["synthesize"]["buildings"]["demo"]
-    buildings = {f"bench_{s}": {**demo, "seed": s} for s in args.seeds}
+    demo = yaml.safe_load((ROOT / "params.yaml").read_text())["synthesize"]["buildings"]["demo"]
+    new = {} if args.rooms is None else {"rooms": args.rooms}
+    buildings = {f"bench_{s}": {**demo, **new, "seed": s} for s in args.seeds}
     if not args.no_georef:
         buildings["demo_georef"] = {**demo, "rotation": 30.0, "offset": [690000.0, 5335000.0, 0.0]}
-    params["synthesize"]["buildings"] = buildings
-    params["datasets"] = {n: {"unit_scale": 1.0, "labels": "none"} for n in buildings}
 
-    work = make_scratch(params, args.keep)
-    results, timings = {}, {}
+    try:
+        work = make_scratch(args.keep, cache=args.cache, retrain=args.retrain)
+    except ScratchError as exc:
+        print(f"bench_buildings: {exc}", file=sys.stderr)
+        return 2
+    print(f"bench_buildings: scratch project {work}", flush=True)
+    try:
+        return _run(work, buildings, args)
+    finally:
+        if not args.keep:
+            remove_scratch(work)
+
+
+def _run(work: Path, buildings: dict, args) -> int:
+    for name, building in buildings.items():
+        add_building(work, name, building)
+    results, timings, walls, reused = {}, {}, {}, {}
     for name in buildings:
-        timings[name], error = run_dataset(work, dvc, name, start=args.start)
-        if error:
-            print(f"bench_buildings: {error}", file=sys.stderr)
+        print(f"{name}: dvc repro", flush=True)
+        run = repro(work, dataset_targets(work, name), ["--no-run-cache"] if args.no_run_cache else [])
+        timings[name], walls[name] = run.of(name), run.wall
+        reused[name] = run.of(name, "unchanged") + run.of(name, "restored")
+        if run.shared_reran:
+            print(f"bench_buildings: dvc reran {', '.join(run.shared_reran)} in the scratch", flush=True)
+        if run.returncode != 0:
+            print(f"bench_buildings: dvc repro of {name} failed:\n" + "\n".join(run.tail), file=sys.stderr)
             return 2
         results[name] = summarise(work, name)
         print(f"{name}: {json.dumps(results[name])}", flush=True)
@@ -132,8 +154,9 @@ def main(argv=None) -> int:
     report = {
         "buildings": results,
         "mean_unseen": mean_of(unseen) if unseen else None,
-        "timings_s": timings,
-        "rerun_from": args.start,  # None: every stage ran; else only those from this one on
+        "timings_s": timings,  # stages dvc ran, seconds each
+        "wall_s": walls,  # the whole `dvc repro` of each building
+        "reused": reused,  # stages dvc found up to date or restored from its run cache
         "targets": [{"metric": p, "op": op, "value": v} for p, op, v in TARGETS],
         "missed": {n: check(r) for n, r in results.items()},
     }
@@ -143,8 +166,6 @@ def main(argv=None) -> int:
     print(f"wrote {out}")
     for n, missed in report["missed"].items():
         print(f"{n}: {'all targets met' if not missed else 'missed ' + '; '.join(missed)}")
-    if not args.keep:
-        remove_scratch(work)
     return 1 if (any(report["missed"].values()) and not args.no_check) else 0
 
 

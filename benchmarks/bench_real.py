@@ -4,24 +4,24 @@
 
 The four scans are real and messy (see their README): one labelled S3DIS room, scored against
 its labels, and three building floors with far outliers and rotations and no ground truth,
-where the check is that every stage runs to a valid IFC and a plausible plan. Every stage
-after the classifier runs as `dvc repro` would run it, in a scratch folder (--keep keeps it,
-with every picture, for a person to look at). Exits 2 if a stage fails, 0 otherwise; skips
-(exit 0, saying so) where the folder of real scans is absent.
+where the check is that every stage runs to a valid IFC and a plausible plan. Each scan is
+added with `orthobim add` to a scratch copy of this working tree that shares the project's
+DVC cache and takes the trained classifier from it (see scratch.py), and `dvc repro` builds it
+there. --keep DIR keeps the scratch project, with every picture, for a person to look at;
+again with the same DIR, `dvc repro` reruns only what changed. Exits 2 if a stage fails, 0
+otherwise; skips (exit 0, saying so) where the folder of real scans is absent.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 from pathlib import Path
 
-import yaml
+from scratch import ROOT, ScratchError, add_scan, dataset_targets, make_scratch, remove_scratch, repro
 
-from orthobim.ifc import validate_ifc
-from scratch import ROOT, make_scratch, remove_scratch, run_dataset
+from orthobim.ifc import validate_ifc  # this checkout's: scratch put its src/ first on sys.path
 
 REAL = ROOT.parent / "shared" / "data" / "real"
 SCANS = {
@@ -64,34 +64,59 @@ def summarise(work: Path, name: str) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default=str(ROOT / "metrics/bench/real.json"))
-    parser.add_argument("--keep", help="keep the scratch folder (and its pictures) here")
+    parser.add_argument("--keep", metavar="DIR", help="keep the scratch project (and its pictures) here")
     parser.add_argument("--only", nargs="+", choices=sorted(SCANS), help="run these scans only")
+    parser.add_argument("--cache", metavar="DIR", help="the DVC cache holding the classifier (default: the project's)")
+    parser.add_argument("--retrain", action="store_true",
+                        help="let dvc retrain the classifier in the scratch if the working tree changed what it depends on")
+    parser.add_argument("--no-run-cache", action="store_true",
+                        help="run stages dvc has run before with the same inputs, to time them (dvc repro --no-run-cache)")
     args = parser.parse_args(argv)
     if not REAL.is_dir():
         print(f"bench_real: skipped: no real scans at {REAL}")
         return 0
-    names = args.only or list(SCANS)
-    params = yaml.safe_load((ROOT / "params.yaml").read_text())
-    dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())
-    params["datasets"] = {n: {"unit_scale": 1.0, "labels": SCANS[n][1]} for n in names}
-    work = make_scratch(params, args.keep)
+    try:
+        work = make_scratch(args.keep, cache=args.cache, retrain=args.retrain)
+    except ScratchError as exc:
+        print(f"bench_real: {exc}", file=sys.stderr)
+        return 2
+    print(f"bench_real: scratch project {work}", flush=True)
+    try:
+        return _run(work, args.only or list(SCANS), args)
+    finally:
+        if not args.keep:
+            remove_scratch(work)
+
+
+def _run(work: Path, names: list[str], args) -> int:
     results, failures = {}, {}
     for name in names:
-        raw = work / "data/raw" / name
-        raw.mkdir(parents=True, exist_ok=True)
-        shutil.copy(REAL / SCANS[name][0], raw / SCANS[name][0])
-        timings, error = run_dataset(work, dvc, name, skip={"synthesize", "sample_training", "train_classifier"})
-        results[name] = {**summarise(work, name), "timings_s": timings}
-        if error:
-            failures[name] = error
-            print(f"bench_real: {error}", file=sys.stderr)
+        scan, labels = SCANS[name]
+        try:
+            add_scan(work, REAL / scan, name, labels)
+        except ScratchError as exc:
+            failures[name] = str(exc)
+            print(f"bench_real: {exc}", file=sys.stderr)
+            continue
+    for name in names:
+        if name in failures:
+            continue
+        print(f"{name}: dvc repro", flush=True)
+        run = repro(work, dataset_targets(work, name), ["--no-run-cache"] if args.no_run_cache else [])
+        results[name] = {
+            **summarise(work, name),
+            "timings_s": run.of(name),  # stages dvc ran, seconds each
+            "wall_s": run.wall,
+            "reused": run.of(name, "unchanged") + run.of(name, "restored"),
+        }
+        if run.returncode != 0:
+            failures[name] = "\n".join(run.tail)
+            print(f"bench_real: dvc repro of {name} failed:\n{failures[name]}", file=sys.stderr)
         print(f"{name}: {json.dumps(results[name])}", flush=True)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"scans": results, "failed": sorted(failures)}, indent=2) + "\n")
     print(f"wrote {out}")
-    if not args.keep:
-        remove_scratch(work)
     return 2 if failures else 0
 
 
