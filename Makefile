@@ -23,9 +23,10 @@ $(STAMP): pyproject.toml scripts/setup.sh
 bench: setup
 	$(VENV)/bin/python benchmarks/bench_preprocess.py
 	$(VENV)/bin/python benchmarks/bench_fit_scaling.py
+	# the classifier of this working tree, in the DVC cache the benchmarks' scratch projects share
 	$(VENV)/bin/dvc repro train_classifier
-	cd benchmarks && ../$(VENV)/bin/python bench_buildings.py
-	cd benchmarks && ../$(VENV)/bin/python bench_real.py
+	$(VENV)/bin/python benchmarks/bench_buildings.py
+	$(VENV)/bin/python benchmarks/bench_real.py
 
 clean-venv:
 	rm -rf $(VENV)
