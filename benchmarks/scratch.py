@@ -159,19 +159,36 @@ def make_scratch(keep: str | Path | None = None, root: Path = ROOT, cache: str |
     ``retrain``) if the working tree changed what the classifier depends on.
     """
     root = Path(root).resolve()
-    work = Path(keep).resolve() if keep else Path(tempfile.mkdtemp(prefix="orthobim-bench-"))
-    if work == root or root in work.parents:
-        raise ScratchError(f"the scratch folder {work} must lie outside the project {root}")
-    if work.exists() and any(work.iterdir()) and not (work / MANIFEST).is_file():
-        raise ScratchError(f"{work} is neither empty nor a scratch project of an earlier run: pick another folder")
+    if keep:
+        work = Path(keep).resolve()
+        if work == root or root in work.parents:
+            raise ScratchError(f"the scratch folder {work} must lie outside the project {root}")
+        if work.exists() and any(work.iterdir()) and not (work / MANIFEST).is_file():
+            raise ScratchError(f"{work} is neither empty nor a scratch project of an earlier run: pick another folder")
     cache = Path(cache).resolve() if cache else project_cache(root)
-    work.mkdir(parents=True, exist_ok=True)
-    changed = sync_files(root, work, working_tree_files(root))
+    if not keep:
+        work = Path(tempfile.mkdtemp(prefix="orthobim-bench-"))
+    try:
+        _set_up(work, root, cache, retrain)
+    except BaseException:
+        if not keep:
+            remove_scratch(work)
+        raise
+    return work
+
+
+def _set_up(work: Path, root: Path, cache: Path, retrain: bool) -> None:
+    files = working_tree_files(root)
+    changed = sync_files(root, work, files)
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
     if not (work / ".git").is_dir():
         _run(work, "git", "init", "-q")
     _run(work, DVC, "cache", "dir", "--local", str(cache))
-    _run(work, "git", "add", "-A")
+    # the copied files only: a benchmark's scans and products are DVC's, not git's, even where a
+    # .gitignore copied afresh from the project no longer lists them
+    _run(work, "git", "add", "-u")
+    subprocess.run(["git", "add", "--pathspec-from-file=-", "--pathspec-file-nul"], cwd=work, check=True,
+                   input="\0".join(files), text=True, capture_output=True)
     _run(work, "git", *GIT_ID, "commit", "-q", "--allow-empty", "-m",
          f"working tree of {root} at {head or '?'}: {len(changed)} files changed")
     try:
@@ -188,7 +205,6 @@ def make_scratch(keep: str | Path | None = None, root: Path = ROOT, cache: str |
             f"in {work}): run `dvc repro {SHARED}` in {root} first, or pass --retrain to let the "
             "benchmark retrain it in its scratch folder"
         )
-    return work
 
 
 def remove_scratch(work: Path) -> None:

@@ -175,6 +175,8 @@ def test_the_scratch_takes_the_classifier_from_the_cache_and_dvc_runs_only_what_
     with pytest.raises(scratch.ScratchError, match="changed what train_classifier depends on"):
         scratch.make_scratch(keep, root=toy_project)
     scratch.make_scratch(keep, root=toy_project, retrain=True)
+    tracked = subprocess.run(["git", "ls-files"], cwd=work, capture_output=True, text=True, check=True).stdout.split()
+    assert "src/model.py" in tracked and "score_b.txt" not in tracked  # a benchmark's products are DVC's, not git's
     (work / "params.yaml").write_text("datasets:\n  a: {x: '1'}\n  b: {x: '5'}\n")
     run = scratch.repro(work, ["score@b"], echo=lambda _: None)
     assert run.shared_reran == ["train_classifier"] and run.of("b", "ran").keys() == {"score"}
