@@ -61,7 +61,7 @@ import numpy as np
 import pandas as pd
 
 from orthobim.errors import EmptyInputError, ParamsError, SchemaError
-from orthobim.frame import dominant_rotation
+from orthobim.frame import dominant_rotation, rotate_xy
 from orthobim.pipeline import positive_length
 from orthobim.preprocess import cell_order
 from orthobim.schema import XYZ
@@ -467,12 +467,11 @@ def _plane_tops(xy, z, normals, vertical, cell, reach) -> np.ndarray:
     if not vertical.any():
         return out
     angle = dominant_rotation(normals[vertical, :2])
-    c, s = np.cos(angle), np.sin(angle)
-    uv = np.column_stack([xy[:, 0] * c + xy[:, 1] * s, -xy[:, 0] * s + xy[:, 1] * c])
+    uv = rotate_xy(xy[:, :2], -angle)  # into the building's axes
     kk = np.floor((uv - uv.min(axis=0)) / cell).astype(np.int64)
     shape = tuple(kk.max(axis=0) + 1)
-    n_u = normals[:, 0] * c + normals[:, 1] * s
-    n_v = -normals[:, 0] * s + normals[:, 1] * c
+    n_uv = rotate_xy(normals[:, :2], -angle)
+    n_u, n_v = n_uv[:, 0], n_uv[:, 1]
     along = int(round(reach / cell))
     # a surface facing u lies across u and runs along v, and the other way round
     for faces_u, size in ((True, (3, 2 * along + 1)), (False, (2 * along + 1, 3))):

@@ -9,11 +9,13 @@ axis-aligned and coordinates are small, and written back in the scan's coordinat
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from orthobim.errors import EmptyInputError
+from orthobim.errors import EmptyInputError, ModelError
 
 
 def dominant_rotation(normals_xy: np.ndarray, bin_deg: float = 0.5, window_deg: float = 5.0) -> float:
@@ -63,6 +65,44 @@ def dominant_rotation(normals_xy: np.ndarray, bin_deg: float = 0.5, window_deg: 
     return float(np.mod(refined + np.pi / 4, np.pi / 2) - np.pi / 4)
 
 
+def rotate_xy(xy, angle: float) -> np.ndarray:
+    """Turn points about the z axis through the origin by ``angle`` (radians, counter-clockwise).
+
+    The one rotation of the project: the Manhattan frame, the IFC file's local frame, the
+    simulator's final transform, its furniture and the evaluation all turn with it.
+
+    Parameters
+    ----------
+    xy : array_like of shape (..., 2) or (..., 3), metres
+        Points; a third column (z) is passed through unchanged.
+    angle : float
+        Radians, counter-clockwise seen from above.
+
+    Returns
+    -------
+    ndarray of the same shape, float64
+
+    ``x' = c x - s y`` and ``y' = s x + c y`` are written out, not a matrix product: a BLAS
+    product may fuse a multiply and an add and so round differently from machine to machine,
+    and georeferenced coordinates must come out the same bits everywhere. Turning by ``-a``
+    undoes turning by ``a`` to rounding, since ``cos`` is even and ``sin`` odd bit for bit.
+
+    Examples
+    --------
+    >>> rotate_xy([[1.0, 0.0]], np.pi / 2).round(12)
+    array([[0., 1.]])
+    >>> rotate_xy([2.0, 3.0, 4.0], 0.0)
+    array([2., 3., 4.])
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    c, s = math.cos(angle), math.sin(angle)
+    x, y = xy[..., 0], xy[..., 1]
+    out = xy.copy()
+    out[..., 0] = c * x - s * y
+    out[..., 1] = s * x + c * y
+    return out
+
+
 @dataclass(frozen=True)
 class Frame:
     """A local Manhattan frame: ``local = R(-rotation) @ (world - origin)``.
@@ -71,39 +111,51 @@ class Frame:
     ----------
     rotation : float
         ``Rz`` in radians: the building's axes are the world axes turned by this angle.
-    origin : tuple of float
+    origin : tuple of 3 floats
         World coordinates (x, y, z) of the local origin, metres.
+
+    Points may be of shape (..., 2) or (..., 3); plan points use the origin's x and y only.
     """
 
     rotation: float
     origin: tuple[float, float, float]
 
-    def to_local(self, xyz: np.ndarray) -> np.ndarray:
-        """World coordinates, shape (n, 2) or (n, 3), to the local frame."""
+    def to_local(self, xyz) -> np.ndarray:
+        """World coordinates, shape (..., 2) or (..., 3), metres, to the local frame."""
         xyz = np.asarray(xyz, dtype=np.float64)
-        out = xyz - np.asarray(self.origin[: xyz.shape[1]])
-        c, s = np.cos(self.rotation), np.sin(self.rotation)
-        x, y = out[:, 0].copy(), out[:, 1].copy()
-        out[:, 0] = c * x + s * y
-        out[:, 1] = -s * x + c * y
-        return out
+        return rotate_xy(xyz - np.asarray(self.origin[: xyz.shape[-1]]), -self.rotation)
 
-    def to_world(self, xyz: np.ndarray) -> np.ndarray:
-        """Local coordinates, shape (n, 2) or (n, 3), back to the world."""
+    def to_world(self, xyz) -> np.ndarray:
+        """Local coordinates, shape (..., 2) or (..., 3), metres, back to the world."""
         xyz = np.asarray(xyz, dtype=np.float64)
-        out = xyz.copy()
-        c, s = np.cos(self.rotation), np.sin(self.rotation)
-        x, y = xyz[:, 0], xyz[:, 1]
-        out[:, 0] = c * x - s * y
-        out[:, 1] = s * x + c * y
-        return out + np.asarray(self.origin[: xyz.shape[1]])
+        return rotate_xy(xyz, self.rotation) + np.asarray(self.origin[: xyz.shape[-1]])
 
     def to_dict(self) -> dict:
+        """The JSON form: ``rotation`` (radians), ``rotation_deg`` (for people), ``origin`` [x, y, z]."""
         return {"rotation": self.rotation, "rotation_deg": float(np.rad2deg(self.rotation)), "origin": list(self.origin)}
 
     @classmethod
-    def from_dict(cls, data) -> "Frame":
-        return cls(rotation=float(data["rotation"]), origin=tuple(float(v) for v in data["origin"]))
+    def from_dict(cls, data, where: str = "frame") -> "Frame":
+        """Read :meth:`to_dict`'s form; ``rotation_deg`` is not read (``rotation`` rules).
+
+        Raises
+        ------
+        ModelError
+            If ``rotation`` or ``origin`` is missing, or not a finite angle and three finite numbers.
+        """
+        if not isinstance(data, Mapping):
+            raise ModelError(f"{where} is a {type(data).__name__}, not an object with rotation and origin")
+        for key in ("rotation", "origin"):
+            if key not in data:
+                raise ModelError(f"{where} has no {key!r}: rerun extract_footprints")
+        rotation = data["rotation"]
+        if isinstance(rotation, bool) or not isinstance(rotation, (int, float)) or not math.isfinite(rotation):
+            raise ModelError(f"{where}.rotation is {rotation!r}: it must be a finite angle in radians")
+        origin = data["origin"]
+        if (not isinstance(origin, (list, tuple)) or len(origin) != 3
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in origin)):
+            raise ModelError(f"{where}.origin is {origin!r}: it must be [x, y, z], three finite numbers in metres")
+        return cls(rotation=float(rotation), origin=tuple(float(v) for v in origin))
 
 
 def manhattan_frame(xyz: np.ndarray, wall_normals_xy: np.ndarray) -> Frame:

@@ -44,6 +44,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from orthobim.errors import ModelError, ParamsError
+from orthobim.frame import rotate_xy
 
 log = logging.getLogger("orthobim.evaluate")
 
@@ -93,13 +94,10 @@ def transform_model(model: Mapping, rotation_deg: float, offset: Sequence[float]
     if not math.isfinite(float(rotation_deg)):
         raise ValueError(f"rotation_deg must be a finite angle in degrees, got {rotation_deg!r}")
     theta = math.radians(float(rotation_deg))
-    c, s = math.cos(theta), math.sin(theta)
-    rot = np.array([[c, -s], [s, c]], dtype=np.float64)
     dz = float(off[2]) if off.size == 3 else 0.0
 
     def move(points) -> list:
-        xy = np.asarray(points, dtype=np.float64)
-        return (xy @ rot.T + off[:2]).tolist()
+        return (rotate_xy(points, theta) + off[:2]).tolist()
 
     out = copy.deepcopy(dict(model))
     for wall in out.get("walls", []) or []:

@@ -41,9 +41,12 @@ lists of ``[x, y]`` vertices, counter-clockwise, the first vertex not repeated a
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from shapely.geometry import Polygon
 
+from orthobim.frame import rotate_xy
 from orthobim.synth.layout import Layout
 from orthobim.synth.params import BuildingParams
 
@@ -66,14 +69,11 @@ def transform_points(xyz: np.ndarray, rotation: float, offset) -> np.ndarray:
     >>> transform_points(np.array([[1.0, 0.0, 0.0]]), 90.0, (10.0, 0.0, 1.0)).round(12)
     array([[10.,  1.,  1.]])
     """
-    xyz = np.asarray(xyz, dtype=np.float64)
-    a = np.radians(rotation)
-    c, s = (1.0, 0.0) if rotation == 0 else (np.cos(a), np.sin(a))
-    out = np.empty_like(xyz)
-    out[:, 0] = c * xyz[:, 0] - s * xyz[:, 1] + float(offset[0])
-    out[:, 1] = s * xyz[:, 0] + c * xyz[:, 1] + float(offset[1])
-    if xyz.shape[1] == 3:
-        out[:, 2] = xyz[:, 2] + float(offset[2])
+    out = rotate_xy(xyz, math.radians(rotation))
+    out[:, 0] += float(offset[0])
+    out[:, 1] += float(offset[1])
+    if out.shape[1] == 3:
+        out[:, 2] += float(offset[2])
     return out
 
 
