@@ -6,8 +6,8 @@ import argparse
 import logging
 import sys
 
-from orthobim.io import read_json
 from orthobim.ifc import check_model, validate_ifc, write_ifc
+from orthobim.model import read_model
 from orthobim.pipeline import run_stage
 from orthobim.plots import render_model_png
 
@@ -25,9 +25,8 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    model = read_json(args.model)
-    check_model(model, name=args.model)  # refuses a model with no walls, naming the file
-    counts = write_ifc(model, args.out_ifc, args.name)
+    model = check_model(read_model(args.model), name=args.model)  # refuses a model with no walls, naming the file
+    counts = write_ifc(model, args.out_ifc, args.name)  # placed in the frame the model was fitted in
     log.info(
         "%s: %d storeys, %d walls (%d openings), %d slabs (floors and roof), %d ceilings, %d spaces, %d space boundaries",
         args.out_ifc, counts["storeys"], counts["walls"], counts["openings"], counts["slabs"],
@@ -40,7 +39,7 @@ def main(argv=None):
     else:
         log.info("%s is valid IFC4 (schema and EXPRESS rules)", args.out_ifc)
     if args.picture:
-        render_model_png(model, args.picture)
+        render_model_png(model.to_dict(), args.picture)
 
 
 if __name__ == "__main__":

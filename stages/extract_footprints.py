@@ -10,8 +10,8 @@ import numpy as np
 
 from orthobim.footprints import extract_footprints
 from orthobim.frame import manhattan_frame
-from orthobim.io import read_points, write_json
-from orthobim.model import footprints_to_geojson
+from orthobim.io import read_points
+from orthobim.model import write_footprints
 from orthobim.pipeline import run_stage, stage_params
 from orthobim.schema import PointClass
 
@@ -54,7 +54,7 @@ def main(argv=None):
         nz=points["nz"].to_numpy(),
     )
     log.info("%d footprints at a %.2f m grid", len(footprints), p.grid_size)
-    write_json(args.out, footprints_to_geojson(footprints, frame))
+    write_footprints(args.out, footprints, frame)
 
 
 if __name__ == "__main__":

@@ -6,8 +6,8 @@ import argparse
 import sys
 
 from orthobim.fitting import fit_model
-from orthobim.io import read_json, read_points, write_json
-from orthobim.model import model_to_geojson, model_to_world, plans_from_geojson
+from orthobim.io import read_json, read_points
+from orthobim.model import assemble_model, read_floorplan, write_model, write_model_geojson
 from orthobim.pipeline import run_stage, stage_params
 from orthobim.plots import plot_plan
 
@@ -28,7 +28,7 @@ def main(argv=None):
     args = parse_args(argv)
     p = stage_params("fit_model")
     points = read_points(args.points, required=("x", "y", "z", "class", "space", "storey"))
-    frame, plans = plans_from_geojson(read_json(args.floorplan))
+    frame, plans = read_floorplan(args.floorplan)
     storeys = read_json(args.storeys)
     storeys = storeys["storeys"] if isinstance(storeys, dict) else storeys
     walls, spaces, slabs, report = fit_model(
@@ -57,19 +57,10 @@ def main(argv=None):
         face_window=p.face_window,
         noise=p.noise,
     )
-    walls, spaces, slabs = model_to_world(walls, spaces, slabs, frame)
-    model = {
-        "name": args.name,
-        "frame": frame.to_dict(),
-        "storeys": storeys,
-        "walls": walls,
-        "spaces": spaces,
-        "slabs": slabs,
-        "fit": report,
-    }
-    write_json(args.out_model, model)
-    write_json(args.out_geojson, model_to_geojson(model))
-    plot_plan(points, model, args.picture)
+    model = assemble_model(args.name, frame, storeys, walls, spaces, slabs, report)
+    write_model(args.out_model, model)
+    write_model_geojson(args.out_geojson, model)
+    plot_plan(points, model.to_dict(), args.picture)
 
 
 if __name__ == "__main__":

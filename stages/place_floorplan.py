@@ -9,7 +9,7 @@ import numpy as np
 
 from orthobim.floorplan import place_floorplan
 from orthobim.io import read_json, read_points, write_json
-from orthobim.model import footprints_from_geojson, plans_to_geojson
+from orthobim.model import read_footprints, write_floorplan
 from orthobim.pipeline import run_stage, stage_params
 from orthobim.spaces import graph_from_json
 
@@ -29,7 +29,7 @@ def main(argv=None):
     p = stage_params("place_floorplan")
     rng = np.random.default_rng(stage_params("seed"))
     points = read_points(args.points, required=("x", "y", "class", "space"))
-    frame, footprints = footprints_from_geojson(read_json(args.footprints))
+    frame, footprints = read_footprints(args.footprints)
     graph = graph_from_json(read_json(args.graph))
     plans, report = place_floorplan(
         frame.to_local(points[["x", "y"]].to_numpy()),
@@ -49,7 +49,7 @@ def main(argv=None):
         exterior_thickness=p.exterior_thickness,
     )
     info = {int(n): {"floor": d.get("floor"), "ceiling": d.get("ceiling")} for n, d in graph.nodes(data=True)}
-    write_json(args.out, plans_to_geojson(plans, frame, info))
+    write_floorplan(args.out, plans, frame, info)
     write_json(args.report, report)
 
 

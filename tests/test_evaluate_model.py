@@ -465,7 +465,7 @@ def test_georeferenced_spaces_keep_their_exact_iou():
 
 
 def test_a_degenerate_space_is_left_out_and_counted():
-    ref = {"spaces": [_space(1, 0, 0, 2, 2), {"id": 2, "storey": 0, "polygon": [[0, 0], [1, 0], [2, 0]]}]}
+    ref = {"spaces": [_space(1, 0, 0, 2, 2), {"id": 2, "storey": 0, "polygon": [[0, 0], [1, 0], [2, 0]], "floor": 0.0, "ceiling": 2.8}]}
     spaces = evaluate_model(ref, ref)["spaces"]
     assert spaces["n_degenerate_reference"] == 1
     assert spaces["mean_iou"] == pytest.approx(1.0)
@@ -530,7 +530,7 @@ def test_rigid_transforms_leave_the_metrics_unchanged(angle, dx, dy, case):
 def test_a_wall_without_thickness_is_refused_by_name(reference):
     broken = copy.deepcopy(reference)
     del broken["walls"][2]["thickness"]
-    with pytest.raises(ModelError, match="result wall 'n0a' has no 'thickness'"):
+    with pytest.raises(ModelError, match="result: wall 'n0a' has no 'thickness'"):
         evaluate_model(reference, broken)
 
 

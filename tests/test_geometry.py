@@ -72,7 +72,7 @@ def test_facing_edges_of_adjacent_rooms_are_paired_with_the_wall_between():
     df = _scene()
     xy = df[["x", "y"]].to_numpy()
     fps = extract_footprints(xy, df["z"].to_numpy(), df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3, 0.25, 1.2, 0.5, 0.6, 2.5, 0.3, 0.5)
-    pairs = facing_pairs({s: f["polygon"] for s, f in fps.items()}, [(0, 1)], max_gap=0.6, min_overlap=0.3)
+    pairs = facing_pairs({s: f.polygon for s, f in fps.items()}, [(0, 1)], max_gap=0.6, min_overlap=0.3)
     assert len(pairs) == 1
     assert pairs[0]["centre"] == pytest.approx(4.0, abs=0.02) and pairs[0]["gap"] == pytest.approx(0.2, abs=0.03)
 
@@ -240,8 +240,8 @@ def test_ceiling_rings_called_wall_do_not_stop_a_footprint_short():
     cls, space, storey = df["gt_class"].to_numpy(), df["gt_space"].to_numpy(), np.zeros(len(df), np.int16)
     nz = np.where(np.arange(len(df)) >= len(room), 1.0, np.where(cls == PointClass.WALL, 0.0, 1.0))
     args = (df[["x", "y"]].to_numpy(), df["z"].to_numpy(), cls, space, storey, 0.25, 3, 0.25, 1.2, 0.5, 0.6, 2.5, 0.3, 0.5)
-    fooled = extract_footprints(*args)[0]["polygon"]
-    vertical = extract_footprints(*args, face_verticality=0.5, nz=nz)[0]["polygon"]
+    fooled = extract_footprints(*args)[0].polygon
+    vertical = extract_footprints(*args, face_verticality=0.5, nz=nz)[0].polygon
     assert fooled.bounds[2] == pytest.approx(9.2, abs=0.02)
     assert vertical.bounds[2] == pytest.approx(11.5, abs=0.01)
 

@@ -20,7 +20,7 @@ import pytest
 
 import orthobim.ifc
 from orthobim.errors import EmptyInputError, ModelError
-from orthobim.ifc import dominant_direction, stable_guid, validate_ifc, write_ifc
+from orthobim.ifc import stable_guid, validate_ifc, write_ifc
 
 ifcopenshell = pytest.importorskip("ifcopenshell")
 import ifcopenshell.util.element  # noqa: E402
@@ -318,20 +318,24 @@ def test_same_model_gives_the_same_bytes_even_in_another_process(tmp_path, two_r
     assert b"1970-01-01T00:00:00" in first
 
 
-@pytest.mark.parametrize("align", [False, True], ids=["grid-axes", "aligned-axes"])
+@pytest.mark.parametrize("align", [False, True], ids=["no-frame", "model-frame"])
 def test_rotated_georeferenced_walls_come_back_to_the_scan_coordinates(tmp_path, two_room_model, align):
+    """The IFC file is placed in the frame model.json carries (fit_model's), not one of its own."""
     model = _transformed(two_room_model, 30.0, (690000.0, 5335000.0, 500.0))
     model["crs"] = "EPSG:25832"
-    rotation = dominant_direction(model) if align else 0.0
+    if align:  # as fit_model writes it: the Manhattan rotation and a whole-metre origin
+        model["frame"] = {"rotation": math.radians(30.0), "rotation_deg": 30.0, "origin": [690000.0, 5335000.0, 499.0]}
     path = tmp_path / "geo.ifc"
-    write_ifc(model, path, DATASET, rotation=rotation)
+    write_ifc(model, path, DATASET)
     f = ifcopenshell.open(str(path))
     if align:  # EXPRESS rules take seconds; the rotated map conversion is checked once
         assert validate_ifc(path) == []
     assert f.by_type("IfcProjectedCRS")[0].Name == "EPSG:25832"
     conv = f.by_type("IfcMapConversion")[0]
-    # the plan's minimum corner (-2.5 m east after the 30 degree turn) to the nearest metre
-    assert (conv.Eastings, conv.Northings, conv.OrthogonalHeight) == (689998.0, 5335000.0, 500.0)
+    if align:  # the frame's origin in plan; heights from the ground floor, as BIM tools expect
+        assert (conv.Eastings, conv.Northings, conv.OrthogonalHeight) == (690000.0, 5335000.0, 500.0)
+    else:  # the plan's minimum corner (-2.5 m east after the 30 degree turn) to the nearest metre
+        assert (conv.Eastings, conv.Northings, conv.OrthogonalHeight) == (689998.0, 5335000.0, 500.0)
     if align:
         assert (conv.XAxisAbscissa, conv.XAxisOrdinate) == pytest.approx((math.sqrt(3) / 2, 0.5))
     else:
@@ -350,7 +354,6 @@ def test_rotated_georeferenced_walls_come_back_to_the_scan_coordinates(tmp_path,
         if align:  # 30 degrees taken out: every wall runs along a local axis
             x_dir = ifcopenshell.util.placement.get_local_placement(wall.ObjectPlacement)[:2, 0]
             assert np.abs(x_dir).max() == pytest.approx(1.0, abs=1e-9)
-    assert math.degrees(dominant_direction(model)) == pytest.approx(30.0)
     storey = f.by_type("IfcBuildingStorey")[0]
     assert storey.Elevation + f.by_type("IfcBuilding")[0].ElevationOfRefHeight == pytest.approx(500.0)
 
@@ -367,7 +370,7 @@ def test_given_origin_is_used(tmp_path, two_room_model):
 
 
 def test_model_without_walls_fails_clearly_and_writes_nothing(tmp_path, two_room_model):
-    model = dict(two_room_model, walls=[])
+    model = dict(two_room_model, walls=[], openings=[])  # (an opening in a missing wall is refused on reading)
     path = tmp_path / "empty.ifc"
     with pytest.raises(EmptyInputError, match="no walls"):
         write_ifc(model, path, DATASET)
@@ -448,7 +451,7 @@ def test_stage_writes_the_file_and_refuses_no_walls(tmp_path, two_room_model):
     assert "7 walls" in done.stderr and "valid IFC4" in done.stderr
     assert (tmp_path / "out" / "m.ifc").is_file()
 
-    write_json(tmp_path / "empty.json", dict(two_room_model, walls=[]))
+    write_json(tmp_path / "empty.json", dict(two_room_model, walls=[], openings=[]))
     done = subprocess.run(run + [str(tmp_path / "empty.json"), str(tmp_path / "out" / "e.ifc"), "--name", DATASET],
                           capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 2
@@ -510,7 +513,7 @@ def test_the_simulators_reference_model_exports(tmp_path):
     model = reference.build_reference(plan, [], building)
     model["name"] = "sim"
     path = tmp_path / "sim.ifc"
-    counts = write_ifc(model, path, DATASET, rotation=dominant_direction(model))
+    counts = write_ifc(model, path, DATASET, rotation=math.radians(model["transform"]["rotation"]))
     assert counts["walls"] == len(model["walls"]) and counts["spaces"] == len(model["spaces"])
     assert validate_ifc(path, express_rules=False) == []
     f = ifcopenshell.open(str(path))

@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import minimize
 
-from orthobim.floorplan import Plan
+from orthobim.model import Plan
 from orthobim.schema import PointClass
 
 log = logging.getLogger("orthobim.fit_model")
@@ -415,7 +415,7 @@ def assemble_storey(
     Returns
     -------
     walls, spaces, slabs : lists of dict
-        Local-frame geometry (see :func:`orthobim.model.to_world` for the world form).
+        Local-frame geometry (see :func:`orthobim.model.model_to_world` for the world form).
     """
     import shapely
     from shapely.geometry import Polygon

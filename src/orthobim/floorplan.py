@@ -22,8 +22,6 @@ All of this happens in the local Manhattan frame (:mod:`orthobim.frame`).
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
-
 import numpy as np
 import shapely
 from scipy.optimize import minimize
@@ -32,6 +30,7 @@ from shapely.affinity import translate
 from shapely.geometry import Polygon
 
 from orthobim.footprints import polygon_from_edge_coords, rectilinear_edges
+from orthobim.model import Footprint, Plan
 
 log = logging.getLogger("orthobim.place_floorplan")
 
@@ -243,45 +242,6 @@ def snap_polygons(polygons: dict[int, Polygon], tol: float) -> dict[int, Polygon
     return out
 
 
-@dataclass
-class Plan:
-    """A storey's parametric floor plan in the local frame.
-
-    Attributes
-    ----------
-    lines : list of dict
-        ``id``, ``axis``, ``coord``.
-    walls : list of dict
-        ``id``, ``line`` (index), ``start_line``, ``end_line`` (indices of the perpendicular
-        lines at its ends), ``spaces`` [negative side, positive side], ``exterior``,
-        ``thickness`` (as seen in the plan; refined by the fit).
-    polygons : dict
-        Space id to centre-line polygon.
-    """
-
-    storey: int
-    lines: list[dict] = field(default_factory=list)
-    walls: list[dict] = field(default_factory=list)
-    polygons: dict[int, Polygon] = field(default_factory=dict)
-
-    def wall_segment(self, wall: dict) -> tuple[np.ndarray, np.ndarray]:
-        """The wall's centre-line end points (local frame) from its three lines."""
-        line = self.lines[wall["line"]]
-        a, b = self.lines[wall["start_line"]]["coord"], self.lines[wall["end_line"]]["coord"]
-        c = line["coord"]
-        if line["axis"] == 0:
-            return np.array([a, c]), np.array([b, c])
-        return np.array([c, a]), np.array([c, b])
-
-    def junctions(self) -> list[dict]:
-        """Points where walls meet, with the walls at each."""
-        at: dict[tuple[float, float], list[str]] = {}
-        for w in self.walls:
-            for end in self.wall_segment(w):
-                at.setdefault((round(float(end[0]), 6), round(float(end[1]), 6)), []).append(w["id"])
-        return [{"xy": list(k), "walls": sorted(v), "degree": len(v)} for k, v in sorted(at.items())]
-
-
 def build_plan(storey: int, polygons: dict[int, Polygon], pairs: list[dict], exterior_thickness: float, tol: float) -> Plan:
     """Lines, walls and junctions of a storey from its snapped centre-line polygons.
 
@@ -345,7 +305,7 @@ def place_floorplan(
     local_xy: np.ndarray,
     cls: np.ndarray,
     space: np.ndarray,
-    footprints: dict[int, dict],
+    footprints: dict[int, Footprint],
     adjacent: list[tuple[int, int]],
     rng: np.random.Generator,
     xtol: float,
@@ -366,7 +326,7 @@ def place_floorplan(
         All points in the Manhattan frame.
     cls, space : ndarray of shape (n,)
         Their predicted class and space.
-    footprints : dict
+    footprints : dict of int to :class:`orthobim.model.Footprint`
         From :func:`orthobim.footprints.extract_footprints` (local polygons).
     adjacent : list of (int, int)
         Edges of the room adjacency graph.
@@ -386,13 +346,13 @@ def place_floorplan(
     """
     from orthobim.schema import PointClass
 
-    storeys = sorted({f["storey"] for f in footprints.values()})
+    storeys = sorted({f.storey for f in footprints.values()})
     plans, report = [], {"spaces": {}, "storeys": {}}
     ceiling = cls == PointClass.CEILING
     for st in storeys:
         placed, samples = {}, {}
         for s, f in sorted(footprints.items()):
-            if f["storey"] != st:
+            if f.storey != st:
                 continue
             mine = np.flatnonzero((space == s) & ceiling)
             if len(mine) < 3:
@@ -400,8 +360,8 @@ def place_floorplan(
             if len(mine) > sample_points:
                 mine = np.sort(rng.choice(mine, sample_points, replace=False))
             samples[s] = local_xy[mine]
-            placed[s], rep = place_footprint(f["polygon"], samples[s], xtol, ftol, max_iter, softness, step=softness,
-                                             pinned=tuple(f.get("pinned", (False, False))))
+            placed[s], rep = place_footprint(f.polygon, samples[s], xtol, ftol, max_iter, softness, step=softness,
+                                             pinned=f.pinned)
             report["spaces"][int(s)] = rep
         ids = set(placed)
         pairs = facing_pairs(placed, [(a, b) for a, b in adjacent if a in ids and b in ids], max_wall_gap, min_overlap)

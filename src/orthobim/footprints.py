@@ -14,6 +14,7 @@ from scipy import ndimage
 from shapely.geometry import Polygon, box
 
 from orthobim.errors import EmptyInputError
+from orthobim.model import Footprint
 
 
 def _odd_cells(length: float, grid_size: float) -> int:
@@ -424,7 +425,7 @@ def extract_footprints(
     face_bin: float = 0.02,
     nz: np.ndarray | None = None,
     face_step: float = 0.1,
-) -> dict[int, dict]:
+) -> dict[int, Footprint]:
     """The footprint of every space, from its ceiling, floor and wall points.
 
     Parameters
@@ -456,10 +457,10 @@ def extract_footprints(
 
     Returns
     -------
-    dict
-        Space id to ``{"storey", "polygon" (local), "n_points", "pinned"}``; ``pinned`` says
-        whether the footprint's x and y are fixed by a wall face it lies on
-        (:func:`pinned_axes`), so that :func:`orthobim.floorplan.place_footprint` leaves them.
+    dict of int to :class:`orthobim.model.Footprint`
+        Space id to its footprint (local polygon); ``pinned`` says whether the footprint's x
+        and y are fixed by a wall face it lies on (:func:`pinned_axes`), so that
+        :func:`orthobim.floorplan.place_footprint` leaves them.
 
     Clutter is left out (a desk says little about where a room ends). The walls matter: far
     from the scanner the ceiling is seen at grazing incidence and its returns thin out, while
@@ -480,19 +481,13 @@ def extract_footprints(
         high = own_walls & (z >= (np.median(ceiling_z) if len(ceiling_z) else z[mine].max()) - wall_band)
         if nz is not None and face_verticality > 0:
             high &= (1.0 - np.abs(nz)) >= face_verticality
-        polygon, clipped = snap_edges_to_faces(polygon, local_xy[high], max_clip, max_extend, face_cover, face_bin,
-                                               face_step, step_depth=max_clip, step_length=min_width)
-        polygon, filled = fill_unsupported_notches(polygon, local_xy[high], 0.75 * grid_size, notch_support,
-                                                   min_depth=grid_size)
+        polygon, _ = snap_edges_to_faces(polygon, local_xy[high], max_clip, max_extend, face_cover, face_bin,
+                                         face_step, step_depth=max_clip, step_length=min_width)
+        polygon, _ = fill_unsupported_notches(polygon, local_xy[high], 0.75 * grid_size, notch_support,
+                                             min_depth=grid_size)
         pinned = (pinned_axes(polygon, local_xy[high], face_cover, face_bin, face_step)
                   if max_clip > 0 or max_extend > 0 else [False, False])
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
-        out[int(s)] = {
-            "storey": int(st),
-            "polygon": polygon,
-            "n_points": int(mine.sum()),
-            "filled_notches": filled,
-            "clipped": clipped,
-            "pinned": pinned,
-        }
+        out[int(s)] = Footprint(storey=int(st), polygon=polygon, n_points=int(mine.sum()),
+                                pinned=(bool(pinned[0]), bool(pinned[1])))
     return out

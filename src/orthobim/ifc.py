@@ -1,7 +1,8 @@
 """The fitted building model as IFC4: a semantic, parametric LOD 200 model (paper section 3.4).
 
-:func:`write_ifc` turns the building-model dict written by ``fit_model`` (storeys, walls, spaces,
-slabs, openings; see :func:`check_model`) into an IFC4 file built with ``ifcopenshell.api``;
+:func:`write_ifc` turns the building model written by ``fit_model`` (a
+:class:`orthobim.model.BuildingModel`: storeys, walls, spaces, slabs, openings and the frame it was
+fitted in; see :func:`check_model`) into an IFC4 file built with ``ifcopenshell.api``;
 :func:`validate_ifc` checks a file against the schema, EXPRESS rules included.
 
 What is written, and why
@@ -49,14 +50,17 @@ Scans may be georeferenced (x ~ 690000, y ~ 5335000, z ~ 500 m). Many viewers co
 to 32-bit floats, which keep only about half a metre at 5 * 10^6 m, so no placement carries the
 large numbers. Instead the file has a *local engineering frame*:
 
-* origin east and north: the minimum corner of the model's plan, each rounded to the nearest
-  whole metre (so a model already near (0, 0) keeps the identity, and the offsets are readable);
+* origin east and north: those of the model's frame (:class:`orthobim.frame.Frame`, which
+  ``fit_model`` writes into model.json: a whole metre near the scan's minimum); for a model
+  without a frame, the minimum corner of its plan, each rounded to the nearest whole metre (so a
+  model already near (0, 0) keeps the identity, and the offsets are readable);
 * origin height: the lowest storey's floor-top z, rounded to the millimetre, because BIM tools
   expect the ground floor at 0.00;
-* optionally a rotation (``rotation``, radians, counter-clockwise from grid east to the local x
-  axis), e.g. :func:`dominant_direction` to give rotated buildings axis-aligned walls;
+* the rotation of the model's frame (radians, counter-clockwise from grid east to the local x
+  axis): the Manhattan rotation ``fit_model`` built the model in, so walls are axis-aligned
+  in the file;
 
-or an ``origin`` given by the caller. Every element is placed in this frame, and the frame is
+or an ``origin`` and ``rotation`` given by the caller. Every element is placed in this frame, and the frame is
 recorded as IfcMapConversion (Eastings, Northings, OrthogonalHeight, XAxisAbscissa = cos,
 XAxisOrdinate = sin, Scale 1) from the 3D Model context to an IfcProjectedCRS named by
 ``model["crs"]`` (e.g. "EPSG:25832"), or, when the scan's CRS is unknown, by the placeholder
@@ -90,7 +94,6 @@ import math
 import os
 import uuid
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -98,7 +101,9 @@ import numpy as np
 
 from orthobim import __version__
 from orthobim.errors import EmptyInputError, ModelError, ScanReadError
+from orthobim.frame import Frame
 from orthobim.io import atomic_path
+from orthobim.model import BuildingModel, Slab, Space, Wall, as_model
 
 #: Namespace of every GlobalId this module writes: ``uuid5(NAMESPACE_URL, "orthobim:ifc")``, fixed
 #: for good, since changing it changes every GlobalId of every model ever exported.
@@ -137,154 +142,80 @@ def stable_guid(dataset: str, kind: str, key: Any) -> str:
     return ifcopenshell.guid.compress(uuid.uuid5(NAMESPACE, f"{dataset}/{kind}/{key}").hex)
 
 
-@dataclass(frozen=True)
-class LocalFrame:
-    """The local engineering frame of an IFC file within the scan's (map) frame.
-
-    Attributes
-    ----------
-    eastings, northings, height : float
-        The local origin in scan coordinates, metres.
-    rotation : float
-        Angle from the scan's x axis (grid east) to the local x axis, counter-clockwise, radians.
-    """
-
-    eastings: float
-    northings: float
-    height: float
-    rotation: float = 0.0
-
-    def to_local(self, xyz) -> np.ndarray:
-        """Scan coordinates, shape (..., 2) or (..., 3), metres, to local coordinates."""
-        p = np.asarray(xyz, dtype=np.float64)
-        c, s = math.cos(self.rotation), math.sin(self.rotation)
-        dx, dy = p[..., 0] - self.eastings, p[..., 1] - self.northings
-        out = [c * dx + s * dy, -s * dx + c * dy]
-        if p.shape[-1] == 3:
-            out.append(p[..., 2] - self.height)
-        return np.stack(out, axis=-1)
-
-    def to_map(self, xyz) -> np.ndarray:
-        """Local coordinates, shape (..., 2) or (..., 3), metres, back to scan coordinates."""
-        p = np.asarray(xyz, dtype=np.float64)
-        c, s = math.cos(self.rotation), math.sin(self.rotation)
-        out = [self.eastings + c * p[..., 0] - s * p[..., 1], self.northings + s * p[..., 0] + c * p[..., 1]]
-        if p.shape[-1] == 3:
-            out.append(p[..., 2] + self.height)
-        return np.stack(out, axis=-1)
-
-
-def _plan_points(model: Mapping) -> np.ndarray:
-    parts = []
-    for wall in model["walls"]:
-        parts.append([wall["start"], wall["end"]])
-    for item in list(model.get("spaces") or []) + list(model.get("slabs") or []):
-        parts.append(item["polygon"])
+def _plan_points(model: BuildingModel) -> np.ndarray:
+    parts = [[w.start, w.end] for w in model.walls] + [x.polygon for x in model.spaces + model.slabs]
     return np.concatenate([np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in parts])
 
 
 def local_frame(
-    model: Mapping, origin: Sequence[float] | None = None, rotation: float = 0.0
-) -> LocalFrame:
+    model: BuildingModel, origin: Sequence[float] | None = None, rotation: float | None = None
+) -> Frame:
     """The local frame :func:`write_ifc` uses for ``model`` (see the module docstring).
 
     Parameters
     ----------
-    model : mapping
+    model : BuildingModel
         A building model that passed :func:`check_model`.
     origin : sequence of 3 floats, optional
-        Local origin (east, north, height) in scan coordinates, metres. Default: the plan's
-        minimum corner rounded to the nearest metre, at the lowest storey's floor (to the mm).
-    rotation : float
-        Angle of the local x axis from the scan's x axis, counter-clockwise, radians.
+        Local origin (east, north, height) in scan coordinates, metres. Default: the model's
+        frame's origin in plan (else the plan's minimum corner rounded to the nearest metre),
+        at the lowest storey's floor (to the mm).
+    rotation : float, optional
+        Angle of the local x axis from the scan's x axis, counter-clockwise, radians. Default:
+        the model's frame's (the Manhattan rotation the model was fitted in), else 0.
+
+    Returns
+    -------
+    Frame
+        ``origin`` is (Eastings, Northings, OrthogonalHeight) of the map conversion.
 
     Examples
     --------
-    >>> m = {"storeys": [{"id": 0, "elevation": 500.2374, "height": 3.0}],
-    ...      "walls": [{"start": [690000.4, 5335000.6], "end": [690010.0, 5335000.6]}]}
+    >>> from orthobim.model import BuildingModel
+    >>> m = BuildingModel.from_dict({"storeys": [{"id": 0, "elevation": 500.2374, "height": 3.0}],
+    ...     "walls": [{"id": "a", "storey": 0, "start": [690000.4, 5335000.6], "end": [690010.0, 5335000.6],
+    ...                "thickness": 0.2, "height": 3.0}]})
     >>> local_frame(m)
-    LocalFrame(eastings=690000.0, northings=5335001.0, height=500.237, rotation=0.0)
+    Frame(rotation=0.0, origin=(690000.0, 5335001.0, 500.237))
     """
+    frame = model.frame
+    if rotation is None:
+        rotation = frame.rotation if frame is not None else 0.0
     if not math.isfinite(rotation):
         raise ModelError(f"rotation must be a finite angle in radians, not {rotation}")
     if origin is not None:
         values = [float(v) for v in origin]
         if len(values) != 3 or not all(math.isfinite(v) for v in values):
             raise ModelError(f"origin must be three finite numbers (east, north, height in metres), not {origin!r}")
-        return LocalFrame(values[0], values[1], values[2], float(rotation))
-    low = _plan_points(model).min(axis=0)
+        return Frame(float(rotation), (values[0], values[1], values[2]))
     height = storey_table(model)[0]["elevation"]
+    if frame is not None:
+        east, north = frame.origin[0], frame.origin[1]
+    else:
+        low = _plan_points(model).min(axis=0)
+        east, north = float(round(low[0])), float(round(low[1]))
     # +0.0 turns a rounded -0.0 into 0.0, which would otherwise be written as "-0." in the file
-    return LocalFrame(float(round(low[0])) + 0.0, float(round(low[1])) + 0.0, round(height, 3) + 0.0, float(rotation))
-
-
-def dominant_direction(model: Mapping) -> float:
-    """The building's Manhattan direction: the length-weighted mean wall angle modulo 90 degrees.
-
-    Returns
-    -------
-    float
-        Radians in (-pi/4, pi/4]; pass it as ``rotation`` to give walls local axis-aligned axes.
-
-    Examples
-    --------
-    A wall at 30 degrees and one at 120 degrees share one Manhattan direction:
-
-    >>> walls = [{"start": [0, 0], "end": [math.sqrt(3), 1]}, {"start": [0, 0], "end": [-1, math.sqrt(3)]}]
-    >>> round(math.degrees(dominant_direction({"walls": walls})), 6)
-    30.0
-    """
-    sums = np.zeros(2)
-    for wall in model["walls"]:
-        d = np.asarray(wall["end"], dtype=np.float64) - np.asarray(wall["start"], dtype=np.float64)
-        angle = 4.0 * math.atan2(d[1], d[0])  # x4: the four Manhattan directions become one
-        length = float(np.hypot(*d))
-        sums += length * np.array([math.cos(angle), math.sin(angle)])
-    if not np.any(sums):
-        return 0.0
-    result = math.atan2(sums[1], sums[0]) / 4.0
-    return math.pi / 4 if math.isclose(result, -math.pi / 4) else result
+    return Frame(float(rotation), (east + 0.0, north + 0.0, round(height, 3) + 0.0))
 
 
 # ---------------------------------------------------------------------------------------------
-# Checking the model
+# Checking the model: what IFC needs beyond what reading it checks
 # ---------------------------------------------------------------------------------------------
 
 
-def _need(item: Mapping, key: str, where: str):
-    if not isinstance(item, Mapping) or key not in item:
-        raise ModelError(f"{where} has no '{key}': the building model is incomplete; rerun fit_model")
-    return item[key]
-
-
-def _number(item: Mapping, key: str, where: str, positive: bool = False) -> float:
-    value = _need(item, key, where)
+def _positive(value: float | None, key: str, where: str) -> float:
     if value is None:
         raise ModelError(f"{where} has {key}=null: the building model must give it (rerun fit_model)")
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ModelError(f"{where} has {key}={value!r}, which is not a number") from None
-    if not math.isfinite(value):
-        raise ModelError(f"{where} has {key}={value}: fitting diverged there; rerun fit_model")
-    if positive and value < _MIN_LENGTH:
+    if value < _MIN_LENGTH:
         raise ModelError(f"{where} has {key}={value} m, below {_MIN_LENGTH} m: is the unit metres?")
     return value
 
 
-def _point(item: Mapping, key: str, where: str) -> np.ndarray:
-    value = np.asarray(_need(item, key, where), dtype=np.float64)
-    if value.shape != (2,) or not np.all(np.isfinite(value)):
-        raise ModelError(f"{where} has {key}={item[key]!r}; expected [x, y] in metres")
-    return value
-
-
-def _polygon(item: Mapping, where: str):
+def _polygon(ring, where: str):
     import shapely.geometry
     import shapely.validation
 
-    ring = np.asarray(_need(item, "polygon", where), dtype=np.float64)
-    if ring.ndim != 2 or ring.shape[1] != 2 or len(ring) < 3 or not np.all(np.isfinite(ring)):
+    if len(ring) < 3:
         raise ModelError(f"{where} has no valid polygon (need at least 3 [x, y] points in metres)")
     poly = shapely.geometry.Polygon(ring)
     if not poly.is_valid or poly.area < _MIN_LENGTH**2:
@@ -293,85 +224,72 @@ def _polygon(item: Mapping, where: str):
     return poly
 
 
-def _unique_ids(items: Sequence[Mapping], what: str) -> dict:
-    out = {}
-    for k, item in enumerate(items):
-        key = _need(item, "id", f"{what} #{k}")
-        if key in out:
-            raise ModelError(f"two {what}s have id {key!r}: ids must be unique (they name the IFC GlobalIds)")
-        out[key] = item
-    return out
-
-
-def storey_table(model: Mapping) -> list[dict]:
+def storey_table(model: BuildingModel) -> list[dict]:
     """The model's storeys as ``{id, elevation, height}``, lowest first.
 
-    ``elevation`` may be given as ``floor`` (as separate_levels writes it). A missing ``height``
-    (floor to floor, metres) is the distance to the next storey's elevation, and for the top
-    storey the distance up to the highest wall, slab or ceiling on it.
+    A missing ``height`` (floor to floor, metres) is the distance to the next storey's
+    elevation, and for the top storey the distance up to the highest wall, slab or ceiling on it.
 
     Examples
     --------
-    >>> storey_table({"storeys": [{"id": 1, "floor": 3.5}, {"id": 0, "floor": 0.0, "ceiling": 3.0}],
-    ...               "walls": [{"storey": 1, "base": 3.5, "height": 3.0}]})
+    >>> from orthobim.model import BuildingModel
+    >>> storey_table(BuildingModel.from_dict({"storeys": [{"id": 1, "floor": 3.5}, {"id": 0, "floor": 0.0, "ceiling": 3.0}],
+    ...               "walls": [{"id": "a", "storey": 1, "start": [0, 0], "end": [1, 0], "thickness": 0.2,
+    ...                          "base": 3.5, "height": 3.0}]}))
     [{'id': 0, 'elevation': 0.0, 'height': 3.5}, {'id': 1, 'elevation': 3.5, 'height': 3.0}]
     """
-    rows = []
-    for k, s in enumerate(model.get("storeys") or []):
-        where = f"storey {s.get('id', k) if isinstance(s, Mapping) else k}"
-        key = "elevation" if isinstance(s, Mapping) and s.get("elevation") is not None else "floor"
-        rows.append({"id": _need(s, "id", where), "elevation": _number(s, key, where), "_row": s})
-    rows.sort(key=lambda r: r["elevation"])
+    rows = sorted(({"id": s.id, "elevation": s.elevation, "_row": s} for s in model.storeys), key=lambda r: r["elevation"])
     for k, r in enumerate(rows):
         s = r.pop("_row")
-        if s.get("height") is not None:
-            r["height"] = _number(s, "height", f"storey {r['id']}", positive=True)
+        if s.height is not None:
+            r["height"] = _positive(s.height, "height", f"storey {r['id']}")
         elif k + 1 < len(rows):
             r["height"] = rows[k + 1]["elevation"] - r["elevation"]
         else:
-            tops = [float(s["ceiling"])] if s.get("ceiling") is not None else []
-            tops += [float(w["base"]) + float(w["height"]) for w in model.get("walls") or [] if w.get("storey") == r["id"]]
-            tops += [float(x["top"]) for x in model.get("slabs") or [] if x.get("storey") == r["id"] and x.get("top") is not None]
-            tops += [float(x["ceiling"]) for x in model.get("spaces") or [] if x.get("storey") == r["id"]]
+            tops = [s.ceiling] if s.ceiling is not None else []
+            tops += [w.base + w.height for w in model.walls if w.storey == r["id"] and w.base is not None]
+            tops += [x.top for x in model.slabs if x.storey == r["id"]]
+            tops += [x.ceiling for x in model.spaces if x.storey == r["id"]]
             r["height"] = max(tops, default=r["elevation"]) - r["elevation"]
         if not r["height"] >= _MIN_LENGTH:
             raise ModelError(f"storey {r['id']} has no height (nothing stands on it, or storeys share an elevation)")
     return rows
 
 
-def slab_ids(model: Mapping) -> list:
+def slab_ids(model: BuildingModel) -> list:
     """Every slab's id: its own, or ``s{storey}-{space or 'all'}-{kind}`` (numbered if repeated).
 
     The simulator's reference model has slabs without ids; this keeps their GlobalIds stable.
     """
     ids, seen = [], {}
-    for s in model.get("slabs") or []:
-        if s.get("id") is not None:
-            ids.append(s["id"])
+    for s in model.slabs:
+        if s.id is not None:
+            ids.append(s.id)
             continue
-        base = f"s{s.get('storey')}-{'all' if s.get('space') is None else s['space']}-{s.get('kind')}"
+        base = f"s{s.storey}-{'all' if s.space is None else s.space}-{s.kind}"
         seen[base] = seen.get(base, 0) + 1
         ids.append(base if seen[base] == 1 else f"{base}-{seen[base]}")
     return ids
 
 
-def check_model(model: Mapping, name: str = "model") -> None:
+def check_model(model: BuildingModel | Mapping, name: str = "model") -> BuildingModel:
     """Refuse a building model that cannot become a valid IFC file, saying what is wrong.
 
-    The model is the JSON written by ``fit_model``::
+    Reading the model (:class:`orthobim.model.BuildingModel`) checks its keys, types and
+    shapes; this checks what IFC needs beyond that: walls and storeys to export, references
+    that resolve (:meth:`~orthobim.model.BuildingModel.check_references`), sizes of at least
+    a millimetre, valid polygons, ceilings above floors and slabs with a thickness.
 
-        {"name": str, "crs": null or "EPSG:xxxx",
-         "storeys": [{"id", "elevation" (floor-top z, m; or "floor"), "height" (m, optional)}],
-         "walls": [{"id", "storey", "start": [x, y], "end": [x, y] (centre-line, m),
-                    "thickness", "height", "base" (z, m), "spaces": [a, b] (-1: outside),
-                    "exterior", "face_heights": [a, b], "residual" (m), "n_points"}],
-         "spaces": [{"id", "storey", "kind", "polygon": [[x, y], ...], "floor", "ceiling", "area"}],
-         "slabs": [{"id" (optional), "storey", "kind": "floor"|"ceiling", "space" (or null),
-                    "polygon", "top", "bottom"}],
-         "openings": [{"wall", "centre": [x, y], "width", "height", "sill" (above wall base, m)}]}
+    Parameters
+    ----------
+    model : BuildingModel or mapping
+        The model, or its JSON form (read and checked first).
+    name : str
+        What to call it in messages (its file).
 
-    ``residual``, ``n_points``, ``face_heights``, ``exterior``, ``area``, ``crs``, ``spaces``,
-    ``slabs`` and ``openings`` may be missing.
+    Returns
+    -------
+    BuildingModel
 
     Raises
     ------
@@ -381,59 +299,42 @@ def check_model(model: Mapping, name: str = "model") -> None:
         If an element lacks a key, holds a non-finite or non-positive size, names a storey,
         space or wall the model does not have, or has an invalid polygon.
     """
-    if not isinstance(model, Mapping):
-        raise ModelError(f"{name} is not a building model (a JSON object with storeys, walls, spaces, slabs)")
-    walls = model.get("walls") or []
-    if not walls:
+    model = as_model(model, name)
+    if not model.walls:
         raise EmptyInputError(
             f"{name} has no walls: fit_model found none, so there is no building to export; "
             "check that wall points survived classification and space parsing"
         )
-    storeys = _unique_ids(model.get("storeys") or [], "storey")
-    if not storeys:
+    if not model.storeys:
         raise EmptyInputError(f"{name} has walls but no storeys: rerun separate_levels and fit_model")
-    spaces = _unique_ids(model.get("spaces") or [], "space")
-    for key, space in spaces.items():
-        where = f"space {key}"
-        if _need(space, "storey", where) not in storeys:
-            raise ModelError(f"{where} is on storey {space['storey']}, which the model does not list")
-        _polygon(space, where)
-        if _number(space, "ceiling", where) - _number(space, "floor", where) < _MIN_LENGTH:
-            raise ModelError(f"{where} has its ceiling ({space['ceiling']}) not above its floor ({space['floor']})")
-    walls_by_id = _unique_ids(walls, "wall")
-    for key, wall in walls_by_id.items():
-        where = f"wall {key}"
-        if _need(wall, "storey", where) not in storeys:
-            raise ModelError(f"{where} is on storey {wall['storey']}, which the model does not list")
-        if np.hypot(*(_point(wall, "end", where) - _point(wall, "start", where))) < _MIN_LENGTH:
+    model.check_references(name)
+    for space in model.spaces:
+        where = f"space {space.id}"
+        _polygon(space.polygon, where)
+        if space.ceiling - space.floor < _MIN_LENGTH:
+            raise ModelError(f"{where} has its ceiling ({space.ceiling}) not above its floor ({space.floor})")
+    for wall in model.walls:
+        where = f"wall {wall.id}"
+        if np.hypot(wall.end[0] - wall.start[0], wall.end[1] - wall.start[1]) < _MIN_LENGTH:
             raise ModelError(f"{where} has start == end: a wall needs a length; drop it in fit_model")
-        for size in ("thickness", "height"):
-            _number(wall, size, where, positive=True)
-        _number(wall, "base", where)
-        for sid in wall.get("spaces") or []:
-            if sid != -1 and sid not in spaces:
-                raise ModelError(f"{where} bounds space {sid}, which the model does not list (use -1 for outside)")
-    for sid, slab in zip(slab_ids(model), model.get("slabs") or []):
+        _positive(wall.thickness, "thickness", where)
+        _positive(wall.height, "height", where)
+        if wall.base is None:
+            raise ModelError(f"{where} has no 'base': the building model is incomplete; rerun fit_model")
+    for sid, slab in zip(slab_ids(model), model.slabs):
         where = f"slab {sid}"
-        if _need(slab, "storey", where) not in storeys:
-            raise ModelError(f"{where} is on storey {slab['storey']}, which the model does not list")
-        if _need(slab, "kind", where) not in ("floor", "ceiling"):
-            raise ModelError(f"{where} has kind {slab['kind']!r}; expected 'floor' or 'ceiling'")
-        if slab.get("space") is not None and slab["space"] not in spaces:
-            raise ModelError(f"{where} belongs to space {slab['space']}, which the model does not list")
-        _polygon(slab, where)
-        if _number(slab, "top", where) - _number(slab, "bottom", where) < _MIN_LENGTH:
-            raise ModelError(f"{where} has top ({slab['top']}) not above bottom ({slab['bottom']}): give it a thickness")
-    _unique_ids([{"id": sid} for sid in slab_ids(model)], "slab")
+        _polygon(slab.polygon, where)
+        if slab.top - slab.bottom < _MIN_LENGTH:
+            raise ModelError(f"{where} has top ({slab.top}) not above bottom ({slab.bottom}): give it a thickness")
+    ids = slab_ids(model)
+    if len(set(ids)) != len(ids):
+        raise ModelError(f"two slabs have id {next(i for i in ids if ids.count(i) > 1)!r}: ids must be unique (they name the IFC GlobalIds)")
     storey_table(model)  # elevations and heights
-    for k, opening in enumerate(model.get("openings") or []):
+    for k, opening in enumerate(model.openings):
         where = f"opening #{k}"
-        if _need(opening, "wall", where) not in walls_by_id:
-            raise ModelError(f"{where} is in wall {opening['wall']!r}, which the model does not list")
-        _point(opening, "centre", where)
-        for size in ("width", "height"):
-            _number(opening, size, where, positive=True)
-        _number(opening, "sill", where)
+        _positive(opening.width, "width", where)
+        _positive(opening.height, "height", where)
+    return model
 
 
 # ---------------------------------------------------------------------------------------------
@@ -542,7 +443,7 @@ def _wall_face(start, end, thickness, space_poly, side_hint, others):
     return p0, p1, -side * left
 
 
-def _local_polygon(poly_map, frame: LocalFrame):
+def _local_polygon(poly_map, frame: Frame):
     import shapely.geometry
 
     return shapely.geometry.Polygon(frame.to_local(np.asarray(poly_map.exterior.coords)))
@@ -575,7 +476,7 @@ class _Writer:
     :func:`build_ifc`, since walls need storeys and spaces, and openings need walls.
     """
 
-    def __init__(self, f, model: Mapping, dataset: str, frame: LocalFrame):
+    def __init__(self, f, model: BuildingModel, dataset: str, frame: Frame):
         import ifcopenshell.api
         import ifcopenshell.api.aggregate
         import ifcopenshell.api.boundary
@@ -588,13 +489,14 @@ class _Writer:
         import ifcopenshell.api.unit
 
         self.f, self.model, self.dataset, self.frame = f, model, dataset, frame
+        self.height = frame.origin[2]  # the building's 0.00 in scan z
         self.api = ifcopenshell.api
         self.keyed: set[int] = set()  # step ids of entities whose GlobalId is already stable
         self.storeys: dict[Any, Any] = {}
         self.spaces: dict[Any, tuple] = {}  # id -> (IfcSpace, local polygon, model row)
         self.walls: dict[Any, tuple] = {}  # id -> (IfcWall, local start, direction, length, row)
         # spaces with a ceiling of their own: a roof over them does not bound them directly
-        self.ceiled = {x["space"] for x in model.get("slabs") or [] if x["kind"] == "ceiling" and x.get("space") is not None}
+        self.ceiled = {x.space for x in model.slabs if x.kind == "ceiling" and x.space is not None}
 
     # -- helpers ---------------------------------------------------------------------------
 
@@ -626,7 +528,7 @@ class _Writer:
 
     def add_project(self) -> None:
         f, api, frame, model = self.f, self.api, self.frame, self.model
-        title = str(model.get("name") or self.dataset)
+        title = str(model.name or self.dataset)
         project = self.create("IfcProject", "project", "", name=title)
         units = [api.unit.add_si_unit(f, unit_type=t) for t in ("LENGTHUNIT", "AREAUNIT", "VOLUMEUNIT", "PLANEANGLEUNIT")]
         api.unit.assign_unit(f, units=units)
@@ -638,20 +540,20 @@ class _Writer:
             f, context_type="Plan", context_identifier="Axis", target_view="GRAPH_VIEW", parent=plan)
 
         # add_georeferencing ties the map conversion to the 3D Model context made above
-        name = str(model.get("crs") or PLACEHOLDER_CRS)
+        name = str(model.crs or PLACEHOLDER_CRS)
         api.georeference.add_georeferencing(f, name=name)
         crs = {"Name": name, "MapUnit": units[0]}
-        if not model.get("crs"):
+        if not model.crs:
             crs["Description"] = "The scan's own frame; its CRS was not given (set the model's crs, e.g. EPSG:25832)"
         api.georeference.edit_georeferencing(f, projected_crs=crs, coordinate_operation={
-            "Eastings": frame.eastings, "Northings": frame.northings, "OrthogonalHeight": frame.height,
+            "Eastings": frame.origin[0], "Northings": frame.origin[1], "OrthogonalHeight": frame.origin[2],
             "XAxisAbscissa": math.cos(frame.rotation), "XAxisOrdinate": math.sin(frame.rotation), "Scale": 1.0,
         })
 
         site = self.create("IfcSite", "site", "", name="Site")
-        site.RefElevation = frame.height
+        site.RefElevation = frame.origin[2]
         self.building = self.create("IfcBuilding", "building", "", name=title)
-        self.building.ElevationOfRefHeight = frame.height
+        self.building.ElevationOfRefHeight = frame.origin[2]
         api.aggregate.assign_object(f, products=[site], relating_object=project)
         api.aggregate.assign_object(f, products=[self.building], relating_object=site)
         self.place(site)
@@ -660,7 +562,7 @@ class _Writer:
     def add_storey(self, s: Mapping) -> None:
         f = self.f
         storey = self.create("IfcBuildingStorey", "storey", s["id"], name=f"Storey {s['id']}")
-        elevation = float(s["elevation"]) - self.frame.height
+        elevation = float(s["elevation"]) - self.height
         storey.Elevation = elevation
         self.api.aggregate.assign_object(f, products=[storey], relating_object=self.building)
         self.place(storey, (0.0, 0.0, elevation))
@@ -671,17 +573,17 @@ class _Writer:
         })
         self.storeys[s["id"]] = storey
 
-    def add_space(self, sp: Mapping) -> None:
+    def add_space(self, sp: Space) -> None:
         f = self.f
-        kind = str(sp.get("kind") or "room")
-        space = self.create("IfcSpace", "space", sp["id"], name=str(sp["id"]), predefined_type="SPACE")
-        space.LongName = f"{kind.capitalize()} {sp['id']}"
-        self.api.aggregate.assign_object(f, products=[space], relating_object=self.storeys[sp["storey"]])
-        poly = _local_polygon(_polygon(sp, f"space {sp['id']}"), self.frame)
-        floor, ceiling = float(sp["floor"]), float(sp["ceiling"])
-        self.place(space, (0.0, 0.0, floor - self.frame.height))
+        kind = str(sp.kind or "room")
+        space = self.create("IfcSpace", "space", sp.id, name=str(sp.id), predefined_type="SPACE")
+        space.LongName = f"{kind.capitalize()} {sp.id}"
+        self.api.aggregate.assign_object(f, products=[space], relating_object=self.storeys[sp.storey])
+        poly = _local_polygon(_polygon(sp.polygon, f"space {sp.id}"), self.frame)
+        floor, ceiling = sp.floor, sp.ceiling
+        self.place(space, (0.0, 0.0, floor - self.height))
         self.represent(space, _prism_representation(f, self.body, poly, ceiling - floor))
-        area = float(sp["area"]) if sp.get("area") is not None else poly.area
+        area = sp.area if sp.area is not None else poly.area
         _add_qto(f, space, "Qto_SpaceBaseQuantities", {
             "NetFloorArea": area, "GrossPerimeter": poly.length, "Height": ceiling - floor,
             "GrossVolume": poly.area * (ceiling - floor),
@@ -691,39 +593,39 @@ class _Writer:
             "Kind": kind, "Area": _typed(f, "IfcAreaMeasure", area),
             "Floor": _typed(f, "IfcLengthMeasure", floor), "Ceiling": _typed(f, "IfcLengthMeasure", ceiling),
         })
-        self.spaces[sp["id"]] = (space, poly, sp)
+        self.spaces[sp.id] = (space, poly, sp)
 
     def add_walls(self) -> None:
         import shapely
 
-        rows = self.model["walls"]
-        ends = [self.frame.to_local(np.asarray([w["start"], w["end"]], dtype=np.float64)) for w in rows]
-        footprints = [_wall_footprint(a, b, float(w["thickness"])) for (a, b), w in zip(ends, rows)]
+        rows = self.model.walls
+        ends = [self.frame.to_local(np.asarray([w.start, w.end], dtype=np.float64)) for w in rows]
+        footprints = [_wall_footprint(a, b, w.thickness) for (a, b), w in zip(ends, rows)]
         tree = shapely.STRtree(footprints)
-        storeys = [w["storey"] for w in rows]
+        storeys = [w.storey for w in rows]
         for index, (w, (start, end)) in enumerate(zip(rows, ends)):
             wall = self.add_wall(w, start, end)
             others = _other_walls(tree, footprints, index, storeys)
-            sides = (list(w.get("spaces") or []) + [-1, -1])[:2]
+            sides = (list(w.spaces) + [-1, -1])[:2]
             for side, sid in enumerate(sides):
                 if sid != -1:
                     self.add_wall_boundary(wall, w, start, end, side, sides, others)
 
-    def add_wall(self, w: Mapping, start, end):
+    def add_wall(self, w: Wall, start, end):
         f = self.f
         length = float(np.linalg.norm(end - start))
         direction = (end - start) / length
-        thickness, height, base = float(w["thickness"]), float(w["height"]), float(w["base"])
-        wall = self.create("IfcWall", "wall", w["id"], name=str(w["id"]), predefined_type="STANDARD")
-        wall.Tag = str(w["id"])
-        self.api.spatial.assign_container(f, products=[wall], relating_structure=self.storeys[w["storey"]])
-        self.place(wall, (start[0], start[1], base - self.frame.height), direction)
+        thickness, height, base = w.thickness, w.height, w.base
+        wall = self.create("IfcWall", "wall", w.id, name=str(w.id), predefined_type="STANDARD")
+        wall.Tag = str(w.id)
+        self.api.spatial.assign_container(f, products=[wall], relating_structure=self.storeys[w.storey])
+        self.place(wall, (start[0], start[1], base - self.height), direction)
         self.represent(wall, self.api.geometry.add_axis_representation(
             f, context=self.axis, axis=[(0.0, 0.0), (length, 0.0)]))
         self.represent(wall, _box_representation(f, self.body, length, thickness, height, centre_x=length / 2))
 
-        exterior = bool(w.get("exterior", False)) or -1 in list(w.get("spaces") or [])[:2]
-        faces = list(w.get("face_heights") or []) + [None, None]
+        exterior = bool(w.exterior) or -1 in w.spaces[:2]
+        faces = list(w.face_heights or []) + [None, None]
         _add_pset(f, wall, "Pset_WallCommon", {"IsExternal": exterior})
         _add_qto(f, wall, "Qto_WallBaseQuantities", {
             "Length": length, "Width": thickness, "Height": height,
@@ -736,22 +638,22 @@ class _Writer:
             "Base": _typed(f, "IfcLengthMeasure", base),
             "FaceHeightA": _optional(f, "IfcLengthMeasure", faces[0]),
             "FaceHeightB": _optional(f, "IfcLengthMeasure", faces[1]),
-            "Residual": _optional(f, "IfcLengthMeasure", w.get("residual")),
-            "SupportPoints": int(w["n_points"]) if w.get("n_points") is not None else None,
+            "Residual": _optional(f, "IfcLengthMeasure", w.residual),
+            "SupportPoints": w.n_points,
         })
-        self.walls[w["id"]] = (wall, start, direction, length, w)
+        self.walls[w.id] = (wall, start, direction, length, w)
         return wall
 
-    def add_wall_boundary(self, wall, w: Mapping, start, end, side: int, sides: list, others) -> None:
-        """The boundary between ``wall`` and the space on its ``side`` (0 or 1 of ``w["spaces"]``)."""
+    def add_wall_boundary(self, wall, w: Wall, start, end, side: int, sides: list, others) -> None:
+        """The boundary between ``wall`` and the space on its ``side`` (0 or 1 of ``w.spaces``)."""
         sid, other = sides[side], sides[1 - side]
         space, poly, row = self.spaces[sid]
-        rel = self.boundary(space, wall, f"{sid}/wall/{w['id']}/{side}", "EXTERNAL" if other == -1 else "INTERNAL")
+        rel = self.boundary(space, wall, f"{sid}/wall/{w.id}/{side}", "EXTERNAL" if other == -1 else "INTERNAL")
         hint = (1 if side == 0 else -1) if other == sid else 0
-        found = _wall_face(start, end, float(w["thickness"]), poly, hint, others)
-        floor = float(row["floor"])
-        z0 = max(0.0, float(w["base"]) - floor)  # in the space's frame: 0 at its floor
-        z1 = min(float(row["ceiling"]) - floor, float(w["base"]) + float(w["height"]) - floor)
+        found = _wall_face(start, end, w.thickness, poly, hint, others)
+        floor = row.floor
+        z0 = max(0.0, w.base - floor)  # in the space's frame: 0 at its floor
+        z1 = min(row.ceiling - floor, w.base + w.height - floor)
         if found is None or z1 - z0 < _MIN_LENGTH:
             return  # a logical boundary only; IFC4 allows it
         p0, p1, normal = found
@@ -769,33 +671,23 @@ class _Writer:
 
     def add_openings(self) -> None:
         by_wall: dict[Any, list] = {}
-        for o in self.model.get("openings") or []:
-            by_wall.setdefault(o["wall"], []).append(o)
+        for o in self.model.openings:
+            by_wall.setdefault(o.wall, []).append(o)
         for wall_id, items in by_wall.items():
             wall, start, direction, length, w = self.walls[wall_id]
-            thickness = float(w["thickness"])
-            placed = []
-            for o in items:
-                centre = self.frame.to_local(np.asarray(o["centre"], dtype=np.float64))
-                u = float((centre - start) @ direction)
-                off = abs(float((centre - start) @ np.array([-direction[1], direction[0]])))
-                if off > max(thickness, 0.1) or u < 0 or u > length:
-                    raise ModelError(
-                        f"an opening at {list(o['centre'])} lies {off:.2f} m off wall {wall_id!r}'s centre-line "
-                        f"or beyond its ends: is it assigned to the right wall?"
-                    )
-                placed.append((u, o))
+            thickness = w.thickness
             # numbered along the wall, so an opening's GlobalId survives edits to other walls
-            for k, (u, o) in enumerate(sorted(placed, key=lambda t: t[0])):
+            for k, o in enumerate(sorted(items, key=lambda o: o.position)):
+                u = o.position
                 opening = self.create("IfcOpeningElement", "opening", f"{wall_id}/{k}",
                                       name=f"{wall_id}/opening {k}", predefined_type="OPENING")
                 self.api.feature.add_feature(self.f, feature=opening, element=wall)  # placed relative to the wall
                 at = start + u * direction
-                self.place(opening, (at[0], at[1], float(w["base"]) + float(o["sill"]) - self.frame.height), direction)
+                self.place(opening, (at[0], at[1], w.base + o.sill - self.height), direction)
                 self.represent(opening, _box_representation(
-                    self.f, self.body, float(o["width"]), thickness + 2 * OPENING_OVERCUT, float(o["height"]), 0.0))
+                    self.f, self.body, o.width, thickness + 2 * OPENING_OVERCUT, o.height, 0.0))
 
-    def add_slab(self, sid, s: Mapping, top_storey) -> None:
+    def add_slab(self, sid, s: Slab, top_storey) -> None:
         """A floor slab (IfcSlab FLOOR), a space's ceiling (IfcCovering CEILING), or the roof.
 
         A ceiling that belongs to no space is the slab over a whole storey: on the top storey
@@ -803,17 +695,17 @@ class _Writer:
         IfcCovering CEILING.
         """
         f = self.f
-        kind, space_id = s["kind"], s.get("space")
+        kind, space_id = s.kind, s.space
         if kind == "floor":
             element = self.create("IfcSlab", "slab", sid, name=str(sid), predefined_type="FLOOR")
-        elif space_id is None and s["storey"] == top_storey:
+        elif space_id is None and s.storey == top_storey:
             element = self.create("IfcSlab", "slab", sid, name=str(sid), predefined_type="ROOF")
         else:
             element = self.create("IfcCovering", "covering", sid, name=str(sid), predefined_type="CEILING")
-        self.api.spatial.assign_container(f, products=[element], relating_structure=self.storeys[s["storey"]])
-        poly = _local_polygon(_polygon(s, f"slab {sid}"), self.frame)
-        top, bottom = float(s["top"]), float(s["bottom"])
-        self.place(element, (0.0, 0.0, bottom - self.frame.height))
+        self.api.spatial.assign_container(f, products=[element], relating_structure=self.storeys[s.storey])
+        poly = _local_polygon(_polygon(s.polygon, f"slab {sid}"), self.frame)
+        top, bottom = s.top, s.bottom
+        self.place(element, (0.0, 0.0, bottom - self.height))
         self.represent(element, _prism_representation(f, self.body, poly, top - bottom))
         if element.is_a("IfcSlab"):
             _add_qto(f, element, "Qto_SlabBaseQuantities", {
@@ -837,7 +729,7 @@ class _Writer:
             # (for a ceiling or roof) the space has a ceiling of its own in between.
             bounded = [
                 key for key, (_, space_poly, row) in self.spaces.items()
-                if row["storey"] == s["storey"] and (kind == "floor" or key not in self.ceiled)
+                if row.storey == s.storey and (kind == "floor" or key not in self.ceiled)
                 and space_poly.intersection(poly).area >= _MIN_LENGTH**2
             ]
         for key in bounded:
@@ -860,7 +752,7 @@ class _Writer:
         self.api.boundary.assign_connection_geometry(
             self.f, rel_space_boundary=rel,
             outer_boundary=[(x, flip * y) for x, y in _ring(face)[:-1]],
-            location=(0.0, 0.0, z_face - float(row["floor"])), axis=(0.0, 0.0, flip), ref_direction=(1.0, 0.0, 0.0),
+            location=(0.0, 0.0, z_face - row.floor), axis=(0.0, 0.0, flip), ref_direction=(1.0, 0.0, 0.0),
         )
 
     def stabilise(self) -> None:
@@ -897,11 +789,11 @@ class _Writer:
 
 
 def build_ifc(
-    model: Mapping,
+    model: BuildingModel | Mapping,
     dataset: str,
     *,
     origin: Sequence[float] | None = None,
-    rotation: float = 0.0,
+    rotation: float | None = None,
     file_name: str = "model.ifc",
     timestamp: str = FIXED_TIMESTAMP,
 ):
@@ -909,8 +801,8 @@ def build_ifc(
 
     Parameters
     ----------
-    model : mapping
-        The building model (see :func:`check_model`); checked first.
+    model : BuildingModel or mapping
+        The building model (or its JSON form); checked first (see :func:`check_model`).
     dataset : str
         Dataset name; with each element's id it determines the element's GlobalId.
     origin, rotation
@@ -926,7 +818,7 @@ def build_ifc(
     """
     import ifcopenshell.api.project
 
-    check_model(model)
+    model = check_model(model)
     if not dataset or not isinstance(dataset, str):
         raise ModelError("a dataset name is needed: it seeds every GlobalId (pass --name NAME)")
     frame = local_frame(model, origin, rotation)
@@ -941,11 +833,11 @@ def build_ifc(
     storeys = storey_table(model)
     for storey in storeys:
         writer.add_storey(storey)
-    for space in model.get("spaces") or []:
+    for space in model.spaces:
         writer.add_space(space)
     writer.add_walls()
     writer.add_openings()
-    for sid, slab in zip(slab_ids(model), model.get("slabs") or []):
+    for sid, slab in zip(slab_ids(model), model.slabs):
         writer.add_slab(sid, slab, top_storey=storeys[-1]["id"])
     writer.stabilise()
     return f
@@ -957,30 +849,31 @@ def build_ifc(
 
 
 def write_ifc(
-    model: Mapping,
+    model: BuildingModel | Mapping,
     path: str | os.PathLike,
     dataset: str,
     *,
     origin: Sequence[float] | None = None,
-    rotation: float = 0.0,
+    rotation: float | None = None,
     timestamp: str = FIXED_TIMESTAMP,
 ) -> dict[str, int]:
     """Write a building model as an IFC4 file, atomically (temporary file, then rename).
 
     Parameters
     ----------
-    model : mapping
-        The building model written by ``fit_model`` (see :func:`check_model`).
+    model : BuildingModel or mapping
+        The building model written by ``fit_model`` (:func:`orthobim.model.read_model`), or its
+        JSON form; see :func:`check_model`.
     path : path-like
         The ``.ifc`` file to write; nothing is written if the model is refused.
     dataset : str
         Dataset name; seeds every GlobalId, so keep it stable between runs.
     origin : sequence of 3 floats, optional
-        Local origin (east, north, height) in scan coordinates, metres; default: see
-        :func:`local_frame`.
-    rotation : float
-        Local x axis from the scan's x axis, counter-clockwise, radians (see
-        :func:`dominant_direction`).
+        Local origin (east, north, height) in scan coordinates, metres; default: the model's
+        frame, see :func:`local_frame`.
+    rotation : float, optional
+        Local x axis from the scan's x axis, counter-clockwise, radians; default: the model's
+        frame's rotation (0 for a model without a frame).
     timestamp : str
         Header time stamp, ISO 8601; fixed by default so the same model gives the same bytes.
 

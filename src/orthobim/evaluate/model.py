@@ -1,7 +1,8 @@
 """Evaluation of a reconstructed building model against a reference model (the paper's section 4.4).
 
-Both models are plain dicts of the same shape (coordinates in metres, float64, possibly
-georeferenced and rotated by any angle about z)::
+Both models are :class:`orthobim.model.BuildingModel` s, or their JSON form, which
+:mod:`orthobim.model` reads and checks (coordinates in metres, float64, possibly georeferenced
+and rotated by any angle about z); only these fields are used::
 
     {"storeys": [{"id": 0, "elevation": 0.0, "height": 3.4}],
      "walls": [{"id": "w0-3", "storey": 0, "start": [x, y], "end": [x, y],   # centre-line
@@ -35,7 +36,7 @@ from __future__ import annotations
 import copy
 import logging
 import math
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import shapely
@@ -43,8 +44,9 @@ from scipy.optimize import linear_sum_assignment
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from orthobim.errors import ModelError, ParamsError
+from orthobim.errors import ParamsError
 from orthobim.frame import rotate_xy
+from orthobim.model import BuildingModel, as_model
 
 log = logging.getLogger("orthobim.evaluate")
 
@@ -122,73 +124,33 @@ def transform_model(model: Mapping, rotation_deg: float, offset: Sequence[float]
 # --------------------------------------------------------------------------------------------
 
 
-def _number(value, what: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ModelError(f"{what} is {value!r}: it must be a number (metres)") from None
-    if not math.isfinite(number):
-        raise ModelError(f"{what} is {value!r}: it must be finite (metres)")
-    return number
+def _read_walls(model: BuildingModel) -> list[dict]:
+    """The model's walls in the internal form: float64 end points (the model checked them on reading)."""
+    return [
+        {
+            "id": w.id,
+            "storey": w.storey,
+            "start": np.asarray(w.start, dtype=np.float64),
+            "end": np.asarray(w.end, dtype=np.float64),
+            "thickness": w.thickness,
+            "height": w.height,
+            "base": w.base,
+            "spaces": list(w.spaces),
+            "exterior": w.exterior,
+        }
+        for w in model.walls
+    ]
 
 
-def _read_walls(walls, name: str) -> list[dict]:
-    """Validated copies of ``walls`` with float64 end points; raises ModelError naming the fix."""
-    if walls is None:
-        return []
-    out = []
-    for index, wall in enumerate(walls):
-        if not isinstance(wall, Mapping):
-            raise ModelError(f"{name} wall #{index} is a {type(wall).__name__}, not a dict with start, end, ...")
-        wid = wall.get("id", index)
-        label = f"{name} wall {wid!r}"
-        for key in ("storey", "start", "end", "thickness", "height"):
-            if key not in wall:
-                raise ModelError(f"{label} has no {key!r}: every wall needs storey, start, end, thickness and height")
-        storey = wall["storey"]
-        if not isinstance(storey, Hashable):
-            raise ModelError(f"{label} has storey {storey!r}: use the storey's id (an int or a str)")
-        ends = []
-        for key in ("start", "end"):
-            try:
-                xy = np.asarray(wall[key], dtype=np.float64)
-            except (TypeError, ValueError):
-                xy = np.empty(0)
-            if xy.shape != (2,) or not np.isfinite(xy).all():
-                raise ModelError(f"{label} has {key} {wall[key]!r}: it must be [x, y], two finite numbers in metres")
-            ends.append(xy)
-        thickness = _number(wall["thickness"], f"{label} thickness")
-        if thickness < 0:
-            raise ModelError(f"{label} has thickness {thickness}: a thickness is a length >= 0 in metres")
-        base = wall.get("base")
-        out.append(
-            {
-                "id": wid,
-                "storey": storey,
-                "start": ends[0],
-                "end": ends[1],
-                "thickness": thickness,
-                "height": _number(wall["height"], f"{label} height"),
-                "base": None if base is None else _number(base, f"{label} base"),
-                "spaces": list(wall.get("spaces") or []),
-                "exterior": wall.get("exterior"),
-            }
-        )
-    return out
-
-
-def _storey_order(*models: Mapping) -> list:
+def _storey_order(*models: BuildingModel) -> list:
     """Storey ids in order of first appearance: the storeys lists, then walls, then spaces."""
     seen: dict = {}
     for model in models:
-        for storey in model.get("storeys") or []:
-            if isinstance(storey, Mapping) and "id" in storey:
-                seen.setdefault(storey["id"], None)
+        for storey in model.storeys:
+            seen.setdefault(storey.id, None)
     for model in models:
-        for key in ("walls", "spaces"):
-            for item in model.get(key) or []:
-                if isinstance(item, Mapping) and isinstance(item.get("storey"), Hashable):
-                    seen.setdefault(item["storey"], None)
+        for item in model.walls + model.spaces:
+            seen.setdefault(item.storey, None)
     return list(seen)
 
 
@@ -412,7 +374,7 @@ def merge_collinear_walls(
     """
     _check_merge_tolerances(merge_angle_deg, merge_offset_fraction, merge_gap, merge_thickness, min_length)
     merged, n_short = _normalise(
-        _read_walls(walls, "model"),
+        _read_walls(as_model({"walls": list(walls)}, "walls")),
         merge_angle_deg=merge_angle_deg,
         merge_offset_fraction=merge_offset_fraction,
         merge_gap=merge_gap,
@@ -627,14 +589,11 @@ def _summary(rows: list[dict], buffer: float) -> dict:
     }
 
 
-def _prepare(reference: Mapping, result: Mapping, tolerances: dict):
-    for name, model in (("reference", reference), ("result", result)):
-        if not isinstance(model, Mapping):
-            raise ModelError(f"the {name} model is a {type(model).__name__}: pass the model dict (read_json of its file)")
+def _prepare(reference: BuildingModel, result: BuildingModel, tolerances: dict):
     merge = {k: tolerances[k] for k in ("merge_angle_deg", "merge_offset_fraction", "merge_gap", "merge_thickness", "min_length")}
     _check_merge_tolerances(*merge.values())
-    raw_ref = _read_walls(reference.get("walls"), "reference")
-    raw_res = _read_walls(result.get("walls"), "result")
+    raw_ref = _read_walls(reference)
+    raw_res = _read_walls(result)
     ref, short_ref = _normalise(raw_ref, **merge)
     res, short_res = _normalise(raw_res, **merge)
     for name, n in (("reference", short_ref), ("result", short_res)):
@@ -648,8 +607,8 @@ def _prepare(reference: Mapping, result: Mapping, tolerances: dict):
 
 
 def wall_pairs(
-    reference: Mapping,
-    result: Mapping,
+    reference: BuildingModel | Mapping,
+    result: BuildingModel | Mapping,
     buffer: float = 0.10,
     *,
     match_angle_deg: float = 5.0,
@@ -695,6 +654,7 @@ merge_gap, merge_thickness, min_length
         min_length=min_length,
     )
     (buffer,) = _check_match_tolerances([buffer], match_angle_deg, min_coverage, assignment)
+    reference, result = as_model(reference, "reference"), as_model(result, "result")
     ref, res, _ = _prepare(reference, result, tolerances)
     return _match(ref, res, _storey_order(reference, result), buffer, match_angle_deg, min_coverage, assignment)
 
@@ -702,30 +662,6 @@ merge_gap, merge_thickness, min_length
 # --------------------------------------------------------------------------------------------
 # Spaces
 # --------------------------------------------------------------------------------------------
-
-
-def _read_spaces(spaces, name: str) -> list[dict]:
-    out = []
-    for index, space in enumerate(spaces or []):
-        if not isinstance(space, Mapping):
-            raise ModelError(f"{name} space #{index} is a {type(space).__name__}, not a dict with storey and polygon")
-        sid = space.get("id", index)
-        for key in ("storey", "polygon"):
-            if key not in space:
-                raise ModelError(f"{name} space {sid!r} has no {key!r}: every space needs storey and polygon")
-        try:
-            ring = np.asarray(space["polygon"], dtype=np.float64)
-        except (TypeError, ValueError):
-            ring = np.empty(0)
-        if ring.ndim != 2 or ring.shape[1] != 2 or not np.isfinite(ring).all():
-            raise ModelError(
-                f"{name} space {sid!r} has polygon of shape {np.shape(ring)}: "
-                "it must be the outline [[x, y], ...] in metres"
-            )
-        if not isinstance(space["storey"], Hashable):
-            raise ModelError(f"{name} space {sid!r} has storey {space['storey']!r}: use the storey's id (an int or a str)")
-        out.append({"id": sid, "storey": space["storey"], "ring": ring})
-    return out
 
 
 def _polygon(ring: np.ndarray, origin: np.ndarray):
@@ -740,9 +676,13 @@ def _polygon(ring: np.ndarray, origin: np.ndarray):
     return geom if geom.area > 0 else None
 
 
-def _space_geometries(reference: Mapping, result: Mapping):
-    ref = _read_spaces(reference.get("spaces"), "reference")
-    res = _read_spaces(result.get("spaces"), "result")
+def _read_spaces(model: BuildingModel) -> list[dict]:
+    return [{"id": s.id, "storey": s.storey, "ring": np.asarray(s.polygon, dtype=np.float64)} for s in model.spaces]
+
+
+def _space_geometries(reference: BuildingModel, result: BuildingModel):
+    ref = _read_spaces(reference)
+    res = _read_spaces(result)
     rings = [s["ring"] for s in ref if len(s["ring"])] or [s["ring"] for s in res if len(s["ring"])]
     origin = np.vstack(rings).min(axis=0) if rings else np.zeros(2)
     for s in ref + res:
@@ -785,7 +725,7 @@ def _iou_table(ref: list[dict], res: list[dict]) -> list[dict]:
     return rows
 
 
-def space_ious(reference: Mapping, result: Mapping) -> list[dict]:
+def space_ious(reference: BuildingModel | Mapping, result: BuildingModel | Mapping) -> list[dict]:
     """For every reference space, the result space of its storey with the highest footprint IoU.
 
     Parameters
@@ -801,11 +741,11 @@ def space_ious(reference: Mapping, result: Mapping) -> list[dict]:
         Several reference spaces may name the same result space: an under-segmented result
         is penalised through the IoU, not through exclusivity.
     """
-    ref, res = _space_geometries(reference, result)
+    ref, res = _space_geometries(as_model(reference, "reference"), as_model(result, "result"))
     return _iou_table(ref, res)
 
 
-def _space_metrics(reference: Mapping, result: Mapping, storeys: list) -> dict:
+def _space_metrics(reference: BuildingModel, result: BuildingModel, storeys: list) -> dict:
     ref, res = _space_geometries(reference, result)
     table = _iou_table(ref, res)
     per_storey = []
@@ -849,8 +789,8 @@ def _space_metrics(reference: Mapping, result: Mapping, storeys: list) -> dict:
 
 
 def evaluate_model(
-    reference: Mapping,
-    result: Mapping,
+    reference: BuildingModel | Mapping,
+    result: BuildingModel | Mapping,
     buffers: Sequence[float] = DEFAULT_BUFFERS,
     *,
     match_angle_deg: float = 5.0,
@@ -940,6 +880,7 @@ def evaluate_model(
         merge_thickness=merge_thickness,
         min_length=min_length,
     )
+    reference, result = as_model(reference, "reference"), as_model(result, "result")
     ref, res, normalisation = _prepare(reference, result, tolerances)
     storeys = _storey_order(reference, result)
     ref_storeys = set(_storey_order(reference))
