@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from orthobim.evaluate import classification_metrics, evaluate_model, has_ground_truth, space_metrics
-from orthobim.io import read_json, read_points, write_json
+from orthobim.io import read_points, write_json
+from orthobim.model import read_model
 from orthobim.pipeline import run_stage, stage_params
 from orthobim.plots import plot_confusion
 from orthobim.schema import CLASSES
@@ -101,14 +102,14 @@ def add_model_arguments(parser):
 def run_model(args, context):
     if not args.model_json:
         return
-    model = read_json(args.model)
-    result = {"dataset": context.name, "n_walls": len(model["walls"]), "n_spaces": len(model["spaces"])}
+    model = read_model(args.model)
+    result = {"dataset": context.name, "n_walls": len(model.walls), "n_spaces": len(model.spaces)}
     reference_file = Path(args.raw) / "reference.json" if args.raw else None
     result["has_reference"] = bool(reference_file and reference_file.is_file())
     if result["has_reference"]:
         p = stage_params("evaluate")
         scores = evaluate_model(
-            read_json(reference_file),
+            read_model(reference_file),
             model,
             buffers=tuple(p.buffers),
             match_angle_deg=p.match_angle_deg,

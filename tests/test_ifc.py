@@ -525,3 +525,24 @@ def test_the_simulators_reference_model_exports(tmp_path):
         kinds = {b.RelatedBuildingElement.is_a() for b in space.BoundedBy}
         assert {"IfcWall", "IfcSlab", "IfcCovering"} <= kinds
     assert all(b.ConnectionGeometry is not None for b in f.by_type("IfcRelSpaceBoundary"))
+
+
+def test_export_uses_the_frame_in_model_json(tmp_path, two_room_model):
+    """model.json's frame, 30 degrees at (690000, 5335000), is the file's map conversion; no estimate of its own."""
+    from orthobim.io import write_json
+    from orthobim.model import read_model
+
+    model = _transformed(two_room_model, 30.0, (690000.0, 5335000.0, 500.0))
+    # a frame that no wall direction would suggest: what is written must be read, not re-estimated
+    model["frame"] = {"rotation": math.radians(30.0), "rotation_deg": 30.0, "origin": [690000.0, 5335000.0, 480.0]}
+    write_json(tmp_path / "model.json", model)
+    path = tmp_path / "geo.ifc"
+    write_ifc(read_model(tmp_path / "model.json"), path, DATASET)
+    conv = ifcopenshell.open(str(path)).by_type("IfcMapConversion")[0]
+    assert (conv.Eastings, conv.Northings, conv.OrthogonalHeight) == (690000.0, 5335000.0, 500.0)
+    assert (conv.XAxisAbscissa, conv.XAxisOrdinate) == (math.cos(math.radians(30.0)), math.sin(math.radians(30.0)))
+    model["frame"]["rotation"] = math.radians(31.0)
+    write_json(tmp_path / "model.json", model)
+    write_ifc(read_model(tmp_path / "model.json"), path, DATASET)
+    conv = ifcopenshell.open(str(path)).by_type("IfcMapConversion")[0]
+    assert conv.XAxisOrdinate == math.sin(math.radians(31.0))
