@@ -187,3 +187,22 @@ def test_the_face_of_a_wall_belongs_to_the_room_in_front_of_it(rng):
     shared = face & np.isclose(pts["y"].to_numpy(), 3.2)
     assert (fronted.loc[shared, "space2"] == 1 - room1).mean() > 0.98  # and the room behind is its second
     assert graph.has_edge(0, 1)
+
+
+def test_split_ceilings_merge_in_chains_and_keep_the_largest_patchs_number():
+    """Five strips 1 m wide with 0.3 m gaps; a wall under the gap between 1 and 2 only.
+
+    0-4 and 4-3 are open (a chain: 0, 4 and 3 are one room), 1 and 2 are cut apart by the wall
+    but 2-3 is open. Rooms take the number of their lowest (largest) cluster, in that order.
+    """
+    from orthobim.spaces import merge_split_ceilings
+
+    g = np.mgrid[0:1:0.05, 0:4:0.05].reshape(2, -1).T
+    order = [0, 4, 3, 2, 1]  # left to right
+    xy = np.vstack([g + [1.3 * k, 0.0] for k in range(5)])
+    labels = np.repeat(order, len(g))
+    wall = np.column_stack([np.full(50, 5.15), np.linspace(0, 4, 50)])  # between strips 3 and 4 (labels 2 and 1)
+    merged = merge_split_ceilings(xy, labels, wall, gap=0.5, wall_width=0.1)
+    # components {0, 4, 3, 2} and {1}: numbered by their lowest cluster
+    assert [int(merged[labels == c][0]) for c in range(5)] == [0, 1, 0, 0, 0]
+    assert merge_split_ceilings(xy, np.where(labels == 1, -1, labels), wall, 0.5, 0.1).max() == 0

@@ -19,6 +19,8 @@ from collections.abc import Mapping
 import networkx as nx
 import numpy as np
 import pandas as pd
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN
 
@@ -94,14 +96,7 @@ def merge_split_ceilings(
         return labels
     wall_tree = cKDTree(wall_xy) if len(wall_xy) else None
     trees = [cKDTree(ceiling_xy[labels == c]) for c in range(n)]
-    parent = list(range(n))
-
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
+    pairs = []
     for a in range(n):
         pts_a = ceiling_xy[labels == a]
         for b in range(a + 1, n):
@@ -115,9 +110,11 @@ def merge_split_ceilings(
                 wall_tree.query(samples, k=1, distance_upper_bound=wall_width)[0]
             ).any()
             if not blocked:
-                parent[find(b)] = find(a)
-    roots = np.array([find(i) for i in range(n)])
-    _, new = np.unique(roots, return_inverse=True)
+                pairs.append((a, b))
+    # clusters linked by chains of such pairs are one space, numbered in the order of their
+    # lowest (largest: see cluster_ceiling) cluster
+    a, b = np.array(pairs, dtype=np.int64).reshape(-1, 2).T
+    _, new = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), directed=False)
     return np.where(labels >= 0, new[np.maximum(labels, 0)], -1)
 
 
