@@ -21,6 +21,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
+from orthobim.frame import rotate_xy
 from orthobim.synth.layout import Layout, Space, Wall
 from orthobim.synth.params import LayoutParams
 
@@ -139,21 +140,15 @@ def _bookshelf(rng: np.random.Generator, headroom: float):
 DESIGNS = {"desk": _desk, "chair": _chair, "cabinet": _cabinet, "bookshelf": _bookshelf}
 
 
-def _rotation(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s], [s, c]])
-
-
 def _footprint(centre: np.ndarray, width: float, depth: float, yaw: float) -> Polygon:
     local = np.array([[-width / 2, -depth / 2], [width / 2, -depth / 2], [width / 2, depth / 2], [-width / 2, depth / 2]])
-    return Polygon(local @ _rotation(yaw).T + centre)
+    return Polygon(rotate_xy(local, yaw) + centre)
 
 
 def _pieces(centre: np.ndarray, yaw: float, boxes, floor: float) -> tuple[Piece, ...]:
-    rot = _rotation(yaw)
     out = []
     for x0, y0, x1, y1, z0, z1 in boxes:
-        c = rot @ np.array([(x0 + x1) / 2, (y0 + y1) / 2]) + centre
+        c = rotate_xy([(x0 + x1) / 2, (y0 + y1) / 2], yaw) + centre
         out.append(Piece(centre=(float(c[0]), float(c[1])), half=((x1 - x0) / 2, (y1 - y0) / 2), yaw=float(yaw),
                          z0=floor + z0, z1=floor + z1))
     return tuple(out)
@@ -259,7 +254,7 @@ def _furnish(space: Space, floor: float, ceiling: float, blocked, below_sill, p:
         if kind == "desk" and len(placed) < target and rng.random() < CHAIR_AT_DESK:
             centre, yaw, desk_depth = done
             cw, cd, cboxes = _chair(rng, headroom)
-            front = _rotation(yaw) @ np.array([0.0, -1.0])
+            front = rotate_xy([0.0, -1.0], yaw)
             seat = centre + front * (desk_depth / 2 + cd / 2 + 2 * CLEARANCE)
             # the chair's back faces away from the desk, a little askew
             try_place("chair", cw, cd, cboxes, (seat, yaw + np.pi + rng.uniform(-0.4, 0.4)))

@@ -20,6 +20,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
+from orthobim.frame import rotate_xy
 from orthobim.schema import PointClass
 from orthobim.synth.clutter import Furniture
 from orthobim.synth.layout import Layout, Wall
@@ -119,8 +120,7 @@ def oriented_corners(centre, half, yaw: float, z0: float, z1: float) -> np.ndarr
     """Corners of a box turned by ``yaw`` (radians) about its vertical axis, shape (8, 3)."""
     hx, hy = half
     ring = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
-    c, s = np.cos(yaw), np.sin(yaw)
-    ring = ring @ np.array([[c, s], [-s, c]]) + np.asarray(centre)
+    ring = rotate_xy(ring, yaw) + np.asarray(centre)
     return np.concatenate([np.c_[ring, np.full(4, z0)], np.c_[ring, np.full(4, z1)]])
 
 
