@@ -546,3 +546,9 @@ def test_export_uses_the_frame_in_model_json(tmp_path, two_room_model):
     write_ifc(read_model(tmp_path / "model.json"), path, DATASET)
     conv = ifcopenshell.open(str(path)).by_type("IfcMapConversion")[0]
     assert conv.XAxisOrdinate == math.sin(math.radians(31.0))
+
+
+def test_an_opening_beyond_its_wall_is_refused(tmp_path, two_room_model):
+    two_room_model["openings"] = [{"wall": "w0-6", "kind": "door", "position": 5.5, "width": 0.9, "sill": 0.0, "head": 2.1}]
+    with pytest.raises(ModelError, match="opening #0 lies 5.50 m along wall 'w0-6', which is 5.00 m long"):
+        write_ifc(two_room_model, tmp_path / "x.ifc", DATASET)

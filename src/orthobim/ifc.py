@@ -330,10 +330,16 @@ def check_model(model: BuildingModel | Mapping, name: str = "model") -> Building
     if len(set(ids)) != len(ids):
         raise ModelError(f"two slabs have id {next(i for i in ids if ids.count(i) > 1)!r}: ids must be unique (they name the IFC GlobalIds)")
     storey_table(model)  # elevations and heights
+    walls = {w.id: w for w in model.walls}
     for k, opening in enumerate(model.openings):
         where = f"opening #{k}"
         _positive(opening.width, "width", where)
         _positive(opening.height, "height", where)
+        wall = walls[opening.wall]
+        length = float(np.hypot(wall.end[0] - wall.start[0], wall.end[1] - wall.start[1]))
+        if not 0.0 <= opening.position <= length:
+            raise ModelError(f"{where} lies {opening.position:.2f} m along wall {opening.wall!r}, which is {length:.2f} m "
+                             "long: is it assigned to the right wall?")
     return model
 
 
