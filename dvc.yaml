@@ -17,6 +17,7 @@ stages:
         - stages/synthesize.py
         - src/orthobim/__init__.py
         - src/orthobim/errors.py
+        - src/orthobim/frame.py
         - src/orthobim/io.py
         - src/orthobim/pipeline.py
         - src/orthobim/plots.py
@@ -170,7 +171,9 @@ stages:
         - src/orthobim/evaluate/classification.py
         - src/orthobim/evaluate/model.py
         - src/orthobim/evaluate/spaces.py
+        - src/orthobim/frame.py
         - src/orthobim/io.py
+        - src/orthobim/model.py
         - src/orthobim/pipeline.py
         - src/orthobim/schema.py
         - data/${item}/features.parquet
@@ -193,7 +196,9 @@ stages:
       - src/orthobim/evaluate/classification.py
       - src/orthobim/evaluate/model.py
       - src/orthobim/evaluate/spaces.py
+      - src/orthobim/frame.py
       - src/orthobim/io.py
+      - src/orthobim/model.py
       - src/orthobim/pipeline.py
       - src/orthobim/plots.py
       - src/orthobim/schema.py
@@ -223,7 +228,9 @@ stages:
         - src/orthobim/evaluate/classification.py
         - src/orthobim/evaluate/model.py
         - src/orthobim/evaluate/spaces.py
+        - src/orthobim/frame.py
         - src/orthobim/io.py
+        - src/orthobim/model.py
         - src/orthobim/pipeline.py
         - src/orthobim/schema.py
         - data/${key}/features.parquet
@@ -265,7 +272,6 @@ stages:
         - stages/extract_footprints.py
         - src/orthobim/__init__.py
         - src/orthobim/errors.py
-        - src/orthobim/floorplan.py
         - src/orthobim/footprints.py
         - src/orthobim/frame.py
         - src/orthobim/io.py
@@ -319,7 +325,6 @@ stages:
         - src/orthobim/__init__.py
         - src/orthobim/errors.py
         - src/orthobim/fitting.py
-        - src/orthobim/floorplan.py
         - src/orthobim/footprints.py
         - src/orthobim/frame.py
         - src/orthobim/io.py
@@ -346,8 +351,10 @@ stages:
         - stages/export_ifc.py
         - src/orthobim/__init__.py
         - src/orthobim/errors.py
+        - src/orthobim/frame.py
         - src/orthobim/ifc.py
         - src/orthobim/io.py
+        - src/orthobim/model.py
         - src/orthobim/pipeline.py
         - src/orthobim/plots.py
         - src/orthobim/schema.py
@@ -373,7 +380,9 @@ stages:
         - src/orthobim/evaluate/classification.py
         - src/orthobim/evaluate/model.py
         - src/orthobim/evaluate/spaces.py
+        - src/orthobim/frame.py
         - src/orthobim/io.py
+        - src/orthobim/model.py
         - src/orthobim/pipeline.py
         - src/orthobim/plots.py
         - src/orthobim/schema.py
