@@ -28,11 +28,13 @@ towards the scanner, so the two faces of a shared wall get the two spaces they f
 from __future__ import annotations
 
 import logging
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import open3d as o3d
 import shapely
+from scipy.cluster.vq import kmeans2
 
 from orthobim.schema import PointClass
 from orthobim.synth.layout import Layout, SpaceLocator
@@ -77,15 +79,14 @@ class Station:
 
 
 def _kmeans(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    """``n`` cluster centres of ``points`` (shape (m, 2)), seeded by a random draw."""
-    centres = points[rng.choice(len(points), size=n, replace=False)]
-    for _ in range(KMEANS_ITERATIONS):
-        d = ((points[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2)
-        nearest = d.argmin(axis=1)
-        for k in range(n):
-            members = points[nearest == k]
-            if len(members):
-                centres[k] = members.mean(axis=0)
+    """``n`` cluster centres of ``points`` (shape (m, 2)), started from a random draw of them.
+
+    A cluster left empty keeps its centre (scipy warns; that is expected here, so it is quiet).
+    """
+    start = points[rng.choice(len(points), size=n, replace=False)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        centres, _ = kmeans2(points, start, iter=KMEANS_ITERATIONS, minit="matrix", missing="warn")
     return centres[np.lexsort((centres[:, 1], centres[:, 0]))]
 
 
