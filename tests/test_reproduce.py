@@ -20,7 +20,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _run(cmd, cwd, env, timeout=1800):
     run = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
-    assert run.returncode == 0, f"{' '.join(cmd)} failed:\n{run.stdout[-3000:]}\n{run.stderr[-3000:]}"
+    if run.returncode != 0:
+        errors = [line for line in (run.stdout + run.stderr).splitlines() if "error" in line.lower()]
+        pytest.fail(f"{' '.join(cmd)} failed:\n" + "\n".join(errors[-20:] or [run.stderr[-3000:]]))
     return run.stdout
 
 
