@@ -37,8 +37,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from orthobim.features import compute_features
-from orthobim.preprocess import remove_noise, subsample
+from orthobim.features import ComputeFeatures, compute_features
+from orthobim.preprocess import RemoveNoise, Subsample, remove_noise, subsample
 
 CELL = 0.05
 DISTANCE = 0.25
@@ -47,6 +47,17 @@ RADIUS = 0.25
 FEATURES = ["planarity", "verticality", "normal_z", "normal_change_rate"]
 #: The pipeline's own set (params.yaml's compute_features.extra_features): the target is checked on it.
 PIPELINE_FEATURES = FEATURES + ["column_top", "column_bottom", "column_cover"]
+#: The column features' settings, fixed like the rest (params.yaml's values when this was written).
+COLUMNS = {
+    "column_cell": 0.125, "column_min_verticality": 0.8, "column_floor_span_cells": 4,
+    "column_ceiling_span_cells": 0, "column_cover_span_cells": 2, "plane_reach": 2.0,
+}
+SUBSAMPLE = Subsample.from_mapping({"cell": CELL})
+REMOVE_NOISE = RemoveNoise.from_mapping({"distance": DISTANCE, "min_points": MIN_POINTS})
+PAPER_FEATURES = ComputeFeatures.from_mapping({"radius": RADIUS, "features": FEATURES, "extra_features": [], **COLUMNS})
+ALL_FEATURES = ComputeFeatures.from_mapping(
+    {"radius": RADIUS, "features": FEATURES, "extra_features": PIPELINE_FEATURES[len(FEATURES):], **COLUMNS}
+)
 TARGETS = {
     "subsample_points_per_second": 3_000_000,
     "features_points_per_second": 100_000,
@@ -116,7 +127,7 @@ def _memory_child(n_points: int, seed: int, queue) -> None:
     points = box_building(n_points, seed, storeys=2, rooms=(5, 4))
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     wall0 = time.perf_counter()
-    compute_features(points, radius=RADIUS, features=FEATURES)
+    compute_features(points, settings=PAPER_FEATURES)
     wall = time.perf_counter() - wall0
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     queue.put({"n_points": len(points), "peak_rss_bytes": peak, "rss_before_bytes": before, "seconds": wall})
@@ -147,10 +158,10 @@ def main(argv=None) -> int:
     # About 2,200 m^2 of surface: 2e6 points are some 900 points/m^2, two per 5 cm cell. Real
     # raw scans are denser; fewer points per cell means more cells, the harder case.
     raw = box_building(args.points, args.seed)
-    t_sub, c_sub, sub = timed(lambda: subsample(raw, CELL), args.repeat)
-    t_noise, c_noise, (clean, noise_report) = timed(lambda: remove_noise(sub, DISTANCE, MIN_POINTS), args.repeat)
-    t_feat, c_feat, _ = timed(lambda: compute_features(clean, RADIUS, FEATURES), 1)
-    t_full, c_full, _ = timed(lambda: compute_features(clean, RADIUS, PIPELINE_FEATURES), 1)
+    t_sub, c_sub, sub = timed(lambda: subsample(raw, settings=SUBSAMPLE), args.repeat)
+    t_noise, c_noise, (clean, noise_report) = timed(lambda: remove_noise(sub, settings=REMOVE_NOISE), args.repeat)
+    t_feat, c_feat, _ = timed(lambda: compute_features(clean, settings=PAPER_FEATURES), 1)
+    t_full, c_full, _ = timed(lambda: compute_features(clean, settings=ALL_FEATURES), 1)
     memory = features_memory(args.memory_points, args.seed)
 
     results = {

@@ -14,9 +14,9 @@ import logging
 import sys
 
 from orthobim.errors import ScanReadError
-from orthobim.features import compute_features
+from orthobim.features import ComputeFeatures, compute_features
 from orthobim.io import read_json, read_points, write_points
-from orthobim.pipeline import run_stage, stage_params
+from orthobim.pipeline import run_stage
 
 log = logging.getLogger("orthobim.compute_features")
 
@@ -31,26 +31,15 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    p = stage_params("compute_features")
+    settings = ComputeFeatures.from_params()
     points = read_points(args.points, required=("x", "y", "z", "storey"))
     levels = read_json(args.storeys)
     if not isinstance(levels, dict) or "storeys" not in levels:
         raise ScanReadError(f"{args.storeys} has no storey table; rerun separate_levels")
-    names = list(p.features) + list(p.extra_features)
-    log.info("%d points, %d storeys, radius %s m, features %s", len(points), len(levels["storeys"]), p.radius,
+    names = settings.feature_names
+    log.info("%d points, %d storeys, radius %s m, features %s", len(points), len(levels["storeys"]), settings.radius,
              ", ".join(names))
-    out = compute_features(
-        points,
-        radius=p.radius,
-        features=names,
-        storeys=levels["storeys"],
-        column_cell=p.column_cell,
-        column_min_verticality=p.column_min_verticality,
-        column_floor_span_cells=p.column_floor_span_cells,
-        column_ceiling_span_cells=p.column_ceiling_span_cells,
-        column_cover_span_cells=p.column_cover_span_cells,
-        plane_reach=p.plane_reach,
-    )
+    out = compute_features(points, settings=settings, storeys=levels["storeys"])
     log.info("wrote %d points with %d feature columns", len(out), len(names))
     write_points(args.out, out)
 

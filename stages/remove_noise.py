@@ -10,8 +10,8 @@ import logging
 import sys
 
 from orthobim.io import read_points, write_json, write_points
-from orthobim.pipeline import run_stage, stage_params
-from orthobim.preprocess import remove_noise
+from orthobim.pipeline import run_stage
+from orthobim.preprocess import RemoveNoise, remove_noise
 
 log = logging.getLogger("orthobim.remove_noise")
 
@@ -26,10 +26,10 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    p = stage_params("remove_noise")
+    settings = RemoveNoise.from_params()
     points = read_points(args.points)
-    log.info("%d points, linking distance %s m", len(points), p.distance)
-    kept, report = remove_noise(points, distance=p.distance, min_points=p.min_points)
+    log.info("%d points, linking distance %s m", len(points), settings.distance)
+    kept, report = remove_noise(points, settings=settings)
     log.info(
         "%d components; kept %d of them (%d points), dropped %d points in %d components (largest %d)",
         report["n_components"], len(report["kept_sizes"]), report["n_out"],

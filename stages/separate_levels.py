@@ -11,8 +11,8 @@ import logging
 import sys
 
 from orthobim.io import read_points, write_json, write_points
-from orthobim.levels import separate_levels
-from orthobim.pipeline import run_stage, stage_params
+from orthobim.levels import SeparateLevels, separate_levels
+from orthobim.pipeline import run_stage
 
 log = logging.getLogger("orthobim.separate_levels")
 
@@ -27,18 +27,10 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    p = stage_params("separate_levels")
+    settings = SeparateLevels.from_params()
     points = read_points(args.points)
     log.info("%d points", len(points))
-    out, report = separate_levels(
-        points,
-        radius=p.radius,
-        max_verticality=p.max_verticality,
-        segment_distance=p.segment_distance,
-        min_segment_points=p.min_segment_points,
-        # optional in params.yaml; without it the library's default, segment_distance / 5
-        segment_step=p.segment_step,
-    )
+    out, report = separate_levels(points, settings=settings)
     log.info("%d major horizontal segments", len(report["segments"]))
     for s in report["storeys"]:
         log.info("storey %d: floor %.3f m, ceiling %.3f m, %d points", s["id"], s["floor"], s["ceiling"], s["n_points"])

@@ -10,8 +10,8 @@ import logging
 import sys
 
 from orthobim.io import read_points, write_json, write_points
-from orthobim.pipeline import run_stage, stage_params
-from orthobim.preprocess import subsample
+from orthobim.pipeline import run_stage
+from orthobim.preprocess import Subsample, subsample
 
 log = logging.getLogger("orthobim.subsample")
 
@@ -26,13 +26,13 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    p = stage_params("subsample")
+    settings = Subsample.from_params()
     points = read_points(args.points)
-    log.info("%d points, grid of %s m", len(points), p.cell)
-    kept = subsample(points, cell=p.cell)
+    log.info("%d points, grid of %s m", len(points), settings.cell)
+    kept = subsample(points, settings=settings)
     log.info("kept %d points (%.1f%%)", len(kept), 100 * len(kept) / len(points))
     write_points(args.out, kept)
-    write_json(args.report, {"n_in": len(points), "n_out": len(kept), "cell": p.cell})
+    write_json(args.report, {"n_in": len(points), "n_out": len(kept), "cell": settings.cell})
 
 
 if __name__ == "__main__":

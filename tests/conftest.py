@@ -7,6 +7,7 @@ sees the same points every run.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,24 @@ import pytest
 from orthobim.schema import PointClass
 
 REAL_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "real"
+PARAMS_FILE = Path(__file__).resolve().parents[1] / "params.yaml"
+
+
+def settings(cls, name=None, **overrides):
+    """A stage's settings as the pipeline builds them, from the project's params.yaml.
+
+    ``overrides`` change single values (checked like the file's), so a test says which of the
+    pipeline's values it departs from: ``settings(FitModel, search=0.3)``. ``name`` picks the
+    dataset or building of a per-item stage (``settings(Ingest, "demo")``).
+    """
+    return cls.from_dict(_project_params(), name=name, **overrides)
+
+
+@functools.lru_cache(maxsize=1)
+def _project_params():
+    from orthobim.pipeline import load_params
+
+    return load_params(PARAMS_FILE)  # read once; from_dict never changes it
 
 
 def sample_room(rng, x0, y0, x1, y1, height, space, spacing=0.05, walls=True, ceiling=True, floor=True):

@@ -7,9 +7,15 @@ import pandas as pd
 import pytest
 
 from orthobim.errors import EmptyInputError, ParamsError, SchemaError
-from orthobim.features import KNOWN_FEATURES, compute_features, orient_normals
+from conftest import settings
+from orthobim.features import KNOWN_FEATURES, ComputeFeatures, compute_features, orient_normals
 
 DEFAULT = ["planarity", "verticality", "normal_z", "normal_change_rate"]
+
+
+def only(features, **overrides):
+    """The pipeline's compute_features settings, computing just ``features``."""
+    return settings(ComputeFeatures, features=features, extra_features=[], **overrides)
 
 
 def _grid(n0, n1, step=0.05):
@@ -32,7 +38,7 @@ def floor_and_ceiling(offset=(0.0, 0.0, 0.0)):
 
 def test_horizontal_plane_is_planar_and_not_vertical():
     xyz, n = floor_and_ceiling()
-    out = compute_features(table(xyz[:n]), 0.25, DEFAULT, viewpoints=[1.0, 1.0, 1.5])
+    out = compute_features(table(xyz[:n]), settings=only(DEFAULT), viewpoints=[1.0, 1.0, 1.5])
     assert out["planarity"].median() > 0.9
     assert out["verticality"].max() < 0.02
     assert out["normal_change_rate"].median() < 0.01
@@ -42,7 +48,7 @@ def test_horizontal_plane_is_planar_and_not_vertical():
 def test_vertical_plane_has_verticality_one():
     u, v = _grid(40, 40)
     wall = np.c_[np.zeros(len(u)), u, v]
-    out = compute_features(table(wall), 0.25, DEFAULT, viewpoints=[1.0, 1.0, 1.0])
+    out = compute_features(table(wall), settings=only(DEFAULT), viewpoints=[1.0, 1.0, 1.0])
     assert out["verticality"].min() > 0.99
     assert np.abs(out["normal_z"]).max() < 0.01
     assert out["planarity"].median() > 0.9
@@ -52,7 +58,7 @@ def test_vertical_plane_has_verticality_one():
 
 def test_floor_points_up_and_ceiling_down_toward_a_viewpoint_between():
     xyz, n = floor_and_ceiling()
-    out = compute_features(table(xyz), 0.25, DEFAULT, viewpoints=[1.0, 1.0, 1.5])
+    out = compute_features(table(xyz), settings=only(DEFAULT), viewpoints=[1.0, 1.0, 1.5])
     assert out["normal_z"][:n].min() > 0.98
     assert out["normal_z"][n:].max() < -0.98
     assert np.array_equal(out["normal_z"].to_numpy(), out["nz"].to_numpy())
@@ -63,7 +69,7 @@ def test_far_floor_points_still_point_up():
     u, v = _grid(600, 20)
     rng = np.random.default_rng(0)
     floor = np.c_[u, v, rng.normal(0, 0.01, len(u))]
-    out = compute_features(table(floor), 0.25, ["normal_z"], viewpoints=[0.0, 0.5, 1.5])
+    out = compute_features(table(floor), settings=only(["normal_z"]), viewpoints=[0.0, 0.5, 1.5])
     assert out["normal_z"].min() > 0
 
 
@@ -78,11 +84,11 @@ def test_orientation_follows_each_points_storey_viewpoint():
         {"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [0.7, 0.7, 1.5]},
         {"id": 1, "floor": 3.3, "ceiling": 6.3, "viewpoint": [0.7, 0.7, 4.8]},
     ]
-    out = compute_features(points, 0.25, ["normal_z", "height_above_floor", "relative_height"], storeys=storeys)
+    out = compute_features(points, settings=only(["normal_z", "height_above_floor", "relative_height"]), storeys=storeys)
     assert out["normal_z"].min() > 0.98
     assert np.abs(out["height_above_floor"]).max() < 1e-5
     assert np.abs(out["relative_height"]).max() < 1e-5
-    single = compute_features(points, 0.25, ["normal_z"], viewpoints=[0.7, 0.7, 1.5])
+    single = compute_features(points, settings=only(["normal_z"]), viewpoints=[0.7, 0.7, 1.5])
     assert single["normal_z"][storey == 1].max() < -0.98
 
 
@@ -90,8 +96,8 @@ def test_huge_offsets_give_the_same_features():
     offset = (690000.0, 5_300_000.0, 500.0)
     near, _ = floor_and_ceiling()
     far, _ = floor_and_ceiling(offset)
-    a = compute_features(table(near), 0.25, DEFAULT, viewpoints=[1.0, 1.0, 1.5])
-    b = compute_features(table(far), 0.25, DEFAULT, viewpoints=np.add([1.0, 1.0, 1.5], offset))
+    a = compute_features(table(near), settings=only(DEFAULT), viewpoints=[1.0, 1.0, 1.5])
+    b = compute_features(table(far), settings=only(DEFAULT), viewpoints=np.add([1.0, 1.0, 1.5], offset))
     for column in DEFAULT:
         assert np.allclose(a[column], b[column], atol=1e-4), column
 
@@ -99,14 +105,14 @@ def test_huge_offsets_give_the_same_features():
 def test_a_line_has_low_planarity_and_high_linearity():
     line = np.c_[np.arange(100) * 0.02, np.zeros(100), np.zeros(100)]
     line += np.random.default_rng(1).normal(0, 0.001, line.shape)
-    out = compute_features(table(line), 0.25, ["planarity", "linearity", "sphericity"])
+    out = compute_features(table(line), settings=only(["planarity", "linearity", "sphericity"]))
     assert out["planarity"].max() < 0.1
     assert out["linearity"].min() > 0.9
 
 
 def test_isotropic_blob_has_high_change_rate():
     blob = np.random.default_rng(2).uniform(-0.5, 0.5, (3000, 3))
-    out = compute_features(table(blob), 0.25, ["normal_change_rate", "sphericity", "omnivariance", "eigenentropy"])
+    out = compute_features(table(blob), settings=only(["normal_change_rate", "sphericity", "omnivariance", "eigenentropy"]))
     assert out["normal_change_rate"].median() > 0.2
     assert out["sphericity"].median() > 0.5
     assert out["omnivariance"].median() > 0.25
@@ -115,7 +121,7 @@ def test_isotropic_blob_has_high_change_rate():
 
 def test_isolated_points_get_defined_values():
     xyz = np.array([[0.0, 0, 0], [10.0, 0, 0], [10.01, 0, 0], [20.0, 0, 0]])
-    out = compute_features(table(xyz), 0.25, list(KNOWN_FEATURES)[:9])
+    out = compute_features(table(xyz), settings=only(list(KNOWN_FEATURES)[:9]))
     assert not out.isna().any().any()
     assert (out[["nx", "ny", "nz"]].to_numpy() == 0).all()
     assert (out["verticality"] == 1).all() and (out["normal_z"] == 0).all()
@@ -127,7 +133,7 @@ def test_isolated_points_get_defined_values():
 def test_neighbour_count_on_a_grid():
     u, v = _grid(21, 21, step=0.1)
     xyz = np.c_[u, v, np.zeros(len(u))]
-    out = compute_features(table(xyz), 0.1001, ["neighbour_count"])
+    out = compute_features(table(xyz), settings=settings(ComputeFeatures, radius=0.1001, features=["neighbour_count"]))
     centre = (np.abs(xyz[:, 0] - 1.0) < 1e-9) & (np.abs(xyz[:, 1] - 1.0) < 1e-9)
     assert out["neighbour_count"][centre].item() == 5
     assert out["neighbour_count"].dtype == np.int32
@@ -136,7 +142,7 @@ def test_neighbour_count_on_a_grid():
 def test_columns_are_float32_and_others_kept():
     xyz, _ = floor_and_ceiling()
     points = table(xyz, gt_class=np.ones(len(xyz), dtype=np.int8))
-    out = compute_features(points, 0.25, DEFAULT)
+    out = compute_features(points, settings=only(DEFAULT))
     for column in ["nx", "ny", "nz", *DEFAULT]:
         assert out[column].dtype == np.float32
     assert (out["gt_class"] == 1).all()
@@ -147,24 +153,24 @@ def test_columns_are_float32_and_others_kept():
 def test_unknown_feature_lists_the_known_ones():
     xyz, _ = floor_and_ceiling()
     with pytest.raises(ParamsError, match="known: planarity"):
-        compute_features(table(xyz), 0.25, ["planarity", "curvature"])
+        compute_features(table(xyz), settings=only(["planarity", "curvature"]))
 
 
 def test_storey_features_need_the_storey_table():
     xyz, _ = floor_and_ceiling()
     with pytest.raises(ParamsError, match="storey table"):
-        compute_features(table(xyz), 0.25, ["height_above_floor"])
+        compute_features(table(xyz), settings=only(["height_above_floor"]))
 
 
 def test_per_storey_viewpoints_need_the_storey_column():
     xyz, _ = floor_and_ceiling()
     with pytest.raises(SchemaError, match="storey column"):
-        compute_features(table(xyz), 0.25, DEFAULT, viewpoints={0: [0, 0, 1], 1: [0, 0, 4]})
+        compute_features(table(xyz), settings=only(DEFAULT), viewpoints={0: [0, 0, 1], 1: [0, 0, 4]})
 
 
 def test_empty_table_is_refused():
     with pytest.raises(EmptyInputError):
-        compute_features(table(np.zeros((0, 3))), 0.25, DEFAULT)
+        compute_features(table(np.zeros((0, 3))), settings=only(DEFAULT))
 
 
 def test_orient_normals_keeps_zero_normals_zero():
@@ -185,8 +191,7 @@ def test_column_features_tell_furniture_from_the_wall_behind_it():
     pts = pd.concat([room, shelf], ignore_index=True)
     pts["storey"] = np.int16(0)
     storeys = [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [2.0, 1.5, 1.5]}]
-    out = compute_features(pts, 0.25, ["column_top", "column_bottom"], storeys=storeys, column_cell=0.125,
-                           column_min_verticality=0.8)
+    out = compute_features(pts, settings=only(["column_top", "column_bottom"]), storeys=storeys)
     wall = (out["gt_class"] == 2) & (out["y"] == 3.0) & out["z"].between(0.5, 2.5) & out["x"].between(1.2, 1.8)
     face = (out["gt_class"] == 3) & out["z"].between(0.5, 1.5) & out["x"].between(1.2, 1.8)
     # the wall reaches the ceiling, less the corner where its normals tilt
@@ -194,7 +199,7 @@ def test_column_features_tell_furniture_from_the_wall_behind_it():
     assert out.loc[face, "column_top"].median() == pytest.approx(1.8 / 3.0, abs=0.03)
     assert out.loc[face, "column_bottom"].median() == pytest.approx(0.0, abs=0.03)
     with pytest.raises(ParamsError, match="column_cell"):
-        compute_features(pts, 0.25, ["column_top"], storeys=storeys, column_cell=0.0)
+        compute_features(pts, settings=only(["column_top"], column_cell=0.0), storeys=storeys)
 
 
 def test_column_features_do_not_depend_on_the_rooms_ceiling_height():
@@ -207,8 +212,7 @@ def test_column_features_do_not_depend_on_the_rooms_ceiling_height():
     pts = pd.concat([high, low], ignore_index=True)
     pts["storey"] = np.int16(0)
     storeys = [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [4.5, 1.5, 1.5]}]
-    out = compute_features(pts, 0.25, ["column_top"], storeys=storeys, column_cell=0.125,
-                           column_min_verticality=0.8)
+    out = compute_features(pts, settings=only(["column_top"]), storeys=storeys)
     wall = (out["gt_class"] == 2) & out["z"].between(0.5, 1.9) & (out["y"] == 0.0)
     assert out.loc[wall & (out["gt_space"] == 1), "column_top"].median() > 0.9
     assert out.loc[wall & (out["gt_space"] == 0), "column_top"].median() > 0.9
@@ -229,8 +233,7 @@ def test_a_wall_beside_a_higher_room_reaches_its_own_ceiling():
     """The lower room's face of the shared wall runs to its ceiling: column_top 1, not 2.4 / 3.0."""
     pts, storeys = _two_rooms_with_a_shared_wall(np.random.default_rng(8))
     face = (pts["gt_class"] == 2) & (pts["x"] == 4.2) & pts["z"].between(0.5, 1.9) & pts["y"].between(0.5, 2.5)
-    out = compute_features(pts, 0.25, ["column_top", "column_bottom"], storeys=storeys, column_cell=0.125,
-                           column_min_verticality=0.8, column_floor_span_cells=4, column_ceiling_span_cells=0)
+    out = compute_features(pts, settings=only(["column_top", "column_bottom"]), storeys=storeys)
     # the face's vertical points stop about 0.22 m short of the ceiling, where the sphere takes
     # in the ceiling and the normals tilt: (2.4 - 0.22) / 2.4
     top = out.loc[face, "column_top"].median()
@@ -238,8 +241,7 @@ def test_a_wall_beside_a_higher_room_reaches_its_own_ceiling():
     # and as short of the floor
     assert out.loc[face, "column_bottom"].median() == pytest.approx(1.0 - top, abs=0.01)
     # the ceiling looked for one cell around takes in the next room's, 0.6 m higher: (2.4 - 0.22) / 3.0
-    old = compute_features(pts, 0.25, ["column_top"], storeys=storeys, column_cell=0.125,
-                           column_min_verticality=0.8, column_floor_span_cells=1, column_ceiling_span_cells=1)
+    old = compute_features(pts, settings=only(["column_top"], column_floor_span_cells=1, column_ceiling_span_cells=1), storeys=storeys)
     assert old.loc[face, "column_top"].median() == pytest.approx(top * 2.4 / 3.0, abs=0.005)
 
 
@@ -257,13 +259,11 @@ def test_a_table_top_over_an_unseen_floor_keeps_its_height():
     pts["storey"] = np.int16(0)
     storeys = [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [0.5, 0.5, 1.5]}]
     middle = (pts["gt_class"] == 3) & pts["x"].between(1.6, 2.0) & pts["y"].between(1.3, 1.7)
-    out = compute_features(pts, 0.25, ["column_top", "column_bottom"], storeys=storeys, column_cell=0.125,
-                           column_min_verticality=0.8, column_floor_span_cells=4, column_ceiling_span_cells=0)
+    out = compute_features(pts, settings=only(["column_top", "column_bottom"]), storeys=storeys)
     # no vertical surface in the column: both features are the point's own height
     assert out.loc[middle, "column_bottom"].median() == pytest.approx(0.25, abs=0.01)
     assert out.loc[middle, "column_top"].median() == pytest.approx(0.25, abs=0.01)
-    near = compute_features(pts, 0.25, ["column_bottom"], storeys=storeys, column_cell=0.125,
-                            column_min_verticality=0.8, column_floor_span_cells=1, column_ceiling_span_cells=0)
+    near = compute_features(pts, settings=only(["column_bottom"], column_floor_span_cells=1), storeys=storeys)
     assert near.loc[middle, "column_bottom"].median() == pytest.approx(0.0, abs=0.01)
 
 
@@ -271,7 +271,7 @@ def test_a_table_top_over_an_unseen_floor_keeps_its_height():
 def test_column_spans_must_be_whole_numbers(key, value):
     pts, storeys = _two_rooms_with_a_shared_wall(np.random.default_rng(3))
     with pytest.raises(ParamsError, match=key):
-        compute_features(pts, 0.25, ["column_top"], storeys=storeys, **{key: value})
+        compute_features(pts, settings=only(["column_top"], **{key: value}), storeys=storeys)
 
 
 def _surface(u0, u1, v0, v1, make_xyz, cls, step=0.04):
@@ -302,9 +302,7 @@ def test_column_cover_is_lower_in_a_window_than_over_a_desk():
     pts = pd.concat(parts, ignore_index=True)
     pts["storey"] = np.int16(0)
     storeys = [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [2.0, 1.5, 1.5]}]
-    out = compute_features(pts, 0.25, ["column_top", "column_cover"], storeys=storeys, column_cell=0.125,
-                           column_min_verticality=0.8, column_floor_span_cells=4, column_ceiling_span_cells=0,
-                           column_cover_span_cells=2)
+    out = compute_features(pts, settings=only(["column_top", "column_cover"]), storeys=storeys)
     # inside the reveal: the cells at the face (y 3.0 to 3.125) hold the wall above the head
     sill = (out["z"] == 0.9) & out["x"].between(1.8, 2.2) & out["y"].between(3.15, 3.24)
     desk = (out["z"] == 0.75) & out["x"].between(0.9, 1.3) & out["y"].between(1.0, 1.4)
@@ -342,8 +340,7 @@ def _window_and_cabinet_scene(rng, angle_deg, offset):
 @pytest.mark.parametrize("angle, offset", [(0.0, (0.0, 0.0)), (25.0, (512000.0, 5405000.0))])
 def test_plane_top_tells_the_wall_under_a_window_from_a_cabinet(angle, offset):
     pts, storeys = _window_and_cabinet_scene(np.random.default_rng(5), angle, offset)
-    out = compute_features(pts, 0.25, ["column_top", "plane_top"], storeys=storeys, column_cell=0.125,
-                           column_min_verticality=0.8, plane_reach=2.0)
+    out = compute_features(pts, settings=only(["column_top", "plane_top"]), storeys=storeys)
     under_sill = (out["gt_class"] == 2) & (out["ly"] == 3.0) & out["lx"].between(2.4, 3.1) & out["z"].between(0.3, 0.7)
     front = (out["gt_class"] == 3) & (out["ly"] == 2.5) & out["lx"].between(4.5, 4.9) & out["z"].between(0.3, 0.7)
     side = (out["gt_class"] == 3) & (out["lx"] == 4.2) & out["ly"].between(2.6, 2.8) & out["z"].between(0.3, 0.7)
@@ -358,4 +355,4 @@ def test_plane_top_tells_the_wall_under_a_window_from_a_cabinet(angle, offset):
     top = (out["gt_class"] == 0) & out["lx"].between(1.0, 1.5)
     assert np.allclose(out.loc[top, "plane_top"], out.loc[top, "column_top"])
     with pytest.raises(ParamsError, match="plane_reach"):
-        compute_features(pts, 0.25, ["plane_top"], storeys=storeys, plane_reach=-1.0)
+        compute_features(pts, settings=only(["plane_top"], plane_reach=-1.0), storeys=storeys)

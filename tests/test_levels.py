@@ -9,10 +9,10 @@ import pandas as pd
 import pytest
 
 from orthobim.errors import EmptyInputError, ParamsError
-from orthobim.levels import separate_levels
+from conftest import settings
+from orthobim.levels import SeparateLevels, separate_levels
 
 SPACING = 0.05  # the paper's subsampling cell: what separate_levels sees in the pipeline
-PARAMS = dict(radius=0.25, max_verticality=0.1, segment_distance=0.25, min_segment_points=5000)
 
 
 def _grid(u0, u1, v0, v1, step=SPACING):
@@ -46,7 +46,7 @@ def two_storeys():
     lower = box_room(0, 6, 0, 4, 0.0, 3.0, seed=1)
     upper = box_room(0, 6, 0, 4, 3.3, 6.3, seed=2)
     truth = np.r_[np.zeros(len(lower), int), np.ones(len(upper), int)]
-    out, report = separate_levels(table(np.r_[lower, upper], gt_storey=truth), **PARAMS)
+    out, report = separate_levels(table(np.r_[lower, upper], gt_storey=truth), settings=settings(SeparateLevels))
     return out, report, truth
 
 
@@ -88,7 +88,7 @@ def test_viewpoints_are_inside_their_storeys(two_storeys):
 def test_georeferenced_offset_gives_the_same_storeys():
     offset = np.array([690000.0, 5_300_000.0, 500.0])
     xyz = np.r_[box_room(0, 6, 0, 4, 0.0, 3.0, seed=1), box_room(0, 6, 0, 4, 3.3, 6.3, seed=2)] + offset
-    out, report = separate_levels(table(xyz), **PARAMS)
+    out, report = separate_levels(table(xyz), settings=settings(SeparateLevels))
     assert [round(s["floor"] - 500, 2) for s in report["storeys"]] == pytest.approx([0.0, 3.3], abs=0.03)
     assert [round(s["ceiling"] - 500, 2) for s in report["storeys"]] == pytest.approx([3.0, 6.3], abs=0.03)
     assert report["storeys"][0]["viewpoint"][0] == pytest.approx(690003.0, abs=0.1)
@@ -96,7 +96,7 @@ def test_georeferenced_offset_gives_the_same_storeys():
 
 
 def test_one_storey_box():
-    out, report = separate_levels(table(box_room(0, 6, 0, 4, 0.0, 2.8)), **PARAMS)
+    out, report = separate_levels(table(box_room(0, 6, 0, 4, 0.0, 2.8)), settings=settings(SeparateLevels))
     assert len(report["storeys"]) == 1
     s = report["storeys"][0]
     assert s["floor"] == pytest.approx(0.0, abs=0.03)
@@ -112,7 +112,7 @@ def test_rooms_of_different_ceiling_heights_stay_one_storey():
         box_room(5.2, 10, 0, 4, 0.0, 3.2, seed=2),
         box_room(0, 10, 0, 4, 3.65, 6.4, seed=3),
     ]
-    out, report = separate_levels(table(xyz), **PARAMS)
+    out, report = separate_levels(table(xyz), settings=settings(SeparateLevels))
     assert len(report["storeys"]) == 2
     lower, upper = report["storeys"]
     assert lower["floor"] == pytest.approx(0.0, abs=0.03)
@@ -128,7 +128,7 @@ def test_rooms_of_different_ceiling_heights_stay_one_storey():
 
 def test_box_without_ceiling_gives_one_storey_and_a_warning(caplog):
     with caplog.at_level(logging.WARNING, logger="orthobim.levels"):
-        out, report = separate_levels(table(box_room(0, 6, 0, 4, 0.0, 3.0, ceiling=False)), **PARAMS)
+        out, report = separate_levels(table(box_room(0, 6, 0, 4, 0.0, 3.0, ceiling=False)), settings=settings(SeparateLevels))
     assert len(report["storeys"]) == 1
     s = report["storeys"][0]
     assert s["floor"] == pytest.approx(0.0, abs=0.03)
@@ -139,7 +139,7 @@ def test_box_without_ceiling_gives_one_storey_and_a_warning(caplog):
 
 
 def test_box_without_floor_gives_one_storey_and_a_warning():
-    out, report = separate_levels(table(box_room(0, 6, 0, 4, 0.0, 3.0, floor=False)), **PARAMS)
+    out, report = separate_levels(table(box_room(0, 6, 0, 4, 0.0, 3.0, floor=False)), settings=settings(SeparateLevels))
     assert len(report["storeys"]) == 1
     s = report["storeys"][0]
     assert s["ceiling"] == pytest.approx(3.0, abs=0.03)
@@ -149,7 +149,7 @@ def test_box_without_floor_gives_one_storey_and_a_warning():
 
 def test_top_storey_without_ceiling_is_still_a_storey():
     xyz = np.r_[box_room(0, 6, 0, 4, 0.0, 3.0, seed=1), box_room(0, 6, 0, 4, 3.3, 6.3, ceiling=False, seed=2)]
-    _, report = separate_levels(table(xyz), **PARAMS)
+    _, report = separate_levels(table(xyz), settings=settings(SeparateLevels))
     assert len(report["storeys"]) == 2
     assert report["storeys"][1]["floor"] == pytest.approx(3.3, abs=0.03)
     assert len(report["warnings"]) == 1 and "storey 1" in report["warnings"][0]
@@ -158,7 +158,7 @@ def test_top_storey_without_ceiling_is_still_a_storey():
 def test_lone_plane_falls_back_to_the_scan_centre():
     u, v = _grid(0, 6, 0, 4)
     plane = np.c_[u, v, np.zeros(len(u))]
-    _, report = separate_levels(table(plane), **PARAMS)
+    _, report = separate_levels(table(plane), settings=settings(SeparateLevels))
     assert len(report["segments"]) == 1
     assert report["segments"][0]["decided_by"] == "centre"
     assert len(report["storeys"]) == 1
@@ -166,7 +166,7 @@ def test_lone_plane_falls_back_to_the_scan_centre():
 
 def test_empty_table_is_refused():
     with pytest.raises(EmptyInputError):
-        separate_levels(table(np.zeros((0, 3))), **PARAMS)
+        separate_levels(table(np.zeros((0, 3))), settings=settings(SeparateLevels))
 
 
 @pytest.mark.parametrize(
@@ -174,24 +174,24 @@ def test_empty_table_is_refused():
 )
 def test_bad_params_are_refused(bad):
     with pytest.raises(ParamsError):
-        separate_levels(table(box_room(0, 2, 0, 2, 0, 2.5)), **{**PARAMS, **bad})
+        separate_levels(table(box_room(0, 2, 0, 2, 0, 2.5)), settings=settings(SeparateLevels, **bad))
 
 
 def test_stray_returns_in_the_slab_gap_do_not_merge_ceiling_and_floor():
     # 300 mixed-pixel returns between the lower ceiling (3.0 m) and the upper floor (3.3 m)
     gap = np.random.default_rng(0).uniform([0, 0, 3.02], [6, 4, 3.28], (300, 3))
     xyz = np.r_[box_room(0, 6, 0, 4, 0.0, 3.0, seed=1), box_room(0, 6, 0, 4, 3.3, 6.3, seed=2), gap]
-    _, report = separate_levels(table(xyz), **PARAMS)
+    _, report = separate_levels(table(xyz), settings=settings(SeparateLevels))
     assert [round(s["z"], 1) for s in report["segments"]] == [0.0, 3.0, 3.3, 6.3]
     assert len(report["storeys"]) == 2
     # with a plain sphere (step = distance) the stray returns chain the two into one segment
-    _, sphere = separate_levels(table(xyz), **PARAMS, segment_step=PARAMS["segment_distance"])
+    _, sphere = separate_levels(table(xyz), settings=settings(SeparateLevels, segment_step=settings(SeparateLevels).segment_distance))
     assert len(sphere["storeys"]) == 1
 
 
 def test_segment_step_larger_than_distance_is_refused():
     with pytest.raises(ParamsError, match="segment_step"):
-        separate_levels(table(box_room(0, 2, 0, 2, 0, 2.5)), **PARAMS, segment_step=0.5)
+        separate_levels(table(box_room(0, 2, 0, 2, 0, 2.5)), settings=settings(SeparateLevels, segment_step=0.5))
 
 
 def _stage(name):

@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from orthobim.errors import EmptyInputError, ParamsError, SchemaError
-from orthobim.preprocess import connected_components, remove_noise, subsample
+from conftest import settings as stage_settings
+from orthobim.preprocess import RemoveNoise, Subsample, connected_components, remove_noise, subsample
 
 
 def table(xyz, **extra):
@@ -35,7 +36,7 @@ def dense_room(seed=0, n=60_000):
 class TestSubsample:
     def test_one_point_per_occupied_cell(self):
         xyz = dense_room()
-        out = subsample(table(xyz), cell=0.05)
+        out = subsample(table(xyz), settings=stage_settings(Subsample))
         kept = out[["x", "y", "z"]].to_numpy()
         assert len(out) == len(cells(xyz, 0.05)) < len(xyz)
         # every kept point sits in a different cell of the input's grid (same origin)
@@ -46,7 +47,7 @@ class TestSubsample:
         xyz = dense_room(n=20_000)
         ids = np.arange(len(xyz), dtype=np.int32)
         points = table(xyz, gt_space=ids, gt_class=(ids % 4).astype(np.int8), intensity=ids.astype(np.float32))
-        out = subsample(points, cell=0.05)
+        out = subsample(points, settings=stage_settings(Subsample))
         assert list(out.columns) == list(points.columns)
         assert all(out[c].dtype == points[c].dtype for c in points.columns)
         src = out["gt_space"].to_numpy()
@@ -57,7 +58,7 @@ class TestSubsample:
 
     def test_keeps_the_point_nearest_the_cell_barycentre(self):
         xyz = np.array([[0.001, 0.001, 0.001], [0.020, 0.020, 0.020], [0.040, 0.040, 0.040], [0.049, 0.0, 0.0]])
-        out = subsample(table(xyz), cell=0.05)
+        out = subsample(table(xyz), settings=stage_settings(Subsample))
         # barycentre (0.0275, 0.015, 0.015): the second point is nearest
         assert out[["x", "y", "z"]].to_numpy().tolist() == [xyz[1].tolist()]
 
@@ -68,26 +69,26 @@ class TestSubsample:
         centres = (rng.integers(0, 80, (3000, 3)) + 0.5) * 0.05
         xyz = np.repeat(centres, 4, axis=0) + rng.uniform(-0.015, 0.015, (12000, 3))
         offset = np.array([690000.0, 5_300_000.0, 500.0])
-        near = subsample(table(xyz), cell=0.05)
-        far = subsample(table(xyz + offset), cell=0.05)
+        near = subsample(table(xyz), settings=stage_settings(Subsample))
+        far = subsample(table(xyz + offset), settings=stage_settings(Subsample))
         assert len(near) == len(far)
         assert np.allclose(far[["x", "y", "z"]].to_numpy() - offset, near[["x", "y", "z"]].to_numpy(), atol=1e-6)
 
     def test_deterministic_and_order_independent_counts(self):
         xyz = dense_room(n=20_000)
-        a = subsample(table(xyz), cell=0.05)
-        b = subsample(table(xyz), cell=0.05)
+        a = subsample(table(xyz), settings=stage_settings(Subsample))
+        b = subsample(table(xyz), settings=stage_settings(Subsample))
         pd.testing.assert_frame_equal(a, b)
-        shuffled = subsample(table(xyz[np.random.default_rng(5).permutation(len(xyz))]), cell=0.05)
+        shuffled = subsample(table(xyz[np.random.default_rng(5).permutation(len(xyz))]), settings=stage_settings(Subsample))
         assert len(shuffled) == len(a)
 
     def test_empty_and_bad_cell_are_refused(self):
         with pytest.raises(EmptyInputError):
-            subsample(table(np.zeros((0, 3))), cell=0.05)
+            subsample(table(np.zeros((0, 3))), settings=stage_settings(Subsample))
         with pytest.raises(ParamsError):
-            subsample(table(np.zeros((3, 3))), cell=0)
+            subsample(table(np.zeros((3, 3))), settings=stage_settings(Subsample, cell=0))
         with pytest.raises(SchemaError, match="NaN"):
-            subsample(table(np.array([[0.0, 0, 0], [np.nan, 0, 0]])), cell=0.05)
+            subsample(table(np.array([[0.0, 0, 0], [np.nan, 0, 0]])), settings=stage_settings(Subsample))
 
     @settings(max_examples=40, deadline=None)
     @given(
@@ -95,11 +96,11 @@ class TestSubsample:
         cell=st.sampled_from([0.05, 0.1, 0.5]),
     )
     def test_never_adds_points_and_is_idempotent_in_count(self, xyz, cell):
-        once = subsample(table(xyz), cell=cell)
+        once = subsample(table(xyz), settings=stage_settings(Subsample, cell=cell))
         assert 1 <= len(once) <= len(xyz)
         assert len(once) == len(cells(xyz, cell))
         # a second pass (the grid now starts at the kept points' minimum) cannot add points
-        assert len(subsample(once, cell=cell)) <= len(once)
+        assert len(subsample(once, settings=stage_settings(Subsample, cell=cell))) <= len(once)
 
 
 class TestConnectedComponents:
@@ -135,7 +136,7 @@ class TestRemoveNoise:
         outliers = rng.uniform(-20, 20, (50, 3)) + [0, 0, 40]
         xyz = np.r_[building, blob, outliers]
         truth = np.r_[np.ones(len(building), bool), np.zeros(len(blob) + len(outliers), bool)]
-        kept, report = remove_noise(table(xyz, gt_class=truth.astype(np.int8)), distance=0.25, min_points=20_000)
+        kept, report = remove_noise(table(xyz, gt_class=truth.astype(np.int8)), settings=stage_settings(RemoveNoise))
         assert len(kept) == len(building)
         assert (kept["gt_class"] == 1).all()
         assert report["n_in"] == len(xyz) and report["n_out"] == len(building)
@@ -146,19 +147,19 @@ class TestRemoveNoise:
 
     def test_large_second_component_is_kept(self):
         a, b = dense_room(seed=1, n=30_000), dense_room(seed=2, n=25_000) + [20, 0, 0]
-        kept, report = remove_noise(table(np.r_[a, b]), distance=0.25, min_points=20_000)
+        kept, report = remove_noise(table(np.r_[a, b]), settings=stage_settings(RemoveNoise))
         assert len(kept) == len(a) + len(b)
         assert report["kept_sizes"] == [30_000, 25_000]
 
     def test_georeferenced_input(self):
         xyz = np.r_[dense_room(n=30_000), [[60.0, 0, 0]]] + [690000.0, 5_300_000.0, 500.0]
-        kept, report = remove_noise(table(xyz), distance=0.25, min_points=20_000)
+        kept, report = remove_noise(table(xyz), settings=stage_settings(RemoveNoise))
         assert report["n_dropped"] == 1 and len(kept) == 30_000
 
     def test_empty_and_bad_params_are_refused(self):
         with pytest.raises(EmptyInputError):
-            remove_noise(table(np.zeros((0, 3))), distance=0.25, min_points=10)
+            remove_noise(table(np.zeros((0, 3))), settings=stage_settings(RemoveNoise, min_points=10))
         with pytest.raises(ParamsError):
-            remove_noise(table(np.zeros((3, 3))), distance=0.25, min_points=0)
+            remove_noise(table(np.zeros((3, 3))), settings=stage_settings(RemoveNoise, min_points=0))
         with pytest.raises(ParamsError):
-            remove_noise(table(np.zeros((3, 3))), distance=-1, min_points=10)
+            remove_noise(table(np.zeros((3, 3))), settings=stage_settings(RemoveNoise, distance=-1, min_points=10))

@@ -65,6 +65,7 @@ from orthobim.frame import dominant_rotation
 from orthobim.pipeline import positive_length
 from orthobim.preprocess import cell_order
 from orthobim.schema import XYZ
+from orthobim.settings import Settings, integer, names, number
 
 log = logging.getLogger("orthobim.features")
 
@@ -96,6 +97,54 @@ COLUMN_FEATURES = ("column_top", "column_bottom", "column_cover", "plane_top")
 # Points per eigen-decomposition batch: large enough to amortise numpy's per-call overhead,
 # small enough that the batch's temporaries stay at a few tens of megabytes.
 _BATCH = 131_072
+
+
+@dataclass(frozen=True)
+class ComputeFeatures(Settings):
+    """Settings of the ``compute_features`` stage (params group ``compute_features``).
+
+    Parameters
+    ----------
+    radius : float, metres
+        Radius of the spherical neighbourhood (Table 14 (4); the paper uses 0.25 m).
+    features : tuple of str
+        The paper's features, from :data:`KNOWN_FEATURES` (planarity, verticality, normal_z,
+        normal_change_rate).
+    extra_features : tuple of str
+        Ours on top, from :data:`KNOWN_FEATURES` (``()`` reproduces the paper): the column
+        features ``column_top``, ``column_bottom``, ``column_cover``, ``plane_top``.
+    column_cell : float, metres
+        XY cell of the column features.
+    column_min_verticality : float, in [0, 1]
+        A point is on a vertical surface for the column features above this verticality.
+    column_floor_span_cells : int, cells
+        A column's floor is its lowest point within this many cells on each side (a table
+        hides the floor right under it).
+    column_ceiling_span_cells : int, cells
+        A column's ceiling is its highest point within this many cells on each side (0: its
+        own cell; across a thin wall the next room's ceiling may be higher).
+    column_cover_span_cells : int, cells
+        ``column_cover`` compares the column's top with the highest point within this many cells.
+    plane_reach : float, metres
+        ``plane_top`` looks this far each way along the point's own vertical surface.
+    """
+
+    GROUP = "compute_features"
+
+    radius: float = number(low=0, low_open=True, unit="m")
+    features: tuple = names(choices=KNOWN_FEATURES)
+    extra_features: tuple = names(choices=KNOWN_FEATURES)
+    column_cell: float = number(low=0, low_open=True, unit="m")
+    column_min_verticality: float = number(low=0, high=1)
+    column_floor_span_cells: int = integer(low=0, unit="cells")
+    column_ceiling_span_cells: int = integer(low=0, unit="cells")
+    column_cover_span_cells: int = integer(low=0, unit="cells")
+    plane_reach: float = number(low=0, unit="m")
+
+    @property
+    def feature_names(self) -> list[str]:
+        """``features`` then ``extra_features``: the feature columns, in order."""
+        return list(self.features) + list(self.extra_features)
 
 
 @dataclass(frozen=True)
@@ -221,16 +270,10 @@ def orient_normals(normals: np.ndarray, xyz: np.ndarray, viewpoints: np.ndarray)
 
 def compute_features(
     points: pd.DataFrame,
-    radius: float,
-    features: Sequence[str],
+    *,
+    settings: ComputeFeatures,
     viewpoints=None,
     storeys: Sequence[Mapping] | None = None,
-    column_cell: float = 0.125,
-    column_min_verticality: float = 0.8,
-    column_floor_span_cells: int = 4,
-    column_ceiling_span_cells: int = 0,
-    column_cover_span_cells: int = 2,
-    plane_reach: float = 2.0,
 ) -> pd.DataFrame:
     """Add normals and geometric features (section 3.3.1) to a point table.
 
@@ -239,12 +282,12 @@ def compute_features(
     points : DataFrame with float64 columns x, y, z (metres)
         The scan; needs a ``storey`` column when there are several viewpoints or when a
         storey feature is asked for with several storeys.
-    radius : float, metres
-        Radius of the spherical neighbourhood (params ``compute_features.radius``; the
-        paper uses 0.25 m).
-    features : sequence of str
-        Names from :data:`KNOWN_FEATURES` (see the module docstring for definitions), in the
-        order the columns should appear; duplicates are ignored.
+    settings : ComputeFeatures
+        ``radius`` of the spherical neighbourhood (metres), the feature names (``features``
+        then ``extra_features``, from :data:`KNOWN_FEATURES`; see the module docstring for
+        definitions; duplicates are ignored) in column order, and the column features'
+        ``column_cell``, ``column_min_verticality``, ``column_*_span_cells`` and ``plane_reach``
+        (see :class:`ComputeFeatures`).
     viewpoints : array-like of shape (3,), or mapping of int to array-like of shape (3,), optional
         Where normals are oriented toward, metres, in the table's frame: one point for all,
         or one per storey id (matched to the ``storey`` column). Defaults to the viewpoints
@@ -253,20 +296,6 @@ def compute_features(
         The storey table from :func:`orthobim.levels.separate_levels`: dicts with ``id``,
         ``floor``, ``ceiling`` (metres) and ``viewpoint`` (``[x, y, z]``, metres). Needed by
         ``height_above_floor``, ``relative_height`` and the column features.
-    column_cell : float, metres
-        Side of the XY cells of ``column_top`` and ``column_bottom``.
-    column_min_verticality : float
-        A point counts as on a vertical surface for the column features above this verticality.
-    column_floor_span_cells : int
-        The floor under a column is its lowest point within this many cells on each side.
-    column_ceiling_span_cells : int
-        The ceiling over a column is its highest point within this many cells on each side
-        (0: in the point's own cell).
-    column_cover_span_cells : int
-        ``column_cover`` compares the top of the point's own cell with the highest point
-        within this many cells on each side.
-    plane_reach : float, metres
-        ``plane_top`` looks this far along the point's vertical surface, each way.
 
     The column features look up, in the point's XY cell of its storey, how high and how low
     the vertical surfaces there reach, as a fraction of the column's height (its floor to its
@@ -320,12 +349,13 @@ def compute_features(
     >>> import numpy as np, pandas as pd
     >>> g = np.mgrid[0:3:0.05, 0:3:0.05].reshape(2, -1).T
     >>> floor = pd.DataFrame({"x": g[:, 0], "y": g[:, 1], "z": np.zeros(len(g))})
-    >>> out = compute_features(floor, 0.25, ["planarity", "normal_z"], viewpoints=[1.5, 1.5, 1.5])
+    >>> settings = ComputeFeatures.from_params(features=["planarity", "normal_z"], extra_features=[])
+    >>> out = compute_features(floor, settings=settings, viewpoints=[1.5, 1.5, 1.5])
     >>> bool(out.planarity.median() > 0.9), float(out.normal_z.min())
     (True, 1.0)
     """
-    names = _feature_names(features)
-    radius = positive_length(radius, "radius")
+    names = _feature_names(settings.feature_names)
+    radius = settings.radius
     if len(points) == 0:
         raise EmptyInputError("compute_features: the point table has no points; check the previous stage")
     xyz = _xyz(points)
@@ -334,19 +364,6 @@ def compute_features(
     view = _viewpoints_per_point(points, viewpoints, storeys, centre)
     floors_ceilings = _storey_heights(points, storeys) if any(f in STOREY_FEATURES for f in names) else None
 
-    if any(f in COLUMN_FEATURES for f in names):
-        if not (column_cell > 0 and 0 <= column_min_verticality <= 1):
-            raise ParamsError(
-                f"compute_features: column_cell must be > 0 and column_min_verticality in [0, 1], "
-                f"not {column_cell!r} and {column_min_verticality!r}"
-            )
-        if not plane_reach >= 0:
-            raise ParamsError(f"compute_features: plane_reach must be >= 0 metres, not {plane_reach!r}")
-        for key, value in (("column_floor_span_cells", column_floor_span_cells),
-                           ("column_ceiling_span_cells", column_ceiling_span_cells),
-                           ("column_cover_span_cells", column_cover_span_cells)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-                raise ParamsError(f"compute_features: {key} must be a whole number >= 0, not {value!r}")
     geometry = local_geometry(rel, radius)
     lam, valid = geometry.eigenvalues, geometry.valid
     normals = orient_normals(geometry.normals, rel, view)
@@ -396,9 +413,9 @@ def compute_features(
             column = ((xyz[:, 2] - floor) / (ceiling - floor)).astype(np.float32)
         elif name in COLUMN_FEATURES:
             if columns is None:  # the column features come from one pass
-                columns = _columns(points, xyz, normals, column_cell, column_min_verticality,
-                                   column_floor_span_cells, column_ceiling_span_cells, column_cover_span_cells,
-                                   plane_reach)
+                columns = _columns(points, xyz, normals, settings.column_cell, settings.column_min_verticality,
+                                   settings.column_floor_span_cells, settings.column_ceiling_span_cells,
+                                   settings.column_cover_span_cells, settings.plane_reach)
             column = columns[COLUMN_FEATURES.index(name)].astype(np.float32)
         else:  # pragma: no cover - _feature_names already refused it
             raise ParamsError(f"unknown feature {name}")

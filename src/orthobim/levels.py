@@ -38,46 +38,67 @@ listed in the report.
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
-from orthobim.errors import EmptyInputError, ParamsError, SchemaError
-from orthobim.pipeline import positive_length
+from orthobim.errors import EmptyInputError, SchemaError
 from orthobim.features import local_geometry
 from orthobim.preprocess import connected_components
 from orthobim.schema import XYZ
+from orthobim.settings import Settings, integer, number
 
 log = logging.getLogger("orthobim.levels")
 
 
-def separate_levels(
-    points: pd.DataFrame,
-    radius: float,
-    max_verticality: float,
-    segment_distance: float,
-    min_segment_points: int,
-    segment_step: float | None = None,
-) -> tuple[pd.DataFrame, dict]:
+@dataclass(frozen=True)
+class SeparateLevels(Settings):
+    """Settings of the ``separate_levels`` stage (params group ``separate_levels``).
+
+    Parameters
+    ----------
+    radius : float, metres
+        Neighbourhood for normals and verticality (Table 14 (3); 0.25 m).
+    max_verticality : float, in (0, 1]
+        Horizontal candidates have ``1 - |n_z|`` below this (0.1 accepts normals within about
+        26 degrees of vertical).
+    segment_distance : float, metres
+        Linking distance of the candidates' connected components (0.25 m in the paper).
+    segment_step : float, metres
+        Largest height step between two linked candidates (keeps a slab's two faces apart);
+        at most ``segment_distance``.
+    min_segment_points : int, points
+        Smallest major horizontal segment (the paper: 5,000 points).
+    """
+
+    GROUP = "separate_levels"
+
+    radius: float = number(low=0, low_open=True, unit="m")
+    max_verticality: float = number(low=0, high=1, low_open=True)
+    segment_distance: float = number(low=0, low_open=True, unit="m")
+    segment_step: float = number(low=0, low_open=True, unit="m")
+    min_segment_points: int = integer(low=1, unit="points")
+
+    def validate(self, fail):
+        if self.segment_step > self.segment_distance:
+            raise fail("segment_step", f"must not exceed {self.GROUP}.segment_distance ({self.segment_distance} m)")
+
+
+
+def separate_levels(points: pd.DataFrame, *, settings: SeparateLevels) -> tuple[pd.DataFrame, dict]:
     """Split a scan into storeys from its large horizontal segments.
 
     Parameters
     ----------
     points : DataFrame with float64 columns x, y, z (metres)
         A noise-free scan (after :func:`orthobim.preprocess.remove_noise`); any offset.
-    radius : float, metres
-        Neighbourhood for normals and verticality (params ``separate_levels.radius``, 0.25 m).
-    max_verticality : float
-        Points with ``1 - |n_z|`` below this are horizontal candidates (0.1 accepts normals
-        within about 26 degrees of vertical).
-    segment_distance : float, metres
-        Linking distance of the candidates' connected components (0.25 m in the paper).
-    min_segment_points : int
-        Smallest segment taken for a floor or ceiling (5,000 points in the paper).
-    segment_step : float, metres, optional
-        Largest height difference of two linked candidates; default ``segment_distance / 5``
-        (0.05 m). Must not exceed ``segment_distance``.
+    settings : SeparateLevels
+        ``radius`` (normals and verticality, metres), ``max_verticality`` (horizontal
+        candidates have ``1 - |n_z|`` below it), ``segment_distance`` and ``segment_step``
+        (linking distance across and in height, metres), ``min_segment_points`` (smallest
+        major segment); see :class:`SeparateLevels`.
 
     Returns
     -------
@@ -99,27 +120,10 @@ def separate_levels(
     ------
     EmptyInputError
         If ``points`` is empty.
-    ParamsError
-        If a parameter is out of range.
     """
-    radius = positive_length(radius, "separate_levels.radius")
-    segment_distance = positive_length(segment_distance, "separate_levels.segment_distance")
-    try:
-        max_verticality = float(max_verticality)
-    except (TypeError, ValueError):
-        raise ParamsError(f"separate_levels.max_verticality must be a number in (0, 1], got {max_verticality!r}") from None
-    if not 0 < max_verticality <= 1:
-        raise ParamsError(f"separate_levels.max_verticality must be in (0, 1], got {max_verticality}")
-    if isinstance(min_segment_points, bool) or not float(min_segment_points).is_integer() or min_segment_points < 1:
-        raise ParamsError(
-            f"separate_levels.min_segment_points must be a positive whole number, got {min_segment_points!r}"
-        )
-    min_segment_points = int(min_segment_points)
-    segment_step = segment_distance / 5 if segment_step is None else positive_length(segment_step, "segment_step")
-    if segment_step > segment_distance:
-        raise ParamsError(
-            f"segment_step ({segment_step} m) must not exceed separate_levels.segment_distance ({segment_distance} m)"
-        )
+    radius, max_verticality = settings.radius, settings.max_verticality
+    segment_distance, segment_step = settings.segment_distance, settings.segment_step
+    min_segment_points = settings.min_segment_points
     if len(points) == 0:
         raise EmptyInputError("separate_levels: the point table has no points; check the remove_noise stage")
     missing = [c for c in XYZ if c not in points.columns]

@@ -10,6 +10,7 @@ row (ground truth, colour, intensity) travels with it.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import logging
 from concurrent.futures import ThreadPoolExecutor
 
@@ -21,6 +22,7 @@ from scipy.sparse.csgraph import connected_components as _csgraph_components
 from orthobim.errors import EmptyInputError, ParamsError, SchemaError
 from orthobim.pipeline import positive_length
 from orthobim.schema import XYZ
+from orthobim.settings import Settings, integer, number
 
 log = logging.getLogger("orthobim.preprocess")
 
@@ -35,6 +37,40 @@ _FORWARD_18 = np.array(
     dtype=np.int64,
 )
 _ALL_27 = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)], dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class Subsample(Settings):
+    """Settings of the ``subsample`` stage (params group ``subsample``).
+
+    Parameters
+    ----------
+    cell : float, metres
+        Edge of the subsampling grid's cubic cells (Table 14 (1); the paper uses 0.05 m).
+    """
+
+    GROUP = "subsample"
+
+    cell: float = number(low=0, low_open=True, unit="m")
+
+
+@dataclass(frozen=True)
+class RemoveNoise(Settings):
+    """Settings of the ``remove_noise`` stage (params group ``remove_noise``).
+
+    Parameters
+    ----------
+    distance : float, metres
+        Linking distance of the connected components (Table 14 (2); the paper uses 0.25 m).
+    min_points : int, points
+        Components at least this large are kept besides the largest (a second wing reached
+        through a gap wider than ``distance``).
+    """
+
+    GROUP = "remove_noise"
+
+    distance: float = number(low=0, low_open=True, unit="m")
+    min_points: int = integer(low=1, unit="points")
 
 
 def _columns(points: pd.DataFrame, what: str) -> list[np.ndarray]:
@@ -134,7 +170,7 @@ def cell_order(xyz: np.ndarray, cell: float) -> np.ndarray:
     return order
 
 
-def subsample(points: pd.DataFrame, cell: float) -> pd.DataFrame:
+def subsample(points: pd.DataFrame, *, settings: Subsample) -> pd.DataFrame:
     """Grid subsampling: keep one real point per occupied cubic cell of edge ``cell``.
 
     The kept point is the measured point nearest the barycentre of the cell's points (where a
@@ -148,8 +184,8 @@ def subsample(points: pd.DataFrame, cell: float) -> pd.DataFrame:
     points : DataFrame with float64 columns x, y, z (metres) and any others
         The scan; coordinates may carry georeferencing offsets (the grid starts at the table's
         minimum, in float64).
-    cell : float, metres
-        Edge length of the grid (params ``subsample.cell``; the paper uses 0.05 m).
+    settings : Subsample
+        ``cell``, the edge length of the grid, metres (params ``subsample.cell``).
 
     Returns
     -------
@@ -163,7 +199,7 @@ def subsample(points: pd.DataFrame, cell: float) -> pd.DataFrame:
     EmptyInputError
         If ``points`` has no rows.
     ParamsError
-        If ``cell`` is not a positive number, or the cloud is too large for the grid.
+        If the cloud is too large for the grid.
 
     Examples
     --------
@@ -171,10 +207,10 @@ def subsample(points: pd.DataFrame, cell: float) -> pd.DataFrame:
 
     >>> import pandas as pd
     >>> t = pd.DataFrame({"x": [0.0, 0.01, 0.2], "y": [0.0, 0.0, 0.0], "z": [0.0, 0.0, 0.0]})
-    >>> len(subsample(t, cell=0.05))
+    >>> len(subsample(t, settings=Subsample(cell=0.05)))
     2
     """
-    cell = positive_length(cell, "subsample.cell")
+    cell = settings.cell
     if len(points) == 0:
         raise EmptyInputError("subsample: the scan has no points; check the reader's output")
     columns = _columns(points, "subsample")
@@ -366,7 +402,7 @@ def _relabel_by_size(labels: np.ndarray) -> np.ndarray:
     return new[inverse]
 
 
-def remove_noise(points: pd.DataFrame, distance: float, min_points: int) -> tuple[pd.DataFrame, dict]:
+def remove_noise(points: pd.DataFrame, *, settings: RemoveNoise) -> tuple[pd.DataFrame, dict]:
     """Connected-component noise removal (the paper's CCS): keep the building, drop small blobs.
 
     Points are linked when closer than ``distance`` (single linkage, see
@@ -379,11 +415,9 @@ def remove_noise(points: pd.DataFrame, distance: float, min_points: int) -> tupl
     ----------
     points : DataFrame with float64 columns x, y, z (metres) and any others
         A (usually subsampled) scan.
-    distance : float, metres
-        Linking distance (params ``remove_noise.distance``; the paper uses 0.25 m).
-    min_points : int
-        Size from which a component other than the largest is kept
-        (params ``remove_noise.min_points``).
+    settings : RemoveNoise
+        ``distance``, the linking distance (metres), and ``min_points``, the size from which a
+        component other than the largest is kept.
 
     Returns
     -------
@@ -398,13 +432,8 @@ def remove_noise(points: pd.DataFrame, distance: float, min_points: int) -> tupl
     ------
     EmptyInputError
         If ``points`` is empty.
-    ParamsError
-        If ``distance`` is not positive or ``min_points`` is not a positive integer.
     """
-    distance = positive_length(distance, "remove_noise.distance")
-    if isinstance(min_points, bool) or not float(min_points).is_integer() or int(min_points) < 1:
-        raise ParamsError(f"remove_noise.min_points must be a positive whole number of points, got {min_points!r}")
-    min_points = int(min_points)
+    distance, min_points = settings.distance, settings.min_points
     if len(points) == 0:
         raise EmptyInputError(
             "remove_noise: the point table has no points; check the subsample stage's input scan"
