@@ -6,7 +6,7 @@ import argparse
 import logging
 import sys
 
-from orthobim.classify import class_counts, classify, feature_matrix, load_classifier, undefined_features
+from orthobim.classify import ClassifyPoints, class_counts, classify, feature_matrix, load_classifier, undefined_features
 from orthobim.io import read_points, write_points
 from orthobim.pipeline import run_stage
 
@@ -23,6 +23,7 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
+    ClassifyPoints.from_params()  # no settings; refuses a key put under classify_points
     bundle = load_classifier(args.model)
     points = read_points(args.features)
     classified = classify(points, bundle)

@@ -9,9 +9,9 @@ import zlib
 
 import numpy as np
 
-from orthobim.classify import class_counts, sample_training
+from orthobim.classify import SampleTraining, class_counts, sample_training
 from orthobim.io import read_points, write_points
-from orthobim.pipeline import run_stage, stage_params
+from orthobim.pipeline import run_stage
 
 log = logging.getLogger("orthobim.sample_training")
 
@@ -26,14 +26,13 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    per_class = stage_params("sample_training.per_class")
-    seed = stage_params("seed")
-    features = list(stage_params("compute_features.features")) + list(stage_params("compute_features.extra_features"))
+    settings = SampleTraining.from_params()
+    per_class = settings.per_class
     points = read_points(args.features)
     # One stream per dataset, derived from the seed and the name: adding or removing a training
     # dataset leaves the samples of the others unchanged.
-    rng = np.random.default_rng([seed, zlib.crc32(args.name.encode("utf-8"))])
-    sample = sample_training(points, features, per_class, rng, name=args.name)
+    rng = np.random.default_rng([settings.seed, zlib.crc32(args.name.encode("utf-8"))])
+    sample = sample_training(points, rng, settings=settings, name=args.name)
     available = class_counts(points["gt_class"].to_numpy())
     taken = class_counts(sample["gt_class"].to_numpy())
     log.info(

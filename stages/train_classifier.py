@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from orthobim.classify import MODELS, combine_training_tables, save_classifier, train_classifiers, training_features
+from orthobim.classify import MODELS, TrainClassifier, combine_training_tables, save_classifier, train_classifiers, training_features
 from orthobim.errors import EmptyInputError
 from orthobim.io import read_points, write_json
-from orthobim.pipeline import run_stage, stage_params
+from orthobim.pipeline import run_stage
 from orthobim.plots import plot_confusion
 from orthobim.schema import CLASSES
 
@@ -30,10 +30,9 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    p = stage_params("train_classifier")
-    seed = stage_params("seed")
+    settings = TrainClassifier.from_params()
     # only the datasets listed now: a sample left behind by a dataset since removed is ignored
-    names = list(stage_params("sample_training.datasets"))
+    names = list(settings.datasets)
     if not names:
         raise EmptyInputError("sample_training.datasets in params.yaml is empty: list the labelled datasets to train on")
     tables = {name: read_points(Path(args.training) / f"{name}.parquet", required=("gt_class",)) for name in names}
@@ -42,16 +41,7 @@ def main(argv=None):
     table = combine_training_tables(tables)
     features = training_features(table)
     log.info("training on %d rows of %d datasets, features %s", len(table), len(tables), ", ".join(features))
-    models, report = train_classifiers(
-        table,
-        features,
-        criterion=p.criterion,
-        max_depth=p.max_depth,
-        test_size=p.test_size,
-        rng=np.random.default_rng(seed),
-        svm_max_train=p.svm_max_train,
-        min_samples_leaf=p.min_samples_leaf,
-    )
+    models, report = train_classifiers(table, features, np.random.default_rng(settings.seed), settings=settings)
     save_classifier(args.model, models["decision_tree"], features)
     write_json(args.report, report)
     panels = {

@@ -21,8 +21,11 @@ import pytest
 from scipy.spatial import cKDTree
 from sklearn.metrics import accuracy_score, precision_recall_fscore_support
 
+from conftest import settings
 from orthobim.classify import (
     UNDEFINED_FEATURES_CLASS,
+    SampleTraining,
+    TrainClassifier,
     classify,
     combine_training_tables,
     load_classifier,
@@ -39,6 +42,20 @@ from orthobim.schema import CLASSES, PointClass
 
 ROOT = Path(__file__).resolve().parents[1]
 FEATURES = ["planarity", "verticality", "normal_z", "normal_change_rate"]
+
+
+def sampling(per_class):
+    """The pipeline's sample_training settings, sampling FEATURES, at most ``per_class`` rows a class."""
+    return settings(SampleTraining, features=FEATURES, extra_features=[], per_class=per_class)
+
+
+def training(**overrides):
+    """The pipeline's train_classifier settings with leaves of any size (min_samples_leaf 1).
+
+    These tests train on a few hundred rows, where params.yaml's leaves of 100 rows would leave
+    a stump; 1 was the library's default they were written against.
+    """
+    return settings(TrainClassifier, **{"min_samples_leaf": 1, **overrides})
 CEILING, FLOOR, WALL, CLUTTER, OUTLIER, UNLABELLED = (
     int(PointClass.CEILING), int(PointClass.FLOOR), int(PointClass.WALL),
     int(PointClass.CLUTTER), int(PointClass.OUTLIER), int(PointClass.UNLABELLED),
@@ -158,8 +175,8 @@ def room():
 @pytest.fixture(scope="module")
 def trained(room):
     """The three models and their report, trained on a capped sample of the room."""
-    sample = sample_training(room, FEATURES, 3000, np.random.default_rng(1))
-    return train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(2), svm_max_train=2000)
+    sample = sample_training(room, np.random.default_rng(1), settings=sampling(3000))
+    return train_classifiers(sample, FEATURES, np.random.default_rng(2), settings=training(svm_max_train=2000))
 
 
 def _bundle(model, features=FEATURES):
@@ -253,7 +270,7 @@ def _labelled_table(counts, seed=0):
 
 def test_sample_training_caps_each_class_and_skips_outliers_unlabelled_and_nan():
     table = _labelled_table({CEILING: 500, FLOOR: 80, WALL: 1000, CLUTTER: 300, OUTLIER: 400, UNLABELLED: 400})
-    sample = sample_training(table, FEATURES, 200, np.random.default_rng(3))
+    sample = sample_training(table, np.random.default_rng(3), settings=sampling(200))
     counts = sample["gt_class"].value_counts().to_dict()
     assert counts == {CEILING: 200, FLOOR: 79, WALL: 200, CLUTTER: 200}  # floor: all but its NaN row
     assert list(sample.columns) == ["x", "y", "z", *FEATURES, "gt_class"]
@@ -266,9 +283,9 @@ def test_sample_training_caps_each_class_and_skips_outliers_unlabelled_and_nan()
 
 def test_sample_training_is_seeded():
     table = _labelled_table({CEILING: 500, FLOOR: 500, WALL: 500, CLUTTER: 500})
-    a = sample_training(table, FEATURES, 100, np.random.default_rng(11))
-    b = sample_training(table, FEATURES, 100, np.random.default_rng(11))
-    c = sample_training(table, FEATURES, 100, np.random.default_rng(12))
+    a = sample_training(table, np.random.default_rng(11), settings=sampling(100))
+    b = sample_training(table, np.random.default_rng(11), settings=sampling(100))
+    c = sample_training(table, np.random.default_rng(12), settings=sampling(100))
     pd.testing.assert_frame_equal(a, b)
     assert not a[["x", "y", "z"]].equals(c[["x", "y", "z"]])
 
@@ -276,16 +293,16 @@ def test_sample_training_is_seeded():
 def test_sample_training_refuses_a_dataset_without_ground_truth():
     table = _labelled_table({CEILING: 10, WALL: 10})
     with pytest.raises(SchemaError, match="no gt_class column.*sample_training.datasets"):
-        sample_training(table.drop(columns="gt_class"), FEATURES, 5, np.random.default_rng(0), name="demo")
+        sample_training(table.drop(columns="gt_class"), np.random.default_rng(0), settings=sampling(5), name="demo")
     unlabelled = table.assign(gt_class=np.full(len(table), UNLABELLED, dtype=np.int8))
     with pytest.raises(EmptyInputError, match="demo has no point labelled"):
-        sample_training(unlabelled, FEATURES, 5, np.random.default_rng(0), name="demo")
+        sample_training(unlabelled, np.random.default_rng(0), settings=sampling(5), name="demo")
     with pytest.raises(SchemaError, match="no feature column normal_z"):
-        sample_training(table.drop(columns="normal_z"), FEATURES, 5, np.random.default_rng(0))
+        sample_training(table.drop(columns="normal_z"), np.random.default_rng(0), settings=sampling(5))
 
 
 def test_combine_training_tables_checks_that_features_agree():
-    a = sample_training(_labelled_table({CEILING: 20, WALL: 20}), FEATURES, 10, np.random.default_rng(0))
+    a = sample_training(_labelled_table({CEILING: 20, WALL: 20}), np.random.default_rng(0), settings=sampling(10))
     b = a.drop(columns="normal_change_rate")
     combined = combine_training_tables({"a": a, "b2": a})
     assert training_features(combined) == FEATURES
@@ -330,9 +347,9 @@ def test_training_report_says_what_was_used(trained):
 
 
 def test_training_is_deterministic(room):
-    sample = sample_training(room, FEATURES, 500, np.random.default_rng(1))
-    _, a = train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(5), svm_max_train=300)
-    _, b = train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(5), svm_max_train=300)
+    sample = sample_training(room, np.random.default_rng(1), settings=sampling(500))
+    _, a = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training(svm_max_train=300))
+    _, b = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training(svm_max_train=300))
     assert a == b
 
 
@@ -340,18 +357,17 @@ def test_training_needs_every_class_and_enough_rows():
     table = _labelled_table({CEILING: 50, FLOOR: 6, WALL: 50, CLUTTER: 1})
     # floor keeps 5 rows, clutter none: their one NaN row each is left out
     with pytest.raises(EmptyInputError, match=r"floor \(5\), clutter \(0\): every class needs at least 10"):
-        train_classifiers(table, FEATURES, "entropy", 10, 0.2, np.random.default_rng(0))
+        train_classifiers(table, FEATURES, np.random.default_rng(0), settings=training())
     table = _labelled_table({CEILING: 50, FLOOR: 50, WALL: 50, CLUTTER: 50})
     with pytest.raises(EmptyInputError, match="SVM's subsample"):
-        train_classifiers(table, FEATURES, "entropy", 10, 0.2, np.random.default_rng(0), svm_max_train=3)
-    with pytest.raises(ParamsError, match="test_size must be a fraction"):
-        train_classifiers(table, FEATURES, "entropy", 10, 20, np.random.default_rng(0))
+        train_classifiers(table, FEATURES, np.random.default_rng(0), settings=training(svm_max_train=3))
+    with pytest.raises(ParamsError, match=r"train_classifier.test_size = 20: must be a number > 0 and < 1"):
+        train_classifiers(table, FEATURES, np.random.default_rng(0), settings=training(test_size=20))
 
 
 def test_min_samples_leaf_keeps_every_leaf_that_large(room):
-    sample = sample_training(room, FEATURES, 500, np.random.default_rng(1))
-    models, report = train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(5),
-                                       svm_max_train=300, min_samples_leaf=40)
+    sample = sample_training(room, np.random.default_rng(1), settings=sampling(500))
+    models, report = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training(svm_max_train=300, min_samples_leaf=40))
     tree = models["decision_tree"].tree_
     leaves = tree.children_left == -1
     # 1,600 training rows (80% of 4 x 500) in leaves of at least 40
@@ -359,11 +375,11 @@ def test_min_samples_leaf_keeps_every_leaf_that_large(room):
     assert int(tree.n_node_samples[leaves].min()) >= 40
     assert report["models"]["decision_tree"]["min_samples_leaf"] == 40
     assert report["models"]["decision_tree"]["n_leaves"] <= 1600 // 40
-    _, plain = train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(5), svm_max_train=300)
+    _, plain = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training(svm_max_train=300))
     assert plain["models"]["decision_tree"]["min_samples_leaf"] == 1
     assert plain["models"]["decision_tree"]["n_leaves"] > report["models"]["decision_tree"]["n_leaves"]
-    with pytest.raises(ParamsError, match="min_samples_leaf must be a positive integer"):
-        train_classifiers(sample, FEATURES, "entropy", 10, 0.2, np.random.default_rng(5), min_samples_leaf=0)
+    with pytest.raises(ParamsError, match=r"train_classifier.min_samples_leaf = 0: must be a whole number >= 1"):
+        train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training(min_samples_leaf=0))
 
 
 # --- the model file and classify ---------------------------------------------------------------------
@@ -456,6 +472,13 @@ train_classifier:
   test_size: 0.2
   svm_max_train: 1000
 classify_points: {}
+evaluate:
+  buffers: [0.05, 0.10, 0.20]
+  match_angle_deg: 5.0
+  min_coverage: 0.0
+  merge_angle_deg: 1.0
+  merge_offset_fraction: 0.25
+  merge_gap: 0.02
 """
 
 

@@ -30,6 +30,7 @@ scan's. Per-dataset scores on all points come from the evaluate stage.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import logging
 import os
 from collections.abc import Mapping, Sequence
@@ -50,6 +51,7 @@ from orthobim.errors import EmptyInputError, ParamsError, ScanReadError, SchemaE
 from orthobim.evaluate import classification_metrics
 from orthobim.io import atomic_path
 from orthobim.schema import CLASSES, XYZ, PointClass
+from orthobim.settings import Settings, choice, integer, names, number
 
 log = logging.getLogger("orthobim.classify")
 
@@ -76,6 +78,76 @@ _CODES = np.arange(len(CLASSES))
 MIN_ROWS_PER_CLASS = 10
 _MODEL_FILE_KEYS = ("model", "features", "classes", "sklearn_version")
 _CRITERIA = ("gini", "entropy", "log_loss")
+
+
+@dataclass(frozen=True)
+class SampleTraining(Settings):
+    """Settings of the ``sample_training`` stage (one training sample per labelled dataset).
+
+    Parameters
+    ----------
+    seed : int
+        The project's seed (params ``seed``); each dataset's stream is derived from it and the
+        dataset's name.
+    per_class : int, rows
+        At most this many training rows per class and dataset (``sample_training.per_class``).
+    features, extra_features : tuple of str
+        The feature columns to sample (``compute_features.features`` and
+        ``compute_features.extra_features``, see :class:`orthobim.features.ComputeFeatures`).
+    """
+
+    seed: int = integer(low=0, param="seed")
+    per_class: int = integer(low=1, unit="rows", param="sample_training.per_class")
+    features: tuple = names(param="compute_features.features")
+    extra_features: tuple = names(param="compute_features.extra_features")
+
+    @property
+    def feature_names(self) -> list[str]:
+        """``features`` then ``extra_features``: the columns of the sample, in model order."""
+        return list(self.features) + list(self.extra_features)
+
+
+@dataclass(frozen=True)
+class TrainClassifier(Settings):
+    """Settings of the ``train_classifier`` stage (params group ``train_classifier``).
+
+    Parameters
+    ----------
+    seed : int
+        The project's seed (params ``seed``): splits, subsample, the tree's tie-breaking.
+    datasets : tuple of str
+        The training datasets whose samples are read (``sample_training.datasets``).
+    criterion : {"gini", "entropy", "log_loss"}
+        Split criterion of the tree (the paper: entropy).
+    max_depth : int or None
+        Maximum depth of the tree (Table 14 (5): 10); null: unlimited.
+    min_samples_leaf : int, rows
+        Fewest training rows in a leaf (1 reproduces the paper's tree).
+    test_size : float, in (0, 1)
+        Fraction held out for testing (the paper's 80/20 split: 0.2).
+    svm_max_train : int, rows
+        The Table 6 SVM trains on a stratified sample of at most this many rows.
+    """
+
+    GROUP = "train_classifier"
+
+    seed: int = integer(low=0, param="seed")
+    datasets: tuple = names(param="sample_training.datasets")
+    criterion: str = choice(*_CRITERIA)
+    max_depth: int | None = integer(low=1, nullable=True)
+    min_samples_leaf: int = integer(low=1, unit="rows")
+    test_size: float = number(low=0, high=1, low_open=True, high_open=True)
+    svm_max_train: int = integer(low=1, unit="rows")
+
+
+@dataclass(frozen=True)
+class ClassifyPoints(Settings):
+    """Settings of the ``classify_points`` stage: none (params group ``classify_points: {}``).
+
+    The classifier and its feature list come from ``train_classifier``'s model file.
+    """
+
+    GROUP = "classify_points"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -125,15 +197,11 @@ def class_counts(codes) -> dict[str, int]:
 # ---------------------------------------------------------------------------------------------
 
 
-def _is_positive_int(value) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1
-
-
 def sample_training(
     features_df: pd.DataFrame,
-    feature_names: Sequence[str],
-    per_class: int,
     rng: np.random.Generator,
+    *,
+    settings: SampleTraining,
     name: str = "feature table",
 ) -> pd.DataFrame:
     """A seeded sample of labelled points, at most ``per_class`` of each of the four classes.
@@ -147,12 +215,11 @@ def sample_training(
     ----------
     features_df : DataFrame
         A feature table: x, y, z, gt_class and the feature columns.
-    feature_names : sequence of str
-        The feature columns to keep, in model order.
-    per_class : int
-        Cap on the rows of each class, >= 1.
     rng : numpy.random.Generator
         The only source of randomness: the same generator state gives the same rows.
+    settings : SampleTraining
+        ``per_class``, the cap on the rows of each class, and the feature columns to keep
+        (``feature_names``, in model order).
     name : str
         What to call the table in error messages (usually the dataset name).
 
@@ -169,11 +236,8 @@ def sample_training(
         If ``features_df`` has no ``gt_class`` column or lacks a feature column.
     EmptyInputError
         If no point is eligible.
-    ParamsError
-        If ``per_class`` is not a positive integer.
     """
-    if not _is_positive_int(per_class):
-        raise ParamsError(f"sample_training.per_class must be a positive integer, got {per_class!r}")
+    per_class, feature_names = settings.per_class, settings.feature_names
     if "gt_class" not in features_df.columns:
         raise SchemaError(
             f"{name} has no gt_class column: training needs ground truth; list only labelled datasets "
@@ -260,7 +324,7 @@ def _seed(rng: np.random.Generator) -> int:
     return int(rng.integers(0, 2**31 - 1))
 
 
-def _candidates(key: str, criterion: str, max_depth: int | None, seed: int | None, min_samples_leaf: int = 1) -> dict:
+def _candidates(key: str, criterion: str, max_depth: int | None, seed: int | None, min_samples_leaf: int) -> dict:
     """Factories of each model without and with class balancing, "none" first (it wins ties)."""
     if key == "decision_tree":
 
@@ -306,29 +370,12 @@ def _choose_weighting(candidates: dict, X: np.ndarray, y: np.ndarray, test_size:
     return best, scores
 
 
-def _check_training_params(criterion, max_depth, test_size, svm_max_train, min_samples_leaf=1):
-    where = "train_classifier"
-    if criterion not in _CRITERIA:
-        raise ParamsError(f"{where}.criterion must be one of {', '.join(_CRITERIA)}, got {criterion!r}")
-    if max_depth is not None and not _is_positive_int(max_depth):
-        raise ParamsError(f"{where}.max_depth must be a positive integer or null, got {max_depth!r}")
-    if isinstance(test_size, bool) or not isinstance(test_size, (int, float)) or not 0.0 < test_size < 1.0:
-        raise ParamsError(f"{where}.test_size must be a fraction between 0 and 1 (0.2 for 80/20), got {test_size!r}")
-    if not _is_positive_int(svm_max_train):
-        raise ParamsError(f"{where}.svm_max_train must be a positive integer, got {svm_max_train!r}")
-    if not _is_positive_int(min_samples_leaf):
-        raise ParamsError(f"{where}.min_samples_leaf must be a positive integer (1: no limit), got {min_samples_leaf!r}")
-
-
 def train_classifiers(
     table: pd.DataFrame,
     feature_names: Sequence[str],
-    criterion: str,
-    max_depth: int | None,
-    test_size: float,
     rng: np.random.Generator,
-    svm_max_train: int = 20_000,
-    min_samples_leaf: int = 1,
+    *,
+    settings: TrainClassifier,
 ) -> tuple[dict, dict]:
     """Fit the decision tree and the two comparison models of Table 6; score them on held-out data.
 
@@ -349,22 +396,15 @@ def train_classifiers(
         with an undefined feature, are left out (and counted in the report).
     feature_names : sequence of str
         Feature columns, in model order.
-    criterion : {"gini", "entropy", "log_loss"}
-        Split criterion of the tree (the paper: entropy).
-    max_depth : int or None
-        Maximum depth of the tree (the paper: 10).
-    test_size : float
-        Fraction held out for testing, in (0, 1); also the fraction of the inner validation
-        split used to choose the class weighting.
     rng : numpy.random.Generator
         The only source of randomness (splits, subsample, the tree's tie-breaking).
-    svm_max_train : int
-        Cap on the SVM's training rows.
-    min_samples_leaf : int
-        Fewest training rows in a leaf of the tree (1: as deep as ``max_depth`` lets it grow,
-        scikit-learn's default). A leaf that holds one or two rows is a guess about a corner
-        of feature space the training scans barely reach, and a real scan can land there in
-        thousands.
+    settings : TrainClassifier
+        ``criterion`` and ``max_depth`` of the tree, ``min_samples_leaf`` (fewest training
+        rows in a leaf: one or two rows are a guess about a corner of feature space the
+        training scans barely reach, and a real scan can land there in thousands),
+        ``test_size`` (the fraction held out for testing, also that of the inner validation
+        split that chooses the class weighting) and ``svm_max_train`` (cap on the SVM's
+        training rows).
 
     Returns
     -------
@@ -384,10 +424,9 @@ def train_classifiers(
     EmptyInputError
         If a class has fewer than :data:`MIN_ROWS_PER_CLASS` usable rows, or a split leaves a
         part without some class.
-    ParamsError
-        If a parameter is out of range.
     """
-    _check_training_params(criterion, max_depth, test_size, svm_max_train, min_samples_leaf)
+    criterion, max_depth, test_size = settings.criterion, settings.max_depth, settings.test_size
+    svm_max_train, min_samples_leaf = settings.svm_max_train, settings.min_samples_leaf
     if "gt_class" not in table.columns:
         raise SchemaError("the training table has no gt_class column: rerun sample_training")
     check_feature_columns(table, feature_names, name="the training table")
