@@ -18,21 +18,21 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 from conftest import sample_room  # noqa: E402
 
-from orthobim.fitting import fit_model  # noqa: E402
-from orthobim.floorplan import place_floorplan  # noqa: E402
-from orthobim.footprints import extract_footprints  # noqa: E402
+from orthobim.fitting import FitModel, fit_model  # noqa: E402
+from orthobim.floorplan import PlaceFloorplan, place_floorplan  # noqa: E402
+from orthobim.footprints import ExtractFootprints, extract_footprints  # noqa: E402
 
-def stage_settings() -> tuple[dict, dict, dict]:
+
+def stage_settings() -> tuple[ExtractFootprints, PlaceFloorplan, FitModel]:
     """The settings of extract_footprints, place_floorplan and fit_model, as params.yaml has them."""
-    params = yaml.safe_load((ROOT / "params.yaml").read_text())
-    return params["extract_footprints"], params["place_floorplan"], params["fit_model"]
+    params = ROOT / "params.yaml"
+    return ExtractFootprints.from_params(params), PlaceFloorplan.from_params(params), FitModel.from_params(params)
 
 
 def grid_building(rows: int, cols: int, rng) -> tuple[pd.DataFrame, list[tuple[int, int]]]:
@@ -64,10 +64,11 @@ def main(argv=None) -> int:
         df, adjacent = grid_building(*shape, rng)
         xyz = df[["x", "y", "z"]].to_numpy()
         cls, space, storey = df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy()
-        fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, **footprints)
-        plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, adjacent, np.random.default_rng(0), **plan)
+        fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, settings=footprints)
+        plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, adjacent, np.random.default_rng(0), settings=plan)
         start = time.perf_counter()
-        walls, _, _, _ = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 2.8}], 0.0, **fit)
+        walls, _, _, _ = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 2.8}], 0.0,
+                                settings=fit)
         seconds = time.perf_counter() - start
         rows.append({"rooms": shape[0] * shape[1], "walls": len(walls), "points": len(df), "seconds": round(seconds, 3),
                      "seconds_per_wall": round(seconds / max(len(walls), 1), 5)})

@@ -8,11 +8,11 @@ import sys
 
 import numpy as np
 
-from orthobim.footprints import extract_footprints
+from orthobim.footprints import ExtractFootprints, extract_footprints
 from orthobim.frame import manhattan_frame
 from orthobim.io import read_points, write_json
 from orthobim.model import footprints_to_geojson
-from orthobim.pipeline import run_stage, stage_params
+from orthobim.pipeline import run_stage
 from orthobim.schema import PointClass
 
 log = logging.getLogger("orthobim.extract_footprints")
@@ -27,7 +27,7 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    p = stage_params("extract_footprints")
+    settings = ExtractFootprints.from_params()
     points = read_points(args.points, required=("x", "y", "z", "nx", "ny", "nz", "class", "space", "storey"))
     xyz = points[["x", "y", "z"]].to_numpy()
     walls = points["class"].to_numpy() == PointClass.WALL
@@ -39,21 +39,10 @@ def main(argv=None):
         points["class"].to_numpy(),
         points["space"].to_numpy(),
         points["storey"].to_numpy(),
-        grid_size=p.grid_size,
-        min_cell_points=p.min_cell_points,
-        close_gap=p.close_gap,
-        min_width=p.min_width,
-        notch_support=p.notch_support,
-        max_clip=p.max_clip,
-        max_extend=p.max_extend,
-        face_cover=p.face_cover,
-        wall_band=p.wall_band,
-        face_verticality=p.face_verticality,
-        face_bin=p.face_bin,
-        face_step=p.face_step,
+        settings=settings,
         nz=points["nz"].to_numpy(),
     )
-    log.info("%d footprints at a %.2f m grid", len(footprints), p.grid_size)
+    log.info("%d footprints at a %.2f m grid", len(footprints), settings.grid_size)
     write_json(args.out, footprints_to_geojson(footprints, frame))
 
 

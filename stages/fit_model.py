@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from orthobim.fitting import fit_model
+from orthobim.fitting import FitModel, fit_model
 from orthobim.io import read_json, read_points, write_json
 from orthobim.model import model_to_geojson, model_to_world, plans_from_geojson
-from orthobim.pipeline import run_stage, stage_params
+from orthobim.pipeline import run_stage
 from orthobim.plots import plot_plan
 
 
@@ -26,7 +26,7 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    p = stage_params("fit_model")
+    settings = FitModel.from_params()
     points = read_points(args.points, required=("x", "y", "z", "class", "space", "storey"))
     frame, plans = plans_from_geojson(read_json(args.floorplan))
     storeys = read_json(args.storeys)
@@ -38,24 +38,8 @@ def main(argv=None):
         points["space"].to_numpy(),
         points["storey"].to_numpy(),
         storeys,
-        z0=frame.origin[2],
-        method=p.method,
-        xtol=p.xtol,
-        ftol=p.ftol,
-        max_iter=p.max_iter,
-        exterior_thickness=p.exterior_thickness,
-        search=p.search,
-        end_margin=p.end_margin,
-        min_face_points=p.min_face_points,
-        max_thickness=p.max_thickness,
-        min_reveal_points=p.min_reveal_points,
-        slab_thickness=p.slab_thickness,
-        min_wall_length=p.min_wall_length,
-        min_thickness=p.min_thickness,
-        exterior_per_wall=p.exterior_per_wall,
-        reveal_cluster=p.reveal_cluster,
-        face_window=p.face_window,
-        noise=p.noise,
+        frame.origin[2],
+        settings=settings,
     )
     walls, spaces, slabs = model_to_world(walls, spaces, slabs, frame)
     model = {

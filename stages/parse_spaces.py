@@ -6,9 +6,9 @@ import argparse
 import sys
 
 from orthobim.io import read_points, write_json, write_points
-from orthobim.pipeline import run_stage, stage_params
+from orthobim.pipeline import run_stage
 from orthobim.plots import plot_spaces
-from orthobim.spaces import graph_to_json, parse_spaces
+from orthobim.spaces import ParseSpaces, graph_to_json, parse_spaces
 
 
 def parse_args(argv):
@@ -22,25 +22,9 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    p = stage_params("parse_spaces")
+    settings = ParseSpaces.from_params()
     points = read_points(args.points, required=("x", "y", "z", "class", "storey"))
-    spaces, graph = parse_spaces(
-        points,
-        ceiling_wall_distance=p.ceiling_wall_distance,
-        dbscan_eps=p.dbscan_eps,
-        dbscan_min_samples=p.dbscan_min_samples,
-        min_points=p.min_points,
-        hole_gap=p.hole_gap,
-        adjacency_distance=p.adjacency_distance,
-        wall_min_verticality=p.wall_min_verticality,
-        label_cell=p.label_cell,
-        barrier_min_points=p.barrier_min_points,
-        barrier_close=p.barrier_close,
-        nearest_radius=p.nearest_radius,
-        wall_min_neighbours=p.wall_min_neighbours,
-        face_probe=p.face_probe,
-        face_depth=p.face_depth,
-    )
+    spaces, graph = parse_spaces(points, settings=settings)
     write_points(args.out_points, spaces)
     write_json(args.out_graph, graph_to_json(graph))
     plot_spaces(spaces, graph, args.out_picture)

@@ -7,10 +7,10 @@ import sys
 
 import numpy as np
 
-from orthobim.floorplan import place_floorplan
+from orthobim.floorplan import PlaceFloorplan, place_floorplan
 from orthobim.io import read_json, read_points, write_json
 from orthobim.model import footprints_from_geojson, plans_to_geojson
-from orthobim.pipeline import run_stage, stage_params
+from orthobim.pipeline import run_stage
 from orthobim.spaces import graph_from_json
 
 
@@ -26,8 +26,8 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    p = stage_params("place_floorplan")
-    rng = np.random.default_rng(stage_params("seed"))
+    settings = PlaceFloorplan.from_params()
+    rng = np.random.default_rng(settings.seed)
     points = read_points(args.points, required=("x", "y", "class", "space"))
     frame, footprints = footprints_from_geojson(read_json(args.footprints))
     graph = graph_from_json(read_json(args.graph))
@@ -38,15 +38,7 @@ def main(argv=None):
         footprints,
         [(int(a), int(b)) for a, b in graph.edges],
         rng,
-        xtol=p.xtol,
-        ftol=p.ftol,
-        max_iter=p.max_iter,
-        softness=p.softness,
-        sample_points=p.sample_points,
-        max_wall_gap=p.max_wall_gap,
-        min_overlap=p.min_overlap,
-        snap_tolerance=p.snap_tolerance,
-        exterior_thickness=p.exterior_thickness,
+        settings=settings,
     )
     info = {int(n): {"floor": d.get("floor"), "ceiling": d.get("ceiling")} for n, d in graph.nodes(data=True)}
     write_json(args.out, plans_to_geojson(plans, frame, info))

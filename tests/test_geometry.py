@@ -9,19 +9,15 @@ import shapely
 from shapely.affinity import translate
 from shapely.geometry import Polygon, box
 
-from conftest import sample_room
-from orthobim.fitting import fit_model
-from orthobim.floorplan import facing_pairs, place_floorplan
-from orthobim.footprints import extract_footprints, grid_footprint, rectilinear_edges
+from conftest import sample_room, settings
+from orthobim.fitting import FitModel, fit_model
+from orthobim.floorplan import PlaceFloorplan, facing_pairs, place_floorplan
+from orthobim.footprints import ExtractFootprints, extract_footprints, grid_footprint, rectilinear_edges
 from orthobim.frame import Frame, dominant_rotation, manhattan_frame
 from orthobim.model import plans_from_geojson, plans_to_geojson
 from orthobim.schema import PointClass
 
 ROOMS = {0: (0.0, 0.0, 3.9, 3.0, 2.8), 1: (4.1, 0.0, 8.0, 3.0, 3.0), 2: (0.0, 3.2, 8.0, 5.0, 2.8)}
-PLAN = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, sample_points=5000, max_wall_gap=0.6,
-            min_overlap=0.3, snap_tolerance=0.05, exterior_thickness=0.3)
-FIT = dict(xtol=1e-4, ftol=1e-4, max_iter=50, exterior_thickness=None, search=0.45, end_margin=0.3,
-           min_face_points=30, max_thickness=0.6, min_reveal_points=40, slab_thickness=0.25, min_wall_length=0.1)
 
 
 def _scene(seed=1):
@@ -35,10 +31,11 @@ def _scene(seed=1):
 def _build(df, frame, method="least_squares", seed=0):
     xyz = frame.to_local(df[["x", "y", "z"]].to_numpy())
     cls, space, storey = df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy()
-    fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, grid_size=0.25, min_cell_points=3, close_gap=0.25, min_width=1.2, notch_support=0.5, max_clip=0.6, max_extend=2.5, face_cover=0.3, wall_band=0.5)
-    plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, [(0, 1), (0, 2), (1, 2)], np.random.default_rng(seed), **PLAN)
+    fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, settings=settings(ExtractFootprints))
+    plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, [(0, 1), (0, 2), (1, 2)], np.random.default_rng(seed),
+                               settings=settings(PlaceFloorplan))
     walls, spaces, slabs, report = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 3.0}],
-                                             z0=frame.origin[2], method=method, **FIT)
+                                             frame.origin[2], settings=settings(FitModel, method=method))
     return plans, walls, spaces, slabs, report
 
 
@@ -71,7 +68,8 @@ def test_grid_footprint_keeps_an_l_shape():
 def test_facing_edges_of_adjacent_rooms_are_paired_with_the_wall_between():
     df = _scene()
     xy = df[["x", "y"]].to_numpy()
-    fps = extract_footprints(xy, df["z"].to_numpy(), df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3, 0.25, 1.2, 0.5, 0.6, 2.5, 0.3, 0.5)
+    fps = extract_footprints(xy, df["z"].to_numpy(), df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(),
+                             settings=settings(ExtractFootprints))
     pairs = facing_pairs({s: f["polygon"] for s, f in fps.items()}, [(0, 1)], max_gap=0.6, min_overlap=0.3)
     assert len(pairs) == 1
     assert pairs[0]["centre"] == pytest.approx(4.0, abs=0.02) and pairs[0]["gap"] == pytest.approx(0.2, abs=0.03)
@@ -169,7 +167,7 @@ def test_a_wall_whose_two_faces_coincide_keeps_the_plans_thickness():
     rng = np.random.default_rng(0)
     face = rng.normal(2.0, 0.003, 500)  # both rooms' points on one face: no thickness seen
     coord, thickness, _ = fit_line([{-1: face, 1: face + 0.0005}], 2.1, [0.2], [0.3], "least_squares",
-                                   1e-4, 1e-4, 50, min_face_points=30, min_thickness=0.05)
+                                   1e-4, 1e-4, 50, min_face_points=30, min_thickness=0.05, face_window=0.05, noise=0.02)
     assert thickness == [0.2]
 
 
@@ -239,9 +237,9 @@ def test_ceiling_rings_called_wall_do_not_stop_a_footprint_short():
     df = pd.concat([room, ring], ignore_index=True)
     cls, space, storey = df["gt_class"].to_numpy(), df["gt_space"].to_numpy(), np.zeros(len(df), np.int16)
     nz = np.where(np.arange(len(df)) >= len(room), 1.0, np.where(cls == PointClass.WALL, 0.0, 1.0))
-    args = (df[["x", "y"]].to_numpy(), df["z"].to_numpy(), cls, space, storey, 0.25, 3, 0.25, 1.2, 0.5, 0.6, 2.5, 0.3, 0.5)
-    fooled = extract_footprints(*args)[0]["polygon"]
-    vertical = extract_footprints(*args, face_verticality=0.5, nz=nz)[0]["polygon"]
+    args = (df[["x", "y"]].to_numpy(), df["z"].to_numpy(), cls, space, storey)
+    fooled = extract_footprints(*args, settings=settings(ExtractFootprints))[0]["polygon"]  # no normals: all count
+    vertical = extract_footprints(*args, settings=settings(ExtractFootprints, face_verticality=0.5), nz=nz)[0]["polygon"]
     assert fooled.bounds[2] == pytest.approx(9.2, abs=0.02)
     assert vertical.bounds[2] == pytest.approx(11.5, abs=0.01)
 
@@ -253,8 +251,8 @@ def test_the_outer_face_is_where_the_reveals_end_not_a_quantile_of_them():
     rng = np.random.default_rng(7)
     depths = np.concatenate([rng.uniform(0.02, 0.175, 1400), rng.uniform(0.02, 0.35, 600), [0.47, 0.52]])
     assert np.quantile(depths, 0.98) < 0.335
-    assert outer_face(depths, min_points=40, cluster=10) == pytest.approx(0.35, abs=0.005)
-    assert outer_face(depths[:30], min_points=40, cluster=10) is None
+    assert outer_face(depths, min_points=40, cluster=10, window=0.02) == pytest.approx(0.35, abs=0.005)
+    assert outer_face(depths[:30], min_points=40, cluster=10, window=0.02) is None
 
 
 def test_a_corner_cell_the_grid_missed_leaves_no_step():
@@ -299,18 +297,18 @@ def test_nelder_mead_keeps_a_footprint_that_holds_all_its_points():
     uniform = rng.uniform((0, 0), (5, 3), (3000, 2))
     xy = np.vstack([uniform, rng.uniform((0, 0), (5, 0.1), (3000, 2))])
     room = box(0, 0, 5, 3)
-    settings = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, step=0.05)
-    placed, report = place_footprint(room, xy, **settings)
+    options = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, step=0.05)
+    placed, report = place_footprint(room, xy, **options)
     assert report["shift"] == pytest.approx([0.0, 0.0], abs=1e-9)
     assert placed.equals(room)
     # a footprint found off its points is moved onto them
-    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **settings)
+    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **options)
     assert report["shift"] == pytest.approx([-0.2, -0.1], abs=0.03)
     # but not along an axis fixed by a wall face the footprint lies on
-    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **settings, pinned=(True, False))
+    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **options, pinned=(True, False))
     assert report["shift"][0] == 0.0
     assert report["shift"][1] == pytest.approx(-0.1, abs=0.03)
-    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **settings, pinned=(True, True))
+    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **options, pinned=(True, True))
     assert report["shift"] == [0.0, 0.0] and report["iterations"] == 0
 
 

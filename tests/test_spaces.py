@@ -7,14 +7,23 @@ import pandas as pd
 import pytest
 from sklearn.metrics import rand_score
 
-from conftest import sample_room
+from conftest import sample_room, settings
 from orthobim.errors import EmptyInputError
 from orthobim.schema import PointClass
-from orthobim.spaces import graph_from_json, graph_to_json, parse_spaces
+from orthobim.spaces import ParseSpaces, graph_from_json, graph_to_json, parse_spaces
 
-PARAMS = dict(
-    ceiling_wall_distance=0.35, dbscan_eps=0.35, dbscan_min_samples=5, min_points=100, hole_gap=1.5, adjacency_distance=1.0
+#: Where these tests depart from params.yaml: smaller rooms keep ceiling patches of 100 points,
+#: and the rest is Algorithm 1 as the paper writes it (every wall point cuts, labels from the
+#: nearest patch), which the tests below switch off one refinement at a time.
+ALGORITHM_1 = dict(
+    min_points=100, wall_min_verticality=0.0, label_cell=0.0, barrier_min_points=1, barrier_close=0.0,
+    nearest_radius=1.0, wall_min_neighbours=1, face_probe=0.0, face_depth=0.0,
 )
+
+
+def algorithm_1(**overrides):
+    """The pipeline's parse_spaces settings, as Algorithm 1 but for ``overrides``."""
+    return settings(ParseSpaces, **{**ALGORITHM_1, **overrides})
 
 
 def _labelled(df):
@@ -39,7 +48,7 @@ def _l_room(rng, space=0):
 
 
 def test_two_rooms_with_a_shared_wall_give_two_spaces_and_one_edge(two_rooms):
-    out, graph = parse_spaces(_labelled(two_rooms), **PARAMS)
+    out, graph = parse_spaces(_labelled(two_rooms), settings=algorithm_1())
     assert sorted(graph.nodes) == [0, 1]
     assert list(graph.edges) == [(0, 1)]
     assert rand_score(out["gt_space"], out["space"]) > 0.99
@@ -52,7 +61,7 @@ def test_two_rooms_with_a_shared_wall_give_two_spaces_and_one_edge(two_rooms):
 
 
 def test_an_l_shaped_room_is_one_space(rng):
-    out, graph = parse_spaces(_labelled(_l_room(rng)), **PARAMS)
+    out, graph = parse_spaces(_labelled(_l_room(rng)), settings=algorithm_1())
     assert graph.number_of_nodes() == 1
     assert (out["space"] == 0).all()
 
@@ -60,12 +69,12 @@ def test_an_l_shaped_room_is_one_space(rng):
 def test_a_hole_across_the_ceiling_does_not_split_the_room(rng):
     room = sample_room(rng, 0, 0, 8, 3, 2.8, 0)
     hole = (room["gt_class"] == PointClass.CEILING) & room["x"].between(3.5, 4.3)
-    out, graph = parse_spaces(_labelled(room[~hole]), **PARAMS)
+    out, graph = parse_spaces(_labelled(room[~hole]), settings=algorithm_1())
     assert graph.number_of_nodes() == 1
 
 
 def test_node_attributes_and_json_round_trip(two_rooms):
-    _, graph = parse_spaces(_labelled(two_rooms), **PARAMS)
+    _, graph = parse_spaces(_labelled(two_rooms), settings=algorithm_1())
     node = graph.nodes[1]
     assert node["storey"] == 0
     assert node["ceiling"] == pytest.approx(3.0, abs=0.01)
@@ -79,14 +88,14 @@ def test_node_attributes_and_json_round_trip(two_rooms):
 def test_a_scan_without_ceiling_fails_clearly(rng):
     room = sample_room(rng, 0, 0, 4, 3, 2.8, 0, ceiling=False)
     with pytest.raises(EmptyInputError, match="no ceiling"):
-        parse_spaces(_labelled(room), **PARAMS)
+        parse_spaces(_labelled(room), settings=algorithm_1())
 
 
 def test_spaces_are_numbered_across_storeys(two_rooms):
     upper = two_rooms.copy()
     upper["z"] += 3.5
     both = pd.concat([_labelled(two_rooms), _labelled(upper).assign(storey=np.int16(1))], ignore_index=True)
-    out, graph = parse_spaces(both, **PARAMS)
+    out, graph = parse_spaces(both, settings=algorithm_1())
     assert sorted(graph.nodes) == [0, 1, 2, 3]
     assert {graph.nodes[n]["storey"] for n in (2, 3)} == {1}
     assert not graph.has_edge(0, 2)
@@ -111,7 +120,7 @@ def test_a_room_with_an_open_door_is_not_merged_into_the_corridor(rng):
                   _wall(rng, 1.0, y, 1.9, y, 2.1, 2.8, s)]  # the lintel above the door
     parts += [_wall(rng, 0, 0, 4, 0, 0, 2.8, 0), _wall(rng, 0, 0, 0, 3, 0, 2.8, 0), _wall(rng, 4, 0, 4, 3, 0, 2.8, 0),
               _wall(rng, 0, 5, 8, 5, 0, 2.8, 1), _wall(rng, 0, 3.2, 0, 5, 0, 2.8, 1), _wall(rng, 8, 3.2, 8, 5, 0, 2.8, 1)]
-    out, graph = parse_spaces(_labelled(pd.concat(parts, ignore_index=True)), **PARAMS)
+    out, graph = parse_spaces(_labelled(pd.concat(parts, ignore_index=True)), settings=algorithm_1())
     assert graph.number_of_nodes() == 2 and graph.has_edge(0, 1)
     assert rand_score(out["gt_space"], out["space"]) > 0.99
 
@@ -122,7 +131,7 @@ def test_a_bending_corridor_stays_one_space(rng):
     b = sample_room(rng, 8, 2, 10, 9, 2.8, 0, walls=False)
     outline = [(0, 0, 10, 0), (10, 0, 10, 9), (8, 9, 10, 9), (8, 2, 8, 9), (0, 2, 8, 2), (0, 0, 0, 2)]
     walls = [_wall(rng, *seg, 0, 2.8, 0) for seg in outline]
-    out, graph = parse_spaces(_labelled(pd.concat([a, b, *walls], ignore_index=True)), **PARAMS)
+    out, graph = parse_spaces(_labelled(pd.concat([a, b, *walls], ignore_index=True)), settings=algorithm_1())
     assert graph.number_of_nodes() == 1
 
 
@@ -132,8 +141,8 @@ def test_ceiling_points_called_wall_do_not_break_the_ceiling(rng):
     room["nz"] = np.where(room["gt_class"] == PointClass.WALL, 0.0, -1.0).astype(np.float32)
     across = (room["gt_class"] == PointClass.CEILING) & room["x"].between(3.9, 4.1)
     room.loc[across, "class"] = np.int8(PointClass.WALL)
-    _, split = parse_spaces(room, **PARAMS)
-    _, kept = parse_spaces(room, **PARAMS, wall_min_verticality=0.5)
+    _, split = parse_spaces(room, settings=algorithm_1())
+    _, kept = parse_spaces(room, settings=algorithm_1(wall_min_verticality=0.5))
     assert split.number_of_nodes() == 2
     assert kept.number_of_nodes() == 1
 
@@ -146,9 +155,9 @@ def test_a_room_whose_ceiling_thins_out_keeps_its_far_end(rng):
     pts = _labelled(pd.concat([a, b], ignore_index=True))
     pts["nz"] = np.where(pts["gt_class"] == PointClass.WALL, 0.0, 1.0).astype(np.float32)
     far_end = (pts["gt_space"] == 1) & (pts["x"] > 9) & (pts["gt_class"] == PointClass.FLOOR)
-    nearest, _ = parse_spaces(pts, **PARAMS, wall_min_verticality=0.5)
-    spread, _ = parse_spaces(pts, **PARAMS, wall_min_verticality=0.5, label_cell=0.1, barrier_min_points=2,
-                             barrier_close=0.4, nearest_radius=1.0)
+    nearest, _ = parse_spaces(pts, settings=algorithm_1(wall_min_verticality=0.5))
+    spread, _ = parse_spaces(pts, settings=algorithm_1(wall_min_verticality=0.5, label_cell=0.1, barrier_min_points=2,
+                                                         barrier_close=0.4, nearest_radius=1.0))
     assert (nearest.loc[far_end, "space"] == nearest.loc[pts["gt_space"] == 1, "space"].mode()[0]).mean() < 0.5
     assert (spread.loc[far_end, "space"] == spread.loc[pts["gt_space"] == 1, "space"].mode()[0]).mean() > 0.99
 
@@ -179,8 +188,8 @@ def test_the_face_of_a_wall_belongs_to_the_room_in_front_of_it(rng):
     face = ((pts["gt_space"] == 1) & (pts["gt_class"] == PointClass.WALL) & (pts["x"] > 6)
             & (np.isclose(pts["y"], 3.2) | np.isclose(pts["x"], 12))).to_numpy().copy()
     face &= np.hypot(pts["x"] - 12, pts["y"] - 3.2).to_numpy() > 0.15  # in the corner both walls are in the way
-    nearest, _ = parse_spaces(pts, **PARAMS, **spread)
-    fronted, graph = parse_spaces(pts, **PARAMS, **spread, face_probe=0.4, face_depth=1.0)
+    nearest, _ = parse_spaces(pts, settings=algorithm_1(**spread))
+    fronted, graph = parse_spaces(pts, settings=algorithm_1(**spread, face_probe=0.4, face_depth=1.0))
     room1 = fronted.loc[pts["gt_space"] == 1, "space"].mode()[0]
     assert (nearest.loc[face, "space"] == room1).mean() < 0.5
     assert (fronted.loc[face, "space"] == room1).mean() > 0.98

@@ -20,6 +20,7 @@ Either way the work is one pass over the lines, so fitting time grows linearly w
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import logging
 
 import numpy as np
@@ -28,10 +29,75 @@ from scipy.optimize import minimize
 
 from orthobim.floorplan import Plan
 from orthobim.schema import PointClass
+from orthobim.settings import Settings, choice, flag, integer, number
 
 log = logging.getLogger("orthobim.fit_model")
 
 METHODS = ("least_squares", "nelder_mead")
+
+
+@dataclass(frozen=True)
+class FitModel(Settings):
+    """Settings of the ``fit_model`` stage (params group ``fit_model``).
+
+    Parameters
+    ----------
+    method : {"least_squares", "nelder_mead"}
+        How each wall line is fitted to its faces' points (the paper's: nelder_mead).
+    xtol, ftol : float
+        Nelder-Mead's tolerances on the position (metres) and the objective (Table 8: 0.0001).
+    max_iter : int, iterations
+        Nelder-Mead's iteration cap (Table 8: 50).
+    exterior_thickness : float or None, metres
+        Thickness of exterior walls; null: measured at openings' reveals, else the smallest
+        shared wall (the paper).
+    max_thickness : float, metres
+        The thickest wall looked for in reveals.
+    min_reveal_points : int, points
+        Reveal points needed to measure an exterior wall.
+    exterior_per_wall : bool
+        false: every exterior wall takes the median of those measured at reveals.
+    reveal_cluster : int, points
+        The outer face is the deepest reveal point with this many others within ``noise``
+        before it.
+    noise : float, metres
+        The scan's range noise: reveals lie beyond it; the paper's Nelder-Mead loss is
+        quadratic within it.
+    face_window : float, metres
+        A face's own returns lie within this of it (its position is their median).
+    search : float, metres
+        Half-width of the band searched for a wall's face points.
+    end_margin : float, metres
+        Wall ends left out of the face fit (the perpendicular walls are there).
+    min_face_points : int, points
+        A face needs this many points to count as seen.
+    slab_thickness : float, metres
+        Thickness given to slabs, which are seen from one side only.
+    min_wall_length : float, metres
+        Shorter walls are slivers between two lines the fit merged.
+    min_thickness : float, metres
+        A thinner fitted wall is two faces that are one; the plan's thickness is kept.
+    """
+
+    GROUP = "fit_model"
+
+    method: str = choice(*METHODS)
+    xtol: float = number(low=0, low_open=True, unit="m")
+    ftol: float = number(low=0, low_open=True)
+    max_iter: int = integer(low=1, unit="iterations")
+    exterior_thickness: float | None = number(low=0, low_open=True, unit="m", nullable=True)
+    max_thickness: float = number(low=0, low_open=True, unit="m")
+    min_reveal_points: int = integer(low=1, unit="points")
+    exterior_per_wall: bool = flag()
+    reveal_cluster: int = integer(low=1, unit="points")
+    noise: float = number(low=0, low_open=True, unit="m")
+    face_window: float = number(low=0, low_open=True, unit="m")
+    search: float = number(low=0, low_open=True, unit="m")
+    end_margin: float = number(low=0, unit="m")
+    min_face_points: int = integer(low=1, unit="points")
+    slab_thickness: float = number(low=0, low_open=True, unit="m")
+    min_wall_length: float = number(low=0, unit="m")
+    min_thickness: float = number(low=0, unit="m")
 
 
 def _huber(r: np.ndarray, delta: float) -> np.ndarray:
@@ -70,7 +136,7 @@ def face_points(
     return faces
 
 
-def face_position(u: np.ndarray, window: float = 0.05, rounds: int = 2) -> float:
+def face_position(u: np.ndarray, *, window: float, rounds: int = 2) -> float:
     """Where a face is: the median of its points, re-taken within ``window`` of itself.
 
     A plain median is pulled outward by the few points beyond a face (window reveals, a
@@ -86,7 +152,7 @@ def face_position(u: np.ndarray, window: float = 0.05, rounds: int = 2) -> float
     return f
 
 
-def reveal_depths(u: np.ndarray, face: float, outward: int, max_thickness: float, noise: float = 0.02) -> np.ndarray:
+def reveal_depths(u: np.ndarray, face: float, outward: int, max_thickness: float, *, noise: float) -> np.ndarray:
     """How deep into an exterior wall each point beyond its inner face lies, metres.
 
     Seen from inside, a wall shows one face; but the jambs, sill and head of a window or an
@@ -97,7 +163,7 @@ def reveal_depths(u: np.ndarray, face: float, outward: int, max_thickness: float
     return depth[(depth > noise) & (depth <= max_thickness)]
 
 
-def outer_face(depths: np.ndarray, min_points: int, cluster: int, window: float = 0.02) -> float | None:
+def outer_face(depths: np.ndarray, min_points: int, cluster: int, *, window: float) -> float | None:
     """The outer face behind the reveals: the deepest depth with ``cluster`` others within ``window`` before it.
 
     A jamb is seen more and more obliquely towards the outer face, so its points thin out
@@ -122,9 +188,10 @@ def fit_line(
     ftol: float,
     max_iter: int,
     min_face_points: int,
-    min_thickness: float = 0.0,
-    face_window: float = 0.05,
-    noise: float = 0.02,
+    *,
+    min_thickness: float,
+    face_window: float,
+    noise: float,
 ) -> tuple[float, list[float], list[dict]]:
     """The coordinate of one line and the thickness of each of its walls.
 
@@ -153,7 +220,7 @@ def fit_line(
         Per wall: face positions, support counts, RMS residual.
     """
     faces_by_wall = [{k: v for k, v in f.items() if len(v) >= min_face_points} for f in faces_by_wall]
-    medians = [{k: face_position(v, face_window) for k, v in faces.items()} for faces in faces_by_wall]
+    medians = [{k: face_position(v, window=face_window) for k, v in faces.items()} for faces in faces_by_wall]
     centres, weights = [], []
     for faces, med in zip(faces_by_wall, medians):
         if -1 in med and 1 in med and med[1] > med[-1]:
@@ -195,7 +262,7 @@ def fit_line(
         r = np.concatenate(res) if res else np.empty(0)
         r = r[np.abs(r) <= face_window]  # the face's own returns, as face_position counts them
         report.append({
-            "faces": {int(k): face_position(v, face_window) for k, v in faces.items()},
+            "faces": {int(k): face_position(v, window=face_window) for k, v in faces.items()},
             "n_points": int(len(r)),
             "residual": float(np.sqrt(np.mean(r * r))) if len(r) else None,
         })
@@ -259,26 +326,7 @@ def _model_exterior_thickness(given: float | None, pooled: float | None, shared:
     return min(shared) if shared else None
 
 
-def fit_plan(
-    plan: Plan,
-    local_xy: np.ndarray,
-    points: pd.DataFrame,
-    exterior_thickness: float | None,
-    method: str,
-    xtol: float,
-    ftol: float,
-    max_iter: int,
-    search: float,
-    end_margin: float,
-    min_face_points: int,
-    max_thickness: float,
-    min_reveal_points: int,
-    min_thickness: float = 0.0,
-    exterior_per_wall: bool = False,
-    reveal_cluster: int = 1,
-    face_window: float = 0.05,
-    noise: float = 0.02,
-) -> dict:
+def fit_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, settings: FitModel) -> dict:
     """Fit one storey's plan to its points; returns the fitted lines and walls (local frame).
 
     Parameters
@@ -289,24 +337,26 @@ def fit_plan(
         The storey's points in the local frame.
     points : DataFrame
         The same points with z, ``class`` and ``space``.
-    exterior_thickness : float or None
-        Thickness of walls seen from one side. None measures it: from the reveals of the
-        wall's openings (all exterior walls' reveals together, or each wall's own with
-        ``exterior_per_wall``), else the smallest fitted shared-wall thickness, as the paper does.
-    max_thickness : float
-        The thickest wall looked for in reveals, metres.
-    min_reveal_points : int
-        Reveal points needed to measure a wall's thickness from them.
-    exterior_per_wall : bool
-        Give each exterior wall with enough reveals its own measured thickness; by default
-        every exterior wall takes the one measured from all reveals together, which is
-        steadier (a wall whose windows were seen obliquely shows little of their depth) and
-        keeps collinear pieces of one outer wall on one centre-line.
-    reveal_cluster : int
-        See :func:`outer_face` (``cluster``).
-    face_window, noise : float
-        See :func:`fit_line`; a point is a reveal's beyond ``noise`` of the face, and the outer
-        face's points cluster within ``noise`` (:func:`outer_face`'s ``window``).
+    settings : FitModel
+        The stage's settings, :class:`FitModel`; what some of them do here:
+        exterior_thickness : float or None
+            Thickness of walls seen from one side. None measures it: from the reveals of the
+            wall's openings (all exterior walls' reveals together, or each wall's own with
+            ``exterior_per_wall``), else the smallest fitted shared-wall thickness, as the paper does.
+        max_thickness : float
+            The thickest wall looked for in reveals, metres.
+        min_reveal_points : int
+            Reveal points needed to measure a wall's thickness from them.
+        exterior_per_wall : bool
+            Give each exterior wall with enough reveals its own measured thickness; by default
+            every exterior wall takes the one measured from all reveals together, which is
+            steadier (a wall whose windows were seen obliquely shows little of their depth) and
+            keeps collinear pieces of one outer wall on one centre-line.
+        reveal_cluster : int
+            See :func:`outer_face` (``cluster``).
+        face_window, noise : float
+            See :func:`fit_line`; a point is a reveal's beyond ``noise`` of the face, and the outer
+            face's points cluster within ``noise`` (:func:`outer_face`'s ``window``).
 
     Returns
     -------
@@ -315,6 +365,11 @@ def fit_plan(
         ``n_points``, ``residual``, ``faces``), ``exterior_thickness`` (the model-wide value)
         and ``exterior_source``.
     """
+    p = settings
+    exterior_thickness, method, xtol, ftol, max_iter = p.exterior_thickness, p.method, p.xtol, p.ftol, p.max_iter
+    search, end_margin, min_face_points = p.search, p.end_margin, p.min_face_points
+    max_thickness, min_reveal_points, min_thickness = p.max_thickness, p.min_reveal_points, p.min_thickness
+    exterior_per_wall, reveal_cluster, face_window, noise = p.exterior_per_wall, p.reveal_cluster, p.face_window, p.noise
     is_wall = points["class"].to_numpy() == PointClass.WALL
     wall_xy = local_xy[is_wall]
     wall_space = points["space"].to_numpy()[is_wall]
@@ -343,13 +398,13 @@ def fit_plan(
         seen = {k: v for k, v in f.items() if len(v) >= min_face_points}
         if len(seen) == 1:
             (side, u_face), = seen.items()
-            d = reveal_depths(u_face, face_position(u_face, face_window), -side, max_thickness, noise)
-            t = outer_face(d, min_reveal_points, reveal_cluster, noise)
+            d = reveal_depths(u_face, face_position(u_face, window=face_window), -side, max_thickness, noise=noise)
+            t = outer_face(d, min_reveal_points, reveal_cluster, window=noise)
             if t is not None:
                 measured[i] = t
                 depths.append(d)
     # every reveal ends at the outer face: together they show it best
-    pooled = outer_face(np.concatenate(depths), min_reveal_points, reveal_cluster, noise) if depths else None
+    pooled = outer_face(np.concatenate(depths), min_reveal_points, reveal_cluster, window=noise) if depths else None
 
     # shared lines first: their thicknesses give the paper's exterior thickness if nothing else does
     shared_t: list[float] = []
@@ -373,7 +428,7 @@ def fit_plan(
             ftol,
             max_iter,
             min_face_points,
-            min_thickness,
+            min_thickness=min_thickness,
             face_window=face_window,
             noise=noise,
         )
@@ -501,49 +556,31 @@ def fit_model(
     storey: np.ndarray,
     storeys: list[dict],
     z0: float,
-    method: str,
-    xtol: float,
-    ftol: float,
-    max_iter: int,
-    exterior_thickness: float | None,
-    search: float,
-    end_margin: float,
-    min_face_points: int,
-    max_thickness: float,
-    min_reveal_points: int,
-    slab_thickness: float,
-    min_wall_length: float,
-    min_thickness: float = 0.0,
-    exterior_per_wall: bool = False,
-    reveal_cluster: int = 1,
-    face_window: float = 0.05,
-    noise: float = 0.02,
+    *,
+    settings: FitModel,
 ) -> tuple[list, list, list, dict]:
     """Fit every storey's plan; returns local walls, spaces, slabs and a report.
 
     ``storeys`` is the storey table of separate_levels (world z); ``z0`` is the local frame's
-    origin height, subtracted so that everything here is local.
+    origin height, subtracted so that everything here is local. ``settings`` is the stage's
+    :class:`FitModel`.
     """
     walls, spaces, slabs, report = [], [], [], {"storeys": {}}
     table = {int(s["id"]): s for s in storeys}
     for plan in plans:
         sel = storey == plan.storey
         pts = pd.DataFrame({"z": local_xyz[sel, 2], "class": cls[sel], "space": space[sel]})
-        fit = fit_plan(
-            plan, local_xyz[sel, :2], pts, exterior_thickness, method, xtol, ftol, max_iter, search, end_margin,
-            min_face_points, max_thickness, min_reveal_points, min_thickness, exterior_per_wall, reveal_cluster,
-            face_window=face_window, noise=noise,
-        )
+        fit = fit_plan(plan, local_xyz[sel, :2], pts, settings=settings)
         elevations = space_elevations(pts)
         info = table.get(plan.storey, {})
         floor = float(info.get("floor", np.nanmedian(local_xyz[sel, 2]) + z0)) - z0
         ceiling = float(info.get("ceiling", np.nanmax(local_xyz[sel, 2]) + z0)) - z0
-        w, s, sl = assemble_storey(plan, fit, elevations, floor, ceiling, min_wall_length)
+        w, s, sl = assemble_storey(plan, fit, elevations, floor, ceiling, settings.min_wall_length)
         for slab in sl:
             if slab["kind"] == "floor":
-                slab["bottom"] = slab["top"] - slab_thickness
+                slab["bottom"] = slab["top"] - settings.slab_thickness
             else:
-                slab["top"] = slab["bottom"] + slab_thickness
+                slab["top"] = slab["bottom"] + settings.slab_thickness
         walls += w
         spaces += s
         slabs += sl
@@ -555,5 +592,5 @@ def fit_model(
             "mean_residual": float(np.nanmean([x["residual"] for x in w if x.get("residual") is not None])) if w else None,
             "unsupported_walls": sum(1 for x in w if not x.get("n_points")),
         }
-        log.info("storey %d: %d walls fitted (%s)", plan.storey, len(w), method)
+        log.info("storey %d: %d walls fitted (%s)", plan.storey, len(w), settings.method)
     return walls, spaces, slabs, report

@@ -32,8 +32,49 @@ from shapely.affinity import translate
 from shapely.geometry import Polygon
 
 from orthobim.footprints import polygon_from_edge_coords, rectilinear_edges
+from orthobim.settings import Settings, integer, number
 
 log = logging.getLogger("orthobim.place_floorplan")
+
+
+@dataclass(frozen=True)
+class PlaceFloorplan(Settings):
+    """Settings of the ``place_floorplan`` stage (params group ``place_floorplan``).
+
+    Parameters
+    ----------
+    seed : int
+        The project's seed (params ``seed``): draws the points objective 9 counts.
+    xtol, ftol : float
+        Nelder-Mead's tolerances on the position (metres) and the objective (Table 8: 0.0001).
+    max_iter : int, iterations
+        Nelder-Mead's iteration cap (Table 8: 50).
+    softness : float, metres
+        Soft margin of objective 9, so Nelder-Mead sees a slope.
+    sample_points : int, points
+        Points per space counted by objective 9.
+    max_wall_gap : float, metres
+        Facing edges at most this far apart are one wall's two faces.
+    min_overlap : float, metres
+        And overlap by at least this.
+    snap_tolerance : float, metres
+        Edges closer than this lie on one line.
+    exterior_thickness : float, metres
+        Provisional thickness of walls seen from one side, until fit_model measures them.
+    """
+
+    GROUP = "place_floorplan"
+
+    seed: int = integer(low=0, param="seed")
+    xtol: float = number(low=0, low_open=True, unit="m")
+    ftol: float = number(low=0, low_open=True)
+    max_iter: int = integer(low=1, unit="iterations")
+    softness: float = number(low=0, low_open=True, unit="m")
+    sample_points: int = integer(low=1, unit="points")
+    max_wall_gap: float = number(low=0, unit="m")
+    min_overlap: float = number(low=0, unit="m")
+    snap_tolerance: float = number(low=0, unit="m")
+    exterior_thickness: float = number(low=0, low_open=True, unit="m")
 
 
 # --- objective 9: placing each footprint -------------------------------------------------
@@ -348,15 +389,8 @@ def place_floorplan(
     footprints: dict[int, dict],
     adjacent: list[tuple[int, int]],
     rng: np.random.Generator,
-    xtol: float,
-    ftol: float,
-    max_iter: int,
-    softness: float,
-    sample_points: int,
-    max_wall_gap: float,
-    min_overlap: float,
-    snap_tolerance: float,
-    exterior_thickness: float,
+    *,
+    settings: PlaceFloorplan,
 ) -> tuple[list[Plan], dict]:
     """The parametric floor plan of every storey.
 
@@ -372,13 +406,15 @@ def place_floorplan(
         Edges of the room adjacency graph.
     rng : numpy Generator
         Draws the sample of each space's points that objective 9 counts.
-    xtol, ftol, max_iter : Nelder-Mead's settings (Table 8).
-    softness : the soft margin of objective 9, metres.
-    sample_points : at most this many points per space enter objective 9.
-    max_wall_gap : facing edges at most this far apart are the two faces of one wall, metres.
-    min_overlap : and must overlap by at least this, metres.
-    snap_tolerance : edge coordinates closer than this lie on one line, metres.
-    exterior_thickness : provisional thickness of walls seen from one side, metres.
+    settings : PlaceFloorplan
+        The stage's settings: Nelder-Mead's ``xtol``, ``ftol``, ``max_iter`` (Table 8); the
+        soft margin of objective 9, ``softness`` (metres, also Nelder-Mead's initial step);
+        ``sample_points`` (at most this many points per space enter objective 9);
+        ``max_wall_gap`` and ``min_overlap`` (facing edges at most this far apart, overlapping
+        by at least this, are the two faces of one wall, metres); ``snap_tolerance`` (edge
+        coordinates closer than this lie on one line, metres); ``exterior_thickness``
+        (provisional thickness of walls seen from one side, metres). Its ``seed`` is the
+        stage's, for ``rng``.
 
     Returns
     -------
@@ -386,6 +422,10 @@ def place_floorplan(
     """
     from orthobim.schema import PointClass
 
+    p = settings
+    xtol, ftol, max_iter, softness, sample_points = p.xtol, p.ftol, p.max_iter, p.softness, p.sample_points
+    max_wall_gap, min_overlap = p.max_wall_gap, p.min_overlap
+    snap_tolerance, exterior_thickness = p.snap_tolerance, p.exterior_thickness
     storeys = sorted({f["storey"] for f in footprints.values()})
     plans, report = [], {"spaces": {}, "storeys": {}}
     ceiling = cls == PointClass.CEILING

@@ -8,12 +8,65 @@ a rectilinear polygon per space, in local coordinates.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import numpy as np
 import shapely
 from scipy import ndimage
 from shapely.geometry import Polygon, box
 
 from orthobim.errors import EmptyInputError
+from orthobim.settings import Settings, integer, number
+
+
+@dataclass(frozen=True)
+class ExtractFootprints(Settings):
+    """Settings of the ``extract_footprints`` stage (params group ``extract_footprints``).
+
+    Parameters
+    ----------
+    grid_size : float, metres
+        Cell of the bounding-box grid (Table 14 (9): 0.25, 0.5 or 1).
+    min_cell_points : int, points
+        A grid cell with fewer points is empty.
+    close_gap : float, metres
+        Gaps between occupied cells up to this wide are closed (a far scan's rings).
+    min_width : float, metres
+        Narrower parts of a footprint are cut off (doorways; rooms are wider).
+    notch_support : float, fraction in [0, 1]
+        A notch is kept only if walls bound this much of it (0: keep all, as the paper).
+    max_clip : float, metres
+        A footprint's edge moves in onto its wall's face from up to this far out (window and
+        door reveals).
+    max_extend : float, metres
+        Or out onto it from up to this far in (a long room's far end, where the ceiling thins out).
+    face_cover : float, fraction in [0, 1]
+        A face covers at least this fraction of the edge (one seen through a door does not).
+    wall_band : float, metres
+        Only wall points this close to the ceiling mark faces and bound notches (furniture and
+        doors stop lower).
+    face_verticality : float, in [0, 1]
+        And only those on a vertical surface (``1 - |nz|``): far ceiling rings called wall are
+        not faces.
+    face_bin : float, metres
+        Resolution of a face across its edge.
+    face_step : float, metres
+        And along it: its cover is counted in steps of this.
+    """
+
+    GROUP = "extract_footprints"
+
+    grid_size: float = number(low=0, low_open=True, unit="m")
+    min_cell_points: int = integer(low=1, unit="points")
+    close_gap: float = number(low=0, unit="m")
+    min_width: float = number(low=0, unit="m")
+    notch_support: float = number(low=0, high=1)
+    max_clip: float = number(low=0, unit="m")
+    max_extend: float = number(low=0, unit="m")
+    face_cover: float = number(low=0, high=1)
+    wall_band: float = number(low=0, unit="m")
+    face_verticality: float = number(low=0, high=1)
+    face_bin: float = number(low=0, low_open=True, unit="m")
+    face_step: float = number(low=0, low_open=True, unit="m")
 
 
 def _odd_cells(length: float, grid_size: float) -> int:
@@ -411,19 +464,9 @@ def extract_footprints(
     cls: np.ndarray,
     space: np.ndarray,
     storey: np.ndarray,
-    grid_size: float,
-    min_cell_points: int,
-    close_gap: float,
-    min_width: float,
-    notch_support: float,
-    max_clip: float,
-    max_extend: float,
-    face_cover: float,
-    wall_band: float,
-    face_verticality: float = 0.0,
-    face_bin: float = 0.02,
+    *,
+    settings: ExtractFootprints,
     nz: np.ndarray | None = None,
-    face_step: float = 0.1,
 ) -> dict[int, dict]:
     """The footprint of every space, from its ceiling, floor and wall points.
 
@@ -435,24 +478,28 @@ def extract_footprints(
         Their heights, metres.
     cls, space, storey : ndarray of shape (n,)
         Predicted class, space and storey of each point.
-    grid_size, min_cell_points, close_gap, min_width
-        See :func:`grid_footprint`.
-    notch_support : float
-        See :func:`fill_unsupported_notches` (``min_support``); 0 keeps every notch, as the paper.
-    max_clip, max_extend, face_cover : float
-        See :func:`snap_edges_to_faces` (``max_in``, ``max_out``, ``min_cover``); 0 and 0
-        snap nothing, as the paper.
-    wall_band : float
-        Only wall points within this of the space's ceiling (metres) mark its faces and bound
-        a notch: a wall runs up to the ceiling, a cabinet called a wall, or a door, does not.
-    face_verticality, nz
-        And only those whose normal's ``1 - |nz|`` is at least this: far from the scanner, the
-        ceiling's rings seen at grazing incidence are sometimes called wall, and a ring
-        across a narrow room looks like a face in plan.
-    face_bin : float
-        Resolution of a face across its edge, metres (see :func:`snap_edges_to_faces`).
-    face_step : float
-        And along it: a face's cover is counted in steps of this, metres (``cover_step``).
+    settings : ExtractFootprints
+        The stage's settings, :class:`ExtractFootprints`; what each does here:
+        grid_size, min_cell_points, close_gap, min_width
+            See :func:`grid_footprint`.
+        notch_support : float
+            See :func:`fill_unsupported_notches` (``min_support``); 0 keeps every notch, as the paper.
+        max_clip, max_extend, face_cover : float
+            See :func:`snap_edges_to_faces` (``max_in``, ``max_out``, ``min_cover``); 0 and 0
+            snap nothing, as the paper.
+        wall_band : float
+            Only wall points within this of the space's ceiling (metres) mark its faces and bound
+            a notch: a wall runs up to the ceiling, a cabinet called a wall, or a door, does not.
+        face_verticality
+            And only those whose normal's ``1 - |nz|`` is at least this: far from the scanner, the
+            ceiling's rings seen at grazing incidence are sometimes called wall, and a ring
+            across a narrow room looks like a face in plan.
+        face_bin : float
+            Resolution of a face across its edge, metres (see :func:`snap_edges_to_faces`).
+        face_step : float
+            And along it: a face's cover is counted in steps of this, metres (``cover_step``).
+    nz : ndarray of shape (n,), optional
+        The points' normals' z, for ``face_verticality``; without it every wall point counts.
 
     Returns
     -------
@@ -467,6 +514,10 @@ def extract_footprints(
     """
     from orthobim.schema import PointClass
 
+    p = settings
+    grid_size, min_cell_points, close_gap, min_width = p.grid_size, p.min_cell_points, p.close_gap, p.min_width
+    notch_support, max_clip, max_extend, face_cover = p.notch_support, p.max_clip, p.max_extend, p.face_cover
+    wall_band, face_verticality, face_bin, face_step = p.wall_band, p.face_verticality, p.face_bin, p.face_step
     structural = np.isin(cls, (PointClass.CEILING, PointClass.FLOOR, PointClass.WALL))
     is_wall = cls == PointClass.WALL
     out = {}

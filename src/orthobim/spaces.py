@@ -13,6 +13,7 @@ with too few points is folded into its neighbour.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import logging
 from collections.abc import Mapping
 
@@ -24,8 +25,68 @@ from sklearn.cluster import DBSCAN
 
 from orthobim.errors import EmptyInputError
 from orthobim.schema import PointClass
+from orthobim.settings import Settings, integer, number
 
 log = logging.getLogger("orthobim.parse_spaces")
+
+
+@dataclass(frozen=True)
+class ParseSpaces(Settings):
+    """Settings of the ``parse_spaces`` stage (params group ``parse_spaces``).
+
+    Parameters
+    ----------
+    ceiling_wall_distance : float, metres
+        Ceiling points closer than this to a wall point are removed before clustering
+        (Table 14 (6): 0.35 m).
+    dbscan_eps : float, metres
+        DBSCAN neighbourhood radius in XY (Table 14 (7): 0.35 m).
+    dbscan_min_samples : int, points
+        DBSCAN core-point neighbour count.
+    min_points : int, points
+        Clusters of at most this many ceiling points are dropped.
+    hole_gap : float, metres
+        Ceiling patches this close with no wall between them are one space.
+    wall_min_verticality : float, in [0, 1]
+        Only wall points this vertical (``1 - |nz|``) cut the ceiling (0: all, as Algorithm 1).
+    label_cell : float, metres
+        Labels spread from the ceiling patches on this grid, never across a wall (0: nearest
+        patch, as Algorithm 1).
+    barrier_min_points : int, points
+        A cell holding this many wall points is a wall.
+    barrier_close : float, metres
+        Gaps up to this wide in a wall's dotted line (far from the scanner) are closed.
+    nearest_radius : float, metres
+        Points this close (XY) to a ceiling patch take its space directly.
+    wall_min_neighbours : int, points
+        A wall point cuts the ceiling only amid this many wall points (stray returns do not;
+        1: all).
+    face_probe : float, metres
+        A wall point takes the space its face fronts, looked up this far along its normal
+        (0: nearest patch).
+    face_depth : float, metres
+        And only a space this deep in front of the face counts (rooms are; the ground outside
+        a door is not).
+    adjacency_distance : float, metres
+        Spaces whose points come this close are adjacent (Table 14 (8): 1 m).
+    """
+
+    GROUP = "parse_spaces"
+
+    ceiling_wall_distance: float = number(low=0, unit="m")
+    dbscan_eps: float = number(low=0, low_open=True, unit="m")
+    dbscan_min_samples: int = integer(low=1, unit="points")
+    min_points: int = integer(low=0, unit="points")
+    hole_gap: float = number(low=0, unit="m")
+    wall_min_verticality: float = number(low=0, high=1)
+    label_cell: float = number(low=0, unit="m")
+    barrier_min_points: int = integer(low=1, unit="points")
+    barrier_close: float = number(low=0, unit="m")
+    nearest_radius: float = number(low=0, unit="m")
+    wall_min_neighbours: int = integer(low=1, unit="points")
+    face_probe: float = number(low=0, unit="m")
+    face_depth: float = number(low=0, unit="m")
+    adjacency_distance: float = number(low=0, low_open=True, unit="m")
 
 
 def ceiling_away_from_walls(ceiling_xyz: np.ndarray, wall_xyz: np.ndarray, distance: float) -> np.ndarray:
@@ -249,23 +310,10 @@ def spread_within_walls(
     return centres, labels, label_at
 
 
-def parse_storey(
-    points: pd.DataFrame,
-    ceiling_wall_distance: float,
-    dbscan_eps: float,
-    dbscan_min_samples: int,
-    min_points: int,
-    hole_gap: float,
-    wall_min_verticality: float = 0.0,
-    label_cell: float = 0.0,
-    barrier_min_points: int = 1,
-    barrier_close: float = 0.0,
-    nearest_radius: float = 1.0,
-    wall_min_neighbours: int = 1,
-    face_probe: float = 0.0,
-    face_depth: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Algorithm 1 on one storey's points (columns x, y, z, class, and nz if known).
+
+    ``settings`` as for :func:`parse_spaces` (``adjacency_distance`` is not used here).
 
     Returns
     -------
@@ -274,6 +322,12 @@ def parse_storey(
     d_second : ndarray of float, shape (n,)
         XY distance of each point to its second space's ceiling, metres.
     """
+    p = settings
+    ceiling_wall_distance, dbscan_eps, dbscan_min_samples = p.ceiling_wall_distance, p.dbscan_eps, p.dbscan_min_samples
+    min_points, hole_gap, wall_min_verticality = p.min_points, p.hole_gap, p.wall_min_verticality
+    label_cell, barrier_min_points, barrier_close = p.label_cell, p.barrier_min_points, p.barrier_close
+    nearest_radius, wall_min_neighbours = p.nearest_radius, p.wall_min_neighbours
+    face_probe, face_depth = p.face_probe, p.face_depth
     cls = points["class"].to_numpy()
     xyz = points[["x", "y", "z"]].to_numpy()
     is_ceiling = cls == PointClass.CEILING
@@ -396,60 +450,46 @@ def wall_face_sides(
     return own, np.where(differs, other, -1), np.where(differs, d_other, np.inf)
 
 
-def parse_spaces(
-    points: pd.DataFrame,
-    ceiling_wall_distance: float,
-    dbscan_eps: float,
-    dbscan_min_samples: int,
-    min_points: int,
-    hole_gap: float,
-    adjacency_distance: float,
-    wall_min_verticality: float = 0.0,
-    label_cell: float = 0.0,
-    barrier_min_points: int = 1,
-    barrier_close: float = 0.0,
-    nearest_radius: float = 1.0,
-    wall_min_neighbours: int = 1,
-    face_probe: float = 0.0,
-    face_depth: float = 0.0,
-) -> tuple[pd.DataFrame, nx.Graph]:
+def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.DataFrame, nx.Graph]:
     """Label every point with its space and build the room adjacency graph.
 
     Parameters
     ----------
     points : DataFrame
         Columns x, y, z (metres), ``class`` (predicted codes) and ``storey``.
-    ceiling_wall_distance : float
-        Ceiling points closer than this to a wall point are removed before clustering (0.35 m).
-    dbscan_eps : float
-        DBSCAN neighbourhood radius in XY (0.35 m).
-    dbscan_min_samples : int
-        DBSCAN core-point neighbour count.
-    min_points : int
-        Clusters of at most this many ceiling points are dropped.
-    hole_gap : float
-        Ceiling clusters closer than this with no wall between them are one space.
-    adjacency_distance : float
-        Spaces whose points come within this distance are adjacent (1 m).
-    wall_min_verticality : float
-        Only wall points at least this vertical (``1 - |nz|``) cut the ceiling; 0 takes all,
-        as Algorithm 1 does.
-    label_cell, barrier_min_points, barrier_close
-        See :func:`spread_within_walls`; ``label_cell`` 0 labels by the nearest ceiling point,
-        as Algorithm 1 does.
-    nearest_radius : float
-        Points within this of a ceiling patch (XY, metres) take the nearest patch's space, as
-        in Algorithm 1; points farther take the space spread to them within the walls.
-    wall_min_neighbours : int
-        A wall point cuts the ceiling only with at least this many wall points within a third
-        of ``ceiling_wall_distance`` (itself included); 1 lets every one cut, as Algorithm 1.
-    face_probe : float
-        A wall point with a normal (columns ``nx``, ``ny``) takes the space in front of its
-        face, found along the normal within this distance (metres; see
-        :func:`wall_face_sides`), and the space behind as its second; 0 keeps the nearest
-        patch's, as Algorithm 1. Needs ``label_cell``.
-    face_depth : float
-        ... and only a space at least this deep (metres) in front of the face counts.
+    settings : ParseSpaces
+        The stage's settings, :class:`ParseSpaces`; what each does here:
+        ceiling_wall_distance : float
+            Ceiling points closer than this to a wall point are removed before clustering (0.35 m).
+        dbscan_eps : float
+            DBSCAN neighbourhood radius in XY (0.35 m).
+        dbscan_min_samples : int
+            DBSCAN core-point neighbour count.
+        min_points : int
+            Clusters of at most this many ceiling points are dropped.
+        hole_gap : float
+            Ceiling clusters closer than this with no wall between them are one space.
+        adjacency_distance : float
+            Spaces whose points come within this distance are adjacent (1 m).
+        wall_min_verticality : float
+            Only wall points at least this vertical (``1 - |nz|``) cut the ceiling; 0 takes all,
+            as Algorithm 1 does.
+        label_cell, barrier_min_points, barrier_close
+            See :func:`spread_within_walls`; ``label_cell`` 0 labels by the nearest ceiling point,
+            as Algorithm 1 does.
+        nearest_radius : float
+            Points within this of a ceiling patch (XY, metres) take the nearest patch's space, as
+            in Algorithm 1; points farther take the space spread to them within the walls.
+        wall_min_neighbours : int
+            A wall point cuts the ceiling only with at least this many wall points within a third
+            of ``ceiling_wall_distance`` (itself included); 1 lets every one cut, as Algorithm 1.
+        face_probe : float
+            A wall point with a normal (columns ``nx``, ``ny``) takes the space in front of its
+            face, found along the normal within this distance (metres; see
+            :func:`wall_face_sides`), and the space behind as its second; 0 keeps the nearest
+            patch's, as Algorithm 1. Needs ``label_cell``.
+        face_depth : float
+            ... and only a space at least this deep (metres) in front of the face counts.
 
     Returns
     -------
@@ -460,6 +500,7 @@ def parse_spaces(
         Nodes are space ids with storey, n_points, area (m²), floor and ceiling (z, metres);
         edges join adjacent spaces with their distance and the number of wall points between.
     """
+    adjacency_distance = settings.adjacency_distance
     for column in ("class", "storey"):
         if column not in points:
             raise EmptyInputError(f"space parsing needs a '{column}' column: run classify_points first")
@@ -479,11 +520,7 @@ def parse_spaces(
                 f"storey {storey} has no ceiling points, so its rooms cannot be told apart: "
                 "space parsing needs the ceiling in the scan"
             )
-        local, local2, d_second = parse_storey(
-            part, ceiling_wall_distance, dbscan_eps, dbscan_min_samples, min_points, hole_gap, wall_min_verticality,
-            label_cell, barrier_min_points, barrier_close, nearest_radius, wall_min_neighbours, face_probe,
-            face_depth,
-        )
+        local, local2, d_second = parse_storey(part, settings=settings)
         ids = next_id + local
         ids2 = np.where(local2 >= 0, next_id + local2, -1)
         # a wall point's second space counts only if that space's ceiling is near (a shared wall)
