@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 from pathlib import Path
 
-from orthobim.evaluate import classification_metrics, evaluate_model, has_ground_truth, space_metrics
+from orthobim.evaluate import Evaluate, classification_metrics, evaluate_model, has_ground_truth, space_metrics
 from orthobim.io import read_json, read_points, write_json
-from orthobim.pipeline import run_stage, stage_params
+from orthobim.pipeline import run_stage
 from orthobim.plots import plot_confusion
 from orthobim.schema import CLASSES
 
@@ -30,6 +30,7 @@ class Context:
 
     name: str
     trained_on: bool  # the classifier was trained on samples of this dataset
+    settings: Evaluate
 
 
 # --- classification (section 4.3) -------------------------------------------------------------
@@ -106,17 +107,7 @@ def run_model(args, context):
     reference_file = Path(args.raw) / "reference.json" if args.raw else None
     result["has_reference"] = bool(reference_file and reference_file.is_file())
     if result["has_reference"]:
-        p = stage_params("evaluate")
-        scores = evaluate_model(
-            read_json(reference_file),
-            model,
-            buffers=tuple(p.buffers),
-            match_angle_deg=p.match_angle_deg,
-            min_coverage=p.min_coverage,
-            merge_angle_deg=p.merge_angle_deg,
-            merge_offset_fraction=p.merge_offset_fraction,
-            merge_gap=p.merge_gap,
-        )
+        scores = evaluate_model(read_json(reference_file), model, settings=context.settings)
         result.update(scores)
         for row in scores["walls"]:
             log.info(
@@ -148,8 +139,8 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    training_datasets = stage_params("sample_training.datasets")
-    context = Context(name=args.name, trained_on=args.name in training_datasets)
+    settings = Evaluate.from_params()
+    context = Context(name=args.name, trained_on=args.name in settings.training_datasets, settings=settings)
     for _, run in SECTIONS:
         run(args, context)
 

@@ -7,7 +7,7 @@ import logging
 import sys
 
 from orthobim.io import read_json
-from orthobim.ifc import check_model, validate_ifc, write_ifc
+from orthobim.ifc import ExportIfc, check_model, validate_ifc, write_ifc
 from orthobim.pipeline import run_stage
 from orthobim.plots import render_model_png
 
@@ -25,6 +25,7 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
+    ExportIfc.from_params()  # no settings; refuses a key put under export_ifc
     model = read_json(args.model)
     check_model(model, name=args.model)  # refuses a model with no walls, naming the file
     counts = write_ifc(model, args.out_ifc, args.name)

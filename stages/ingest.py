@@ -12,8 +12,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from orthobim.datasets import Ingest
 from orthobim.io import write_json, write_points
-from orthobim.pipeline import run_stage, stage_params
+from orthobim.pipeline import run_stage
 from orthobim.readers import ingest
 
 
@@ -28,8 +29,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
-    p = stage_params(f"datasets.{args.name}")
-    points, report = ingest(args.raw_dir, unit_scale=p.unit_scale, labels=p.labels)
+    settings = Ingest.from_params(name=args.name)
+    points, report = ingest(args.raw_dir, unit_scale=settings.unit_scale, labels=settings.labels)
     write_points(args.out_points, points)
     write_json(args.out_report, report)
 

@@ -14,8 +14,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from orthobim.pipeline import run_stage, stage_params
-from orthobim.synth import synthesize, write_scene
+from orthobim.pipeline import run_stage
+from orthobim.synth import Synthesize, synthesize, write_scene
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -28,10 +28,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
-    layout = stage_params("synthesize.layout")
-    scanner = stage_params("synthesize.scanner")
-    building = stage_params(f"synthesize.buildings.{args.name}")
-    write_scene(synthesize(building, layout, scanner), args.out, preview=args.preview)
+    settings = Synthesize.from_params(name=args.name)
+    write_scene(synthesize(settings=settings), args.out, preview=args.preview)
 
 
 if __name__ == "__main__":

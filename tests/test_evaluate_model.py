@@ -16,7 +16,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import settings as stage_settings
 from orthobim.errors import ModelError, ParamsError
+from orthobim.evaluate import Evaluate
 from orthobim.io import dumps_json
 from orthobim.evaluate.model import (
     evaluate_model,
@@ -26,7 +28,6 @@ from orthobim.evaluate.model import (
     wall_pairs,
 )
 
-BUFFERS = (0.05, 0.10, 0.20)
 ERRORS = ("displacement", "length", "thickness", "height")
 GEO = (690000.0, 5335000.0)
 
@@ -124,7 +125,7 @@ def empty_model():
 
 
 def test_identical_models_match_fully_with_zero_errors(reference):
-    metrics = evaluate_model(reference, copy.deepcopy(reference), BUFFERS)
+    metrics = evaluate_model(reference, copy.deepcopy(reference), settings=stage_settings(Evaluate))
     for row in metrics["walls"]:
         assert row["matching"] == 1.0
         assert row["n_reference"] == row["n_result"] == row["n_matched"] == 5
@@ -134,7 +135,7 @@ def test_identical_models_match_fully_with_zero_errors(reference):
 
 
 def test_walls_shifted_7cm_sideways_match_only_in_10_and_20cm_buffers(reference):
-    metrics = by_buffer(evaluate_model(reference, map_walls(reference, shifted), BUFFERS))
+    metrics = by_buffer(evaluate_model(reference, map_walls(reference, shifted), settings=stage_settings(Evaluate)))
     assert metrics[0.05]["matching"] == 0.0
     assert metrics[0.05]["n_matched"] == 0
     assert all(metrics[0.05][key] is None for key in ERRORS)
@@ -147,7 +148,7 @@ def test_walls_shifted_7cm_sideways_match_only_in_10_and_20cm_buffers(reference)
 
 
 def test_walls_4cm_longer_give_a_length_error_of_4cm(reference):
-    metrics = evaluate_model(reference, map_walls(reference, lengthened), BUFFERS)
+    metrics = evaluate_model(reference, map_walls(reference, lengthened), settings=stage_settings(Evaluate))
     for row in metrics["walls"]:
         assert row["matching"] == 1.0
         assert row["length"] == pytest.approx(0.04, abs=1e-12)
@@ -156,7 +157,7 @@ def test_walls_4cm_longer_give_a_length_error_of_4cm(reference):
 
 
 def test_walls_3cm_thicker_give_a_thickness_error_of_3cm(reference):
-    metrics = evaluate_model(reference, map_walls(reference, thicker), BUFFERS)
+    metrics = evaluate_model(reference, map_walls(reference, thicker), settings=stage_settings(Evaluate))
     for row in metrics["walls"]:
         assert row["matching"] == 1.0
         assert row["thickness"] == pytest.approx(0.03, abs=1e-12)
@@ -168,13 +169,13 @@ def test_walls_10cm_taller_give_a_height_error_of_10cm(reference):
         w["height"] += 0.10
         return w
 
-    metrics = evaluate_model(reference, map_walls(reference, taller), BUFFERS)
+    metrics = evaluate_model(reference, map_walls(reference, taller), settings=stage_settings(Evaluate))
     assert [row["height"] for row in metrics["walls"]] == pytest.approx([0.10] * 3, abs=1e-12)
 
 
 @pytest.mark.parametrize("ref_split, res_split", [(True, False), (False, True)])
 def test_a_wall_split_at_a_junction_matches_its_unsplit_twin(ref_split, res_split):
-    metrics = evaluate_model(building(ref_split), building(res_split), BUFFERS)
+    metrics = evaluate_model(building(ref_split), building(res_split), settings=stage_settings(Evaluate))
     for row in metrics["walls"]:
         assert (row["n_reference"], row["n_result"], row["n_matched"]) == (5, 5, 5)
         assert row["matching"] == 1.0
@@ -228,24 +229,24 @@ def test_thickness_noise_does_not_split_the_result_differently_from_the_referenc
     # thickness threshold merges the reference's pair but not the result's
     ref = {"walls": [_wall("a", (0, 0), (4, 0), thickness=0.120), _wall("b", (4, 0), (8, 0), thickness=0.165)]}
     res = {"walls": [_wall("a", (0, 0), (4, 0), thickness=0.130), _wall("b", (4, 0), (8, 0), thickness=0.185)]}
-    default = evaluate_model(ref, res, [0.05])["walls"][0]
+    default = evaluate_model(ref, res, settings=stage_settings(Evaluate, buffers=[0.05]))["walls"][0]
     assert (default["matching"], default["length"]) == (1.0, pytest.approx(0.0, abs=1e-12))
     assert default["thickness"] == pytest.approx(0.015)  # length-weighted means: 0.1575 vs 0.1425
-    gated = evaluate_model(ref, res, [0.05], merge_thickness=0.05)["walls"][0]
+    gated = evaluate_model(ref, res, settings=stage_settings(Evaluate, buffers=[0.05]), merge_thickness=0.05)["walls"][0]
     assert gated["length"] == pytest.approx(4.0)  # the merged reference matched by one piece
 
 
 def test_an_extra_spurious_wall_leaves_matching_unchanged_and_counts_in_n_result(reference):
     result = copy.deepcopy(reference)
     result["walls"].append(_wall("spurious", (1, 2), (3, 2), thickness=0.10))
-    for row in evaluate_model(reference, result, BUFFERS)["walls"]:
+    for row in evaluate_model(reference, result, settings=stage_settings(Evaluate))["walls"]:
         assert row["matching"] == 1.0
         assert row["n_result"] == 6
         assert row["n_matched"] == 5
 
 
 def test_an_empty_result_matches_nothing(reference, empty_model):
-    metrics = evaluate_model(reference, empty_model, BUFFERS)
+    metrics = evaluate_model(reference, empty_model, settings=stage_settings(Evaluate))
     for row in metrics["walls"]:
         assert row["matching"] == 0.0
         assert (row["n_reference"], row["n_result"], row["n_matched"]) == (5, 0, 0)
@@ -258,7 +259,7 @@ def test_an_empty_result_matches_nothing(reference, empty_model):
 
 
 def test_an_empty_reference_gives_undefined_matching(empty_model, reference):
-    metrics = evaluate_model(empty_model, reference, BUFFERS)
+    metrics = evaluate_model(empty_model, reference, settings=stage_settings(Evaluate))
     assert [row["matching"] for row in metrics["walls"]] == [None] * 3
     assert metrics["walls"][0]["n_result"] == 5
     assert metrics["spaces"]["mean_iou"] is None
@@ -267,7 +268,7 @@ def test_an_empty_reference_gives_undefined_matching(empty_model, reference):
 def test_zero_length_walls_are_ignored_and_counted(reference):
     result = copy.deepcopy(reference)
     result["walls"].append(_wall("dot", (2, 2), (2, 2)))
-    metrics = evaluate_model(reference, result, BUFFERS)
+    metrics = evaluate_model(reference, result, settings=stage_settings(Evaluate))
     assert metrics["normalisation"]["result"]["n_zero_length"] == 1
     assert metrics["walls"][0]["n_result"] == 5
     assert metrics["walls"][0]["matching"] == 1.0
@@ -277,7 +278,7 @@ def test_walls_on_a_storey_the_reference_lacks_never_match(reference):
     result = map_walls(reference, lambda w: {**w, "storey": 1})
     result["storeys"] = [{"id": 1, "elevation": 0.0, "height": 3.4}]
     result["spaces"] = [{**sp, "storey": 1} for sp in result["spaces"]]
-    metrics = evaluate_model(reference, result, BUFFERS)
+    metrics = evaluate_model(reference, result, settings=stage_settings(Evaluate))
     row = metrics["walls"][0]
     assert (row["matching"], row["n_reference"], row["n_result"]) == (0.0, 5, 5)
     assert metrics["storeys"] == {"only_in_reference": [0], "only_in_result": [1]}
@@ -291,7 +292,7 @@ def test_per_storey_breakdown_adds_up(reference):
     two["walls"] += upper["walls"]
     result = copy.deepcopy(two)
     result["walls"] = [w for w in result["walls"] if not (w["storey"] == 1 and w["id"].startswith("i0"))]
-    row = evaluate_model(two, result, [0.05])["walls"][0]
+    row = evaluate_model(two, result, settings=stage_settings(Evaluate, buffers=[0.05]))["walls"][0]
     assert row["n_matched"] == 9 and row["n_reference"] == 10
     assert row["matching"] == pytest.approx(0.9)
     assert [(s["storey"], s["matching"]) for s in row["storeys"]] == [(0, 1.0), (1, pytest.approx(0.8))]
@@ -300,7 +301,7 @@ def test_per_storey_breakdown_adds_up(reference):
 def test_an_end_point_outside_the_buffer_is_no_match():
     ref = {"walls": [_wall("a", (0, 0), (4, 0))]}
     res = {"walls": [_wall("a", (0, 0), (4.06, 0))]}  # 6 cm past the reference's end
-    metrics = by_buffer(evaluate_model(ref, res, BUFFERS))
+    metrics = by_buffer(evaluate_model(ref, res, settings=stage_settings(Evaluate)))
     assert metrics[0.05]["matching"] == 0.0
     assert metrics[0.10]["matching"] == 1.0
     assert metrics[0.10]["length"] == pytest.approx(0.06, abs=1e-12)
@@ -310,7 +311,7 @@ def test_an_end_point_outside_the_buffer_is_no_match():
 def test_a_short_wall_across_a_short_reference_wall_is_no_match():
     ref = {"walls": [_wall("stub", (0, 0), (0.3, 0), thickness=0.1)]}
     res = {"walls": [_wall("cross", (0.15, -0.15), (0.15, 0.15), thickness=0.1)]}  # inside the 20 cm box
-    assert evaluate_model(ref, res, [0.20])["walls"][0]["matching"] == 0.0
+    assert evaluate_model(ref, res, settings=stage_settings(Evaluate, buffers=[0.20]))["walls"][0]["matching"] == 0.0
 
 
 def test_a_result_wall_drawn_the_other_way_has_zero_displacement(reference):
@@ -339,8 +340,8 @@ def test_hungarian_keeps_a_match_that_greedy_gives_away():
     # the assignment pairs A-Y and B-X.
     ref = {"walls": [_wall("A", (0, 0), (4, 0), 0.1), _wall("B", (0, 0.3), (4, 0.3), 0.1)]}
     res = {"walls": [_wall("X", (0, 0.12), (4, 0.12), 0.1), _wall("Y", (0, -0.15), (4, -0.15), 0.1)]}
-    hungarian = evaluate_model(ref, res, [0.20])["walls"][0]
-    greedy = evaluate_model(ref, res, [0.20], assignment="greedy")["walls"][0]
+    hungarian = evaluate_model(ref, res, settings=stage_settings(Evaluate, buffers=[0.20]))["walls"][0]
+    greedy = evaluate_model(ref, res, settings=stage_settings(Evaluate, buffers=[0.20]), assignment="greedy")["walls"][0]
     assert hungarian["n_matched"] == 2
     assert hungarian["displacement"] == pytest.approx((0.15 + 0.18) / 2)
     assert greedy["n_matched"] == 1
@@ -350,18 +351,18 @@ def test_hungarian_keeps_a_match_that_greedy_gives_away():
 def test_each_result_wall_matches_at_most_one_reference_wall():
     ref = {"walls": [_wall("A", (0, 0), (4, 0), 0.1), _wall("B", (0, 0.3), (4, 0.3), 0.1)]}
     res = {"walls": [_wall("X", (0, 0.15), (4, 0.15), 0.1)]}  # inside both 20 cm buffers
-    row = evaluate_model(ref, res, [0.20])["walls"][0]
+    row = evaluate_model(ref, res, settings=stage_settings(Evaluate, buffers=[0.20]))["walls"][0]
     assert row["n_matched"] == 1 and row["matching"] == 0.5
 
 
 def test_a_fragment_matches_unless_it_must_cover_the_reference():
     ref = {"walls": [_wall("long", (0, 0), (8, 0))]}
     res = {"walls": [_wall("piece", (0, 0.02), (3, 0.02))]}
-    loose = evaluate_model(ref, res, [0.05])["walls"][0]
+    loose = evaluate_model(ref, res, settings=stage_settings(Evaluate, buffers=[0.05]))["walls"][0]
     assert loose["matching"] == 1.0
     assert loose["length"] == pytest.approx(5.0)
     assert loose["displacement"] == pytest.approx((0.02 + np.hypot(5.0, 0.02)) / 2)
-    strict = evaluate_model(ref, res, [0.05], min_coverage=0.5)["walls"][0]
+    strict = evaluate_model(ref, res, settings=stage_settings(Evaluate, buffers=[0.05], min_coverage=0.5))["walls"][0]
     assert strict["matching"] == 0.0
 
 
@@ -403,8 +404,8 @@ def test_the_assignment_matches_as_many_walls_as_the_rule_allows(seed):
     # exactly parallel walls do not occur, so merge_angle_deg=0 keeps every wall as it is
     kwargs = dict(merge_angle_deg=0.0)
     ref_model, res_model = {"walls": refs}, {"walls": results}
-    hungarian = evaluate_model(ref_model, res_model, [0.20], **kwargs)["walls"][0]
-    greedy = evaluate_model(ref_model, res_model, [0.20], assignment="greedy", **kwargs)["walls"][0]
+    hungarian = evaluate_model(ref_model, res_model, settings=stage_settings(Evaluate, buffers=[0.20], **kwargs))["walls"][0]
+    greedy = evaluate_model(ref_model, res_model, settings=stage_settings(Evaluate, buffers=[0.20], **kwargs), assignment="greedy")["walls"][0]
     feasible = np.array([[_naive_feasible(r, w, 0.20, 5.0) for w in results] for r in refs]).reshape(len(refs), len(results))
     best = int((maximum_bipartite_matching(csr_matrix(feasible.astype(int)), perm_type="column") >= 0).sum()) if results else 0
     assert hungarian["n_matched"] == best
@@ -414,8 +415,8 @@ def test_the_assignment_matches_as_many_walls_as_the_rule_allows(seed):
 
 def test_geometry_of_georeferenced_rotated_models_gives_the_same_metrics(reference):
     result = map_walls(map_walls(reference, shifted), thicker)
-    expected = evaluate_model(reference, result, BUFFERS)
-    moved = evaluate_model(transform_model(reference, 30.0, GEO), transform_model(result, 30.0, GEO), BUFFERS)
+    expected = evaluate_model(reference, result, settings=stage_settings(Evaluate))
+    moved = evaluate_model(transform_model(reference, 30.0, GEO), transform_model(result, 30.0, GEO), settings=stage_settings(Evaluate))
     for a, b in zip(expected["walls"], moved["walls"]):
         assert a["n_matched"] == b["n_matched"]
         for key in ERRORS:
@@ -427,7 +428,7 @@ def test_geometry_of_georeferenced_rotated_models_gives_the_same_metrics(referen
 
 
 def test_identical_spaces_have_iou_one(reference):
-    spaces = evaluate_model(reference, copy.deepcopy(reference), BUFFERS)["spaces"]
+    spaces = evaluate_model(reference, copy.deepcopy(reference), settings=stage_settings(Evaluate))["spaces"]
     assert spaces["n_spaces"] == spaces["n_spaces_reference"] == 2
     assert spaces["mean_iou"] == pytest.approx(1.0)
     assert spaces["footprint_iou"] == pytest.approx(1.0)
@@ -439,7 +440,7 @@ def test_a_half_overlapping_square_has_iou_one_third():
     res = {"spaces": [_space(7, 1, 0, 3, 2)]}
     (row,) = space_ious(ref, res)
     assert (row["result"], row["iou"]) == (7, pytest.approx(1 / 3))
-    spaces = evaluate_model(ref, res)["spaces"]
+    spaces = evaluate_model(ref, res, settings=stage_settings(Evaluate))["spaces"]
     assert spaces["mean_iou"] == pytest.approx(1 / 3)
     assert spaces["footprint_iou"] == pytest.approx(1 / 3)
 
@@ -449,7 +450,7 @@ def test_one_result_space_over_two_rooms_halves_their_iou():
     res = {"spaces": [_space(9, 0, 0, 4, 2)]}
     rows = space_ious(ref, res)
     assert [(r["result"], r["iou"]) for r in rows] == [(9, pytest.approx(0.5)), (9, pytest.approx(0.5))]
-    assert evaluate_model(ref, res)["spaces"]["footprint_iou"] == pytest.approx(1.0)
+    assert evaluate_model(ref, res, settings=stage_settings(Evaluate))["spaces"]["footprint_iou"] == pytest.approx(1.0)
 
 
 def test_spaces_on_another_storey_do_not_overlap():
@@ -466,7 +467,7 @@ def test_georeferenced_spaces_keep_their_exact_iou():
 
 def test_a_degenerate_space_is_left_out_and_counted():
     ref = {"spaces": [_space(1, 0, 0, 2, 2), {"id": 2, "storey": 0, "polygon": [[0, 0], [1, 0], [2, 0]]}]}
-    spaces = evaluate_model(ref, ref)["spaces"]
+    spaces = evaluate_model(ref, ref, settings=stage_settings(Evaluate))["spaces"]
     assert spaces["n_degenerate_reference"] == 1
     assert spaces["mean_iou"] == pytest.approx(1.0)
 
@@ -514,8 +515,8 @@ def test_rigid_transforms_leave_the_metrics_unchanged(angle, dx, dy, case):
         "unsplit": lambda: building(split=False),
     }[case]()
     result["spaces"][0]["polygon"][2] = [3.5, 3.5]  # a footprint that is not the reference's
-    expected = evaluate_model(reference, result, BUFFERS)
-    got = evaluate_model(transform_model(reference, angle, (dx, dy)), transform_model(result, angle, (dx, dy)), BUFFERS)
+    expected = evaluate_model(reference, result, settings=stage_settings(Evaluate))
+    got = evaluate_model(transform_model(reference, angle, (dx, dy)), transform_model(result, angle, (dx, dy)), settings=stage_settings(Evaluate))
     for a, b in zip(expected["walls"], got["walls"]):
         assert (a["n_reference"], a["n_result"], a["n_matched"]) == (b["n_reference"], b["n_result"], b["n_matched"])
         for key in ERRORS:
@@ -531,24 +532,24 @@ def test_a_wall_without_thickness_is_refused_by_name(reference):
     broken = copy.deepcopy(reference)
     del broken["walls"][2]["thickness"]
     with pytest.raises(ModelError, match="result wall 'n0a' has no 'thickness'"):
-        evaluate_model(reference, broken)
+        evaluate_model(reference, broken, settings=stage_settings(Evaluate))
 
 
 def test_a_malformed_end_point_is_refused(reference):
     broken = copy.deepcopy(reference)
     broken["walls"][0]["end"] = [1.0, 2.0, 3.0]
     with pytest.raises(ModelError, match=r"must be \[x, y\]"):
-        evaluate_model(broken, reference)
+        evaluate_model(broken, reference, settings=stage_settings(Evaluate))
 
 
 @pytest.mark.parametrize("buffers", [[], [0.05, -0.1], [float("nan")]])
 def test_bad_buffers_are_refused(reference, buffers):
     with pytest.raises(ParamsError, match="evaluate.buffers"):
-        evaluate_model(reference, reference, buffers)
+        evaluate_model(reference, reference, settings=stage_settings(Evaluate, buffers=buffers))
 
 
 def test_metrics_are_json_with_the_tolerances_used(reference):
-    metrics = evaluate_model(reference, map_walls(reference, shifted), BUFFERS)
+    metrics = evaluate_model(reference, map_walls(reference, shifted), settings=stage_settings(Evaluate))
     parsed = json.loads(dumps_json(metrics))
     assert parsed["tolerances"]["assignment"] == "hungarian"
     assert parsed["walls"][0]["displacement"] is None

@@ -20,49 +20,27 @@ import shapely
 import yaml
 from shapely.geometry import Polygon, box
 
+from conftest import PARAMS_FILE
 from orthobim.errors import ParamsError
 from orthobim.io import dumps_json, read_json, read_points, write_points
 from orthobim.schema import PointClass, numpy_dtype
-from orthobim.synth import reference_geojson, synthesize
+from orthobim.synth import Synthesize, reference_geojson, synthesize
 from orthobim.synth.layout import make_layout
 from orthobim.synth.params import BuildingParams, LayoutParams
 from orthobim.synth.reference import build_reference
 
-LAYOUT = {
-    "interior_wall_thickness": [0.10, 0.30],
-    "exterior_wall_thickness": [0.25, 0.45],
-    "ceiling_height": [2.6, 3.2],
-    "slab_thickness": 0.30,
-    "plenum": 0.15,
-    "corridor_width": [1.6, 2.4],
-    "min_room_width": 2.5,
-    "l_shape_probability": 0.3,
-    "corridor_bend_probability": 0.35,
-    "door_width": 0.9,
-    "door_height": 2.1,
-    "window_width": [1.0, 2.0],
-    "window_height": [1.2, 1.6],
-    "window_sill": [0.8, 1.0],
-    "windows_per_metre": 0.25,
-    "entrance_doors": 2,
-    "clutter_per_m2": 0.12,
-}
-SCANNER = {
-    "angular_step": 2.0,
-    "min_elevation": -60.0,
-    "station_height": 1.5,
-    "station_height_jitter": 0.1,
-    "area_per_station": 30.0,
-    "max_range": 30.0,
-    "range_noise": 0.004,
-    "grazing_cutoff": 0.12,
-    "outlier_fraction": 0.002,
-    "blobs": 3,
-    "blob_points": 400,
-    "blob_distance": [25.0, 80.0],
-}
+PROJECT = yaml.safe_load(PARAMS_FILE.read_text(encoding="utf-8"))["synthesize"]
+LAYOUT = dict(PROJECT["layout"])  # the pipeline's
+SCANNER = {**PROJECT["scanner"], "angular_step": 2.0}  # coarser rays than the pipeline's: a scan in seconds
 TINY = {"seed": 7, "storeys": 1, "rooms": 3, "size": [10.0, 7.0], "rotation": 0.0, "offset": [0.0, 0.0, 0.0]}
 TWO_STOREYS = {"seed": 11, "storeys": 2, "rooms": 3, "size": [11.0, 8.0], "rotation": 0.0, "offset": [0.0, 0.0, 0.0]}
+
+
+def _synth(building, layout=LAYOUT, scanner=SCANNER):
+    """synthesize() with these groups as its settings (checked as the stage checks params.yaml's)."""
+    params = {"synthesize": {"layout": layout, "scanner": scanner, "buildings": {"test": building}}}
+    return synthesize(settings=Synthesize.from_dict(params, name="test"))
+
 
 #: Distance within which a return lies on its surface: six standard deviations of range noise.
 TOL = 6 * SCANNER["range_noise"] + 1e-4
@@ -70,12 +48,12 @@ TOL = 6 * SCANNER["range_noise"] + 1e-4
 
 @pytest.fixture(scope="module")
 def tiny():
-    return synthesize(TINY, LAYOUT, SCANNER)
+    return _synth(TINY, LAYOUT, SCANNER)
 
 
 @pytest.fixture(scope="module")
 def two():
-    return synthesize(TWO_STOREYS, LAYOUT, SCANNER)
+    return _synth(TWO_STOREYS, LAYOUT, SCANNER)
 
 
 def _scan_points(scene):
@@ -105,7 +83,7 @@ def _space_polygons(reference, storey=None):
 
 
 def test_same_seed_same_bytes(tiny, tmp_path):
-    again = synthesize(TINY, LAYOUT, SCANNER)
+    again = _synth(TINY, LAYOUT, SCANNER)
     pd.testing.assert_frame_equal(tiny.points, again.points, check_exact=True)
     assert tiny.reference == again.reference
     write_points(tmp_path / "a.parquet", tiny.points)
@@ -115,7 +93,7 @@ def test_same_seed_same_bytes(tiny, tmp_path):
 
 
 def test_different_seed_differs(tiny):
-    other = synthesize({**TINY, "seed": 8}, LAYOUT, SCANNER)
+    other = _synth({**TINY, "seed": 8}, LAYOUT, SCANNER)
     assert len(other.points) != len(tiny.points) or not np.array_equal(other.points["x"], tiny.points["x"])
     assert [w["start"] for w in other.reference["walls"]] != [w["start"] for w in tiny.reference["walls"]]
 
@@ -291,7 +269,7 @@ FINE_SCANNER = {**SCANNER, "angular_step": 1.0}
 
 @pytest.fixture(scope="module")
 def fine():
-    return synthesize(TINY, LAYOUT, FINE_SCANNER)
+    return _synth(TINY, LAYOUT, FINE_SCANNER)
 
 
 def _offset(o, w):
@@ -411,7 +389,7 @@ def test_entrance_doors_on_the_ground_floors_corridor(fine):
 
 def test_rotated_offset_scene_is_the_plain_one_transformed(tiny):
     rotation, offset = 30.0, (690000.0, 5335000.0, 100.0)
-    moved = synthesize({**TINY, "rotation": rotation, "offset": list(offset)}, LAYOUT, SCANNER)
+    moved = _synth({**TINY, "rotation": rotation, "offset": list(offset)}, LAYOUT, SCANNER)
     c, s = np.cos(np.radians(rotation)), np.sin(np.radians(rotation))
 
     def tf(xy):
@@ -621,15 +599,15 @@ def test_openings_leave_the_floor_plan_as_it_was():
 
 def test_missing_or_bad_params_say_which():
     with pytest.raises(ParamsError, match="synthesize.layout.door_width"):
-        synthesize(TINY, {k: v for k, v in LAYOUT.items() if k != "door_width"}, SCANNER)
+        _synth(TINY, {k: v for k, v in LAYOUT.items() if k != "door_width"}, SCANNER)
     with pytest.raises(ParamsError, match="angular_step"):
-        synthesize(TINY, LAYOUT, {**SCANNER, "angular_step": -1})
+        _synth(TINY, LAYOUT, {**SCANNER, "angular_step": -1})
     with pytest.raises(ParamsError, match="too|no room"):
-        synthesize({**TINY, "size": [10.0, 3.0]}, LAYOUT, SCANNER)
+        _synth({**TINY, "size": [10.0, 3.0]}, LAYOUT, SCANNER)
     with pytest.raises(ParamsError, match="synthesize.layout.window_sill"):
-        synthesize(TINY, {**LAYOUT, "window_sill": [0.8, 1.5]}, SCANNER)
+        _synth(TINY, {**LAYOUT, "window_sill": [0.8, 1.5]}, SCANNER)
     with pytest.raises(ParamsError, match="synthesize.layout.entrance_doors"):
-        synthesize(TINY, {**LAYOUT, "entrance_doors": -1}, SCANNER)
+        _synth(TINY, {**LAYOUT, "entrance_doors": -1}, SCANNER)
 
 
 def test_reference_geojson(tiny):
@@ -667,7 +645,7 @@ def test_stage_writes_its_folder_afresh(tmp_path, monkeypatch):
     stage.main(["--name", "tiny", "--out", str(out), "--preview", str(tmp_path / "tiny.png")])
     assert sorted(p.name for p in out.iterdir()) == ["reference.geojson", "reference.json", "scan.parquet"]
     points = read_points(out / "scan.parquet", required=("x", "y", "z", "gt_class"))
-    expected = synthesize(TINY, LAYOUT, SCANNER)
+    expected = _synth(TINY, LAYOUT, SCANNER)
     pd.testing.assert_frame_equal(points, expected.points, check_exact=True)
     assert read_json(out / "reference.json") == json.loads(dumps_json(expected.reference))
     assert (tmp_path / "tiny.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -27,12 +27,9 @@ def _cmd_add(args: argparse.Namespace) -> None:
 
 
 def _cmd_synth(args: argparse.Namespace) -> None:
-    from orthobim.pipeline import stage_params
-    from orthobim.synth import synthesize, write_scene
+    from orthobim.synth import Synthesize, synthesize, write_scene
 
-    params_file = Path(args.params)
-    building = stage_params(f"synthesize.buildings.{args.building}", params_file).to_dict()
-    overrides = {
+    changes = {
         "seed": args.seed,
         "storeys": args.storeys,
         "rooms": args.rooms,
@@ -40,12 +37,9 @@ def _cmd_synth(args: argparse.Namespace) -> None:
         "rotation": args.rotation,
         "offset": args.offset,
     }
-    building.update({k: v for k, v in overrides.items() if v is not None})
-    scene = synthesize(
-        building,
-        stage_params("synthesize.layout", params_file),
-        stage_params("synthesize.scanner", params_file),
-    )
+    building = {k: v for k, v in changes.items() if v is not None}  # the rest as in params.yaml
+    settings = Synthesize.from_params(Path(args.params), name=args.building, building=building)
+    scene = synthesize(settings=settings)
     write_scene(scene, args.out, preview=args.preview)
     print(f"wrote {len(scene.points):,} points and the reference model to {args.out}/")
 

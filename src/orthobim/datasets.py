@@ -22,12 +22,31 @@ from ruamel.yaml.comments import CommentedMap
 from orthobim.errors import DatasetError, ParamsError
 from orthobim.io import atomic_path
 from orthobim.pipeline import PARAMS_FILE, load_params
+from orthobim.settings import Settings, choice, number
 
 log = logging.getLogger("orthobim.datasets")
 
 NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
 LABEL_SCHEMES = ("none", "s3dis")
 DVC_FILE = "dvc.yaml"
+
+
+@dataclass(frozen=True)
+class Ingest(Settings):
+    """Settings of the ``ingest`` stage for one dataset (params ``datasets.NAME``).
+
+    Parameters
+    ----------
+    unit_scale : float
+        Multiplies coordinates to give metres (0.001 for mm, 0.3048 for ft).
+    labels : {"none", "s3dis"}
+        ``"s3dis"``: read S3DIS class ids from a ``class``/label field into ``gt_class``.
+    """
+
+    GROUP = "datasets.{name}"
+
+    unit_scale: float = number(low=0, low_open=True)
+    labels: str = choice(*LABEL_SCHEMES)
 
 
 @dataclass(frozen=True)

@@ -66,6 +66,7 @@ gets the scan's coordinates back:
 
     E = Eastings + cos(r) x - sin(r) y,  N = Northings + sin(r) x + cos(r) y,  H = OrthogonalHeight + z
 
+
 True north is not written: the scan knows grid north only.
 
 Heights in the model are absolute z in the scan frame (storey elevation, wall base, space floor
@@ -99,6 +100,15 @@ import numpy as np
 from orthobim import __version__
 from orthobim.errors import EmptyInputError, ModelError, ScanReadError
 from orthobim.io import atomic_path
+from orthobim.settings import Settings
+
+
+@dataclass(frozen=True)
+class ExportIfc(Settings):
+    """Settings of the ``export_ifc`` stage: none (params group ``export_ifc: {}``)."""
+
+    GROUP = "export_ifc"
+
 
 #: Namespace of every GlobalId this module writes: ``uuid5(NAMESPACE_URL, "orthobim:ifc")``, fixed
 #: for good, since changing it changes every GlobalId of every model ever exported.

@@ -51,7 +51,6 @@ log = logging.getLogger("orthobim.evaluate")
 # the buffer counts as inside, whatever the rotation and georeferencing did to the last bits.
 _EDGE_EPS = 1e-9
 
-DEFAULT_BUFFERS = (0.05, 0.10, 0.20)
 ASSIGNMENTS = ("hungarian", "greedy")
 
 
@@ -853,14 +852,9 @@ def _space_metrics(reference: Mapping, result: Mapping, storeys: list) -> dict:
 def evaluate_model(
     reference: Mapping,
     result: Mapping,
-    buffers: Sequence[float] = DEFAULT_BUFFERS,
     *,
-    match_angle_deg: float = 5.0,
-    min_coverage: float = 0.0,
+    settings,
     assignment: str = "hungarian",
-    merge_angle_deg: float = 1.0,
-    merge_offset_fraction: float = 0.25,
-    merge_gap: float = 0.02,
     merge_thickness: float | None = None,
     min_length: float = 1e-3,
 ) -> dict:
@@ -888,23 +882,26 @@ def evaluate_model(
         The reference model (from the scanner simulator).
     result : dict
         The reconstructed model (from the fitting stage).
-    buffers : sequence of float, metres
-        Half-widths of the matching rectangles; the paper's 5, 10 and 20 cm by default.
-    match_angle_deg : float, degrees
-        Five degrees. Inside a buffer a long wall cannot turn much anyway; this excludes a
-        short wall that lies across a short reference wall, and still accepts a result whose
-        Manhattan frame is off by a degree or two.
-    min_coverage : float
-        Fraction of the reference wall's length that the result wall's projection on it must
-        cover. The default 0 is the rule above alone, under which a fragment (a result wall
-        much shorter than its reference, left over where the fit or the merge broke a wall)
-        still matches, and shows up in the length and displacement errors instead of in the
-        matching score. 0.5 turns such fragments into misses.
+    settings : orthobim.evaluate.Evaluate
+        The stage's settings (``buffers``, ``match_angle_deg``, ``min_coverage``, ``merge_*``):
+        buffers : sequence of float, metres
+            Half-widths of the matching rectangles; the paper's 5, 10 and 20 cm by default.
+        match_angle_deg : float, degrees
+            Five degrees. Inside a buffer a long wall cannot turn much anyway; this excludes a
+            short wall that lies across a short reference wall, and still accepts a result whose
+            Manhattan frame is off by a degree or two.
+        min_coverage : float
+            Fraction of the reference wall's length that the result wall's projection on it must
+            cover. The default 0 is the rule above alone, under which a fragment (a result wall
+            much shorter than its reference, left over where the fit or the merge broke a wall)
+            still matches, and shows up in the length and displacement errors instead of in the
+            matching score. 0.5 turns such fragments into misses.
     assignment : {"hungarian", "greedy"}
         How the one-to-one pairs are chosen (above).
-    merge_angle_deg, merge_offset_fraction, merge_gap, merge_thickness, min_length
-        Normalisation tolerances, see :func:`merge_collinear_walls`; ``min_length`` (metres)
-        also decides which walls count as zero-length and are ignored.
+    merge_thickness, min_length
+        Normalisation tolerances beside ``settings``' ``merge_*``, see
+        :func:`merge_collinear_walls`; ``min_length`` (metres) also decides which walls count
+        as zero-length and are ignored.
 
     Returns
     -------
@@ -931,7 +928,11 @@ def evaluate_model(
     ParamsError
         If a buffer or tolerance is out of range.
     """
-    buffers = _check_match_tolerances(buffers, match_angle_deg, min_coverage, assignment)
+    match_angle_deg, min_coverage = settings.match_angle_deg, settings.min_coverage
+    merge_angle_deg, merge_offset_fraction, merge_gap = (
+        settings.merge_angle_deg, settings.merge_offset_fraction, settings.merge_gap
+    )
+    buffers = _check_match_tolerances(settings.buffers, match_angle_deg, min_coverage, assignment)
     tolerances = dict(
         match_angle_deg=match_angle_deg,
         min_coverage=min_coverage,

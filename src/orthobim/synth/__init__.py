@@ -4,9 +4,8 @@ It is the project's built-in default building and the source of classifier train
 so every point is exactly labelled: its class, storey and space come from the triangle a
 ray hit, not from a guess afterwards.
 
->>> from orthobim.synth import synthesize, reference_geojson          # doctest: +SKIP
->>> scene = synthesize(params["synthesize"]["buildings"]["demo"],     # doctest: +SKIP
-...                    params["synthesize"]["layout"], params["synthesize"]["scanner"])
+>>> from orthobim.synth import Synthesize, synthesize                  # doctest: +SKIP
+>>> scene = synthesize(settings=Synthesize.from_params(name="demo"))  # doctest: +SKIP
 >>> scene.points.columns.tolist()                                     # doctest: +SKIP
 ['x', 'y', 'z', 'intensity', 'gt_class', 'gt_space', 'gt_storey']
 
@@ -21,7 +20,6 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,12 +32,32 @@ from orthobim.synth.mesh import build_mesh
 from orthobim.synth.params import BuildingParams, LayoutParams, ScannerParams
 from orthobim.synth.reference import build_reference, reference_geojson, transform_points
 from orthobim.synth.scanner import place_stations, scan, scatter_blobs
+from orthobim.settings import Settings, group
 
-__all__ = ["Scene", "synthesize", "write_scene", "reference_geojson", "transform_points"]
+__all__ = ["Scene", "Synthesize", "synthesize", "write_scene", "reference_geojson", "transform_points"]
 
 log = logging.getLogger("orthobim.synth")
 
 COLUMNS = ("x", "y", "z", "intensity", "gt_class", "gt_space", "gt_storey")
+
+
+@dataclass(frozen=True)
+class Synthesize(Settings):
+    """Settings of the ``synthesize`` stage for one building.
+
+    Parameters
+    ----------
+    layout : LayoutParams
+        How buildings are drawn (``synthesize.layout``).
+    scanner : ScannerParams
+        The simulated scanner (``synthesize.scanner``).
+    building : BuildingParams
+        The building itself (``synthesize.buildings.NAME``).
+    """
+
+    layout: LayoutParams = group(LayoutParams, param="synthesize.layout")
+    scanner: ScannerParams = group(ScannerParams, param="synthesize.scanner")
+    building: BuildingParams = group(BuildingParams, param="synthesize.buildings.{name}")
 
 
 @dataclass(frozen=True)
@@ -63,19 +81,16 @@ class Scene:
     layout: Layout = field(repr=False)
 
 
-def synthesize(building: Mapping, layout: Mapping, scanner: Mapping) -> Scene:
+def synthesize(*, settings: Synthesize) -> Scene:
     """Make a building from its seed and scan it.
 
     Parameters
     ----------
-    building : Mapping
-        One ``synthesize.buildings.NAME`` entry: ``seed``, ``storeys``, ``rooms`` (per storey,
-        a target), ``size`` ``[W, D]`` metres, ``rotation`` degrees about z, ``offset``
-        ``[x, y, z]`` metres.
-    layout : Mapping
-        The ``synthesize.layout`` group.
-    scanner : Mapping
-        The ``synthesize.scanner`` group.
+    settings : Synthesize
+        The building (``synthesize.buildings.NAME``: ``seed``, ``storeys``, ``rooms`` per
+        storey, a target, ``size`` ``[W, D]`` metres, ``rotation`` degrees about z, ``offset``
+        ``[x, y, z]`` metres), how buildings are drawn (``synthesize.layout``) and the scanner
+        (``synthesize.scanner``).
 
     Returns
     -------
@@ -86,12 +101,10 @@ def synthesize(building: Mapping, layout: Mapping, scanner: Mapping) -> Scene:
     Raises
     ------
     orthobim.errors.ParamsError
-        If a value is missing or out of range, or the building is too small for its rooms.
+        If the building is too small for its rooms.
     """
     started = time.perf_counter()
-    b = BuildingParams.from_mapping(building)
-    lp = LayoutParams.from_mapping(layout)
-    sp = ScannerParams.from_mapping(scanner)
+    b, lp, sp = settings.building, settings.layout, settings.scanner
     rng = np.random.default_rng(b.seed)
     plan = make_layout(b, lp, rng)
     stations = place_stations(plan, sp, rng)
