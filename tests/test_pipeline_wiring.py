@@ -1,17 +1,22 @@
-"""dvc.yaml and the stage scripts agree: each stage declares exactly the params it reads.
+"""dvc.yaml, params.yaml and the stages' settings classes agree: each stage declares exactly the params it reads.
 
 A stage that reads a value it does not declare would make DVC's cache lie (a sweep of that
-value reruns nothing); one that declares a group it never reads reruns for nothing.
+value reruns nothing); one that declares a group it never reads reruns for nothing. A stage
+reads its params only through its settings class (:data:`orthobim.settings.STAGES`), so the
+class's fields are what it reads.
 """
 
 from __future__ import annotations
 
 import ast
+import dataclasses
 import re
 from pathlib import Path
 
 import pytest
 import yaml
+
+from orthobim.settings import settings_class
 
 ROOT = Path(__file__).resolve().parents[1]
 DVC = yaml.safe_load((ROOT / "dvc.yaml").read_text())
@@ -33,28 +38,66 @@ def _normalise(name: str) -> str:
     return re.sub(r"\$\{(key|item)\}|\{[^}]*\}", "{}", name)
 
 
-def _params_read(script: Path) -> set[str]:
-    tree = ast.parse(script.read_text())
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", None)) == "stage_params":
-            arg = node.args[0]
-            if isinstance(arg, ast.Constant):
-                names.add(arg.value)
-            elif isinstance(arg, ast.JoinedStr):
-                names.add("".join(v.value if isinstance(v, ast.Constant) else "{}" for v in arg.values))
-            else:
-                pytest.fail(f"{script.name}: stage_params needs a literal name to be checked")
-    return {_normalise(n) for n in names}
+def _items(stage: str) -> list[str]:
+    """The names a per-item stage runs for (its foreach list or mapping), or [None]."""
+    foreach = DVC["stages"][stage].get("foreach")
+    if foreach is None:
+        return [None]
+    node = PARAMS
+    for part in foreach.strip("${}").split("."):
+        node = node[part]
+    return list(node)
+
+
+def _group_fields(cls, name) -> list[tuple[str, type, str]]:
+    """(params group, settings class, dotted source) of every group the class reads as a whole."""
+    out = []
+    if cls.GROUP is not None:
+        out.append((cls.GROUP.format(name=name), cls))
+    for f in dataclasses.fields(cls):
+        check = f.metadata["check"]
+        if check.kind == "group":
+            out.append((check.param.format(name=name), check.settings))
+    return out
+
+
+def _lookup(dotted: str):
+    node = PARAMS
+    for part in dotted.split("."):
+        assert isinstance(node, dict) and part in node, f"params.yaml has no {dotted}"
+        node = node[part]
+    return node
 
 
 @pytest.mark.parametrize("stage", [name for name, _ in _stage_bodies()])
-def test_stage_declares_exactly_the_params_it_reads(stage):
+def test_stage_settings_class_declares_exactly_the_params_dvc_tracks(stage):
+    """Its settings' params == the params.yaml keys of the groups it reads == dvc.yaml's params:."""
+    cls = settings_class(stage)
+    assert cls.__name__ == "".join(part.title() for part in stage.split("_")), "named after the stage, CamelCase"
     body = dict(_stage_bodies())[stage]
-    script = _script(body)
+    declared = sorted(_normalise(p) for p in body.get("params", []))
+    assert sorted(_normalise(p) for p in cls.dvc_params()) == declared
+    for name in _items(stage):
+        for group, reader in _group_fields(cls, name):
+            keys = _lookup(group)
+            assert isinstance(keys, dict), f"{group} is not a group"
+            assert sorted(keys) == sorted(reader.group_keys()), f"{group}: params.yaml keys != {reader.__name__} fields"
+        cls.from_params(ROOT / "params.yaml", name=name)  # and the project's values pass its checks
+
+
+@pytest.mark.parametrize("stage", [name for name, _ in _stage_bodies()])
+def test_stage_script_builds_its_settings_before_any_work(stage):
+    """The script reads params only through its settings class, first thing after its arguments."""
+    script = _script(dict(_stage_bodies())[stage])
     assert script.is_file(), f"{stage}: {script.relative_to(ROOT)} is missing"
-    declared = {_normalise(p) for p in body.get("params", [])}
-    assert _params_read(script) == declared
+    tree = ast.parse(script.read_text())
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+    names = {getattr(n.func, "id", getattr(n.func, "attr", None)) for n in calls}
+    assert not names & {"stage_params", "load_params"}, f"{script.name} reads params.yaml around its settings class"
+    cls = settings_class(stage)
+    main = next(n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "main")
+    first = [ast.unparse(n) for n in main.body[:2]]
+    assert any(f"{cls.__name__}.from_params(" in line for line in first), f"{script.name}: main() starts {first}"
 
 
 @pytest.mark.parametrize("stage", [name for name, _ in _stage_bodies()])
