@@ -17,6 +17,8 @@ from orthobim.frame import Frame, dominant_rotation, manhattan_frame
 from orthobim.model import plans_from_geojson, plans_to_geojson
 from orthobim.schema import PointClass
 
+#: extract_footprints' face_bin and face_step from params.yaml, for the helpers that take them.
+FACES = dict(bin_size=settings(ExtractFootprints).face_bin, cover_step=settings(ExtractFootprints).face_step)
 ROOMS = {0: (0.0, 0.0, 3.9, 3.0, 2.8), 1: (4.1, 0.0, 8.0, 3.0, 3.0), 2: (0.0, 3.2, 8.0, 5.0, 2.8)}
 
 
@@ -183,11 +185,11 @@ def test_an_edge_short_of_a_far_end_wall_moves_out_onto_it():
     rng = np.random.default_rng(3)
     walls = np.vstack([_wall_line(rng, 0, 0, 11.5, 0), _wall_line(rng, 0, 3, 11.5, 3),
                        _wall_line(rng, 0, 0, 0, 3), _wall_line(rng, 11.5, 0, 11.5, 3)])
-    poly, moved = snap_edges_to_faces(box(0.05, 0.1, 10.0, 2.9), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, moved = snap_edges_to_faces(box(0.05, 0.1, 10.0, 2.9), walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds == pytest.approx((0.0, 0.0, 11.5, 3.0), abs=0.005)
     assert max(moved) == pytest.approx(1.5, abs=0.005)
     # reaching no farther than max_out, it stays where it was
-    poly, _ = snap_edges_to_faces(box(0.05, 0.1, 10.0, 2.9), walls, max_in=0.6, max_out=1.0, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(box(0.05, 0.1, 10.0, 2.9), walls, max_in=0.6, max_out=1.0, min_cover=0.3, **FACES)
     assert poly.bounds[2] == pytest.approx(10.0)
 
 
@@ -199,14 +201,14 @@ def test_a_window_reveal_beyond_the_face_pulls_the_edge_back_in():
                        _wall_line(rng, 4, 0, 4, 3)])
     jambs = np.vstack([_wall_line(rng, 1.5, 3.0, 1.5, 3.25, 300), _wall_line(rng, 2.7, 3.0, 2.7, 3.25, 300)])
     bulge = shapely.union_all([box(0, 0, 4, 3), box(1.5, 3.0, 2.75, 3.25)])
-    poly, _ = snap_edges_to_faces(bulge, np.vstack([walls, jambs]), max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(bulge, np.vstack([walls, jambs]), max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds == pytest.approx((0.0, 0.0, 4.0, 3.0), abs=0.005)
     assert len(rectilinear_edges(poly)) == 4
     # a window up to the ceiling leaves no face behind the bulge: the step is taken out
     no_head = np.vstack([walls, jambs])
     no_head = no_head[~((no_head[:, 1] > 2.95) & (no_head[:, 1] < 3.05) & (no_head[:, 0] > 1.5) & (no_head[:, 0] < 2.7))]
-    kept, _ = snap_edges_to_faces(bulge, no_head, max_in=0.6, max_out=2.5, min_cover=0.3)
-    flat, _ = snap_edges_to_faces(bulge, no_head, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2)
+    kept, _ = snap_edges_to_faces(bulge, no_head, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
+    flat, _ = snap_edges_to_faces(bulge, no_head, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2, **FACES)
     assert len(rectilinear_edges(kept)) == 8
     assert flat.bounds == pytest.approx((0.0, 0.0, 4.0, 3.0), abs=0.005)
     assert len(rectilinear_edges(flat)) == 4
@@ -219,11 +221,11 @@ def test_a_wall_seen_through_a_door_is_not_a_face():
     rng = np.random.default_rng(5)
     through_door = _wall_line(rng, 1.5, 4.0, 2.4, 4.0, 500)
     walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 0, 0, 3), _wall_line(rng, 6, 0, 6, 3), through_door])
-    poly, _ = snap_edges_to_faces(box(0, 0, 6, 3), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(box(0, 0, 6, 3), walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds[3] == pytest.approx(3.0)
     # with the room's own wall there (the door in it), an edge short of it moves onto it, not beyond
     own = np.vstack([_wall_line(rng, 0, 3, 1.5, 3, 700), _wall_line(rng, 2.4, 3, 6, 3, 1700)])
-    poly, _ = snap_edges_to_faces(box(0, 0, 6, 2.4), np.vstack([walls, own]), max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(box(0, 0, 6, 2.4), np.vstack([walls, own]), max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds[3] == pytest.approx(3.0, abs=0.005)
 
 
@@ -264,8 +266,8 @@ def test_a_corner_cell_the_grid_missed_leaves_no_step():
                        _wall_line(rng, 6, 0, 6, 4)])
     stepped = Polygon([(0.15, 0), (6, 0), (6, 4), (0, 4), (0, 0.3), (0.15, 0.3)])
     walls = walls[~((walls[:, 0] < 0.2) & (walls[:, 1] < 0.35))]  # the corner itself unseen
-    kept, _ = snap_edges_to_faces(stepped, walls, max_in=0.6, max_out=2.5, min_cover=0.3)
-    flat, _ = snap_edges_to_faces(stepped, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2)
+    kept, _ = snap_edges_to_faces(stepped, walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
+    flat, _ = snap_edges_to_faces(stepped, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2, **FACES)
     assert len(rectilinear_edges(kept)) == 6
     assert len(rectilinear_edges(flat)) == 4
     assert flat.bounds == pytest.approx((0.0, 0.0, 6.0, 4.0), abs=0.005)
@@ -284,7 +286,7 @@ def test_a_staircase_of_missed_cells_along_a_thinly_scanned_wall_is_taken_out():
                        _wall_line(rng, 6, 0, 6, 4)])
     stairs = Polygon([(0, 0.5), (0.5, 0.5), (0.5, 0.25), (1.25, 0.25), (1.25, 0.0), (1.5, 0.0), (1.5, -0.2),
                       (6, -0.2), (6, 4), (0, 4)])
-    flat, _ = snap_edges_to_faces(stairs, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2)
+    flat, _ = snap_edges_to_faces(stairs, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2, **FACES)
     assert len(rectilinear_edges(flat)) == 4
     assert flat.bounds == pytest.approx((0.0, 0.0, 6.0, 4.0), abs=0.005)
 
@@ -317,9 +319,9 @@ def test_a_footprint_on_its_wall_faces_is_pinned_both_ways():
 
     rng = np.random.default_rng(11)
     walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 0, 0, 4)])
-    assert pinned_axes(box(0, 0, 6, 4), walls, 0.3) == [True, True]
-    assert pinned_axes(box(0, 0.2, 6, 4), walls, 0.3) == [True, False]  # 0.2 m off the y = 0 face
-    assert pinned_axes(box(0, 0, 6, 4), walls[:5], 0.3) == [False, False]
+    assert pinned_axes(box(0, 0, 6, 4), walls, 0.3, **FACES) == [True, True]
+    assert pinned_axes(box(0, 0.2, 6, 4), walls, 0.3, **FACES) == [True, False]  # 0.2 m off the y = 0 face
+    assert pinned_axes(box(0, 0, 6, 4), walls[:5], 0.3, **FACES) == [False, False]
 
 
 def test_a_vertex_in_the_middle_of_a_side_does_not_stop_the_edges_moving():
@@ -331,7 +333,7 @@ def test_a_vertex_in_the_middle_of_a_side_does_not_stop_the_edges_moving():
                        _wall_line(rng, 6, 0, 6, 4)])
     split = Polygon([(0.1, 0.1), (5.9, 0.1), (5.9, 3.9), (0.1, 3.9), (0.1, 2.0)])
     assert len(rectilinear_edges(split)) == 4
-    poly, _ = snap_edges_to_faces(split, walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(split, walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds == pytest.approx((0.0, 0.0, 6.0, 4.0), abs=0.005)
 
 
@@ -342,7 +344,7 @@ def test_behind_a_face_seen_all_along_the_edge_a_second_face_bounds_nothing():
     rng = np.random.default_rng(13)
     walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 3, 6, 3), _wall_line(rng, 0, 0, 0, 3),
                        _wall_line(rng, 6, 0, 6, 3), _wall_line(rng, 2, 3.15, 5, 3.15, 1000)])
-    poly, _ = snap_edges_to_faces(box(0, 0, 6, 3.2), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(box(0, 0, 6, 3.2), walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds[3] == pytest.approx(3.0, abs=0.005)
 
 
@@ -355,7 +357,7 @@ def test_a_short_edge_does_not_jump_to_a_stray_point_beyond_it():
                        _wall_line(rng, 0, 2.25, 0, 4), _wall_line(rng, 6, 0, 6, 4), _wall_line(rng, 0.5, 1.5, 0.5, 2.25),
                        _wall_line(rng, 0.22, 1.0, 0.28, 1.0, 20)])
     notched = Polygon([(0, 0), (6, 0), (6, 4), (0, 4), (0, 2.25), (0.5, 2.25), (0.5, 1.5), (0, 1.5)])
-    poly, _ = snap_edges_to_faces(notched, walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(notched, walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.difference(box(0, 0, 6, 4)).area == pytest.approx(0.0, abs=0.005)
     assert box(0, 0, 6, 4).difference(poly).area == pytest.approx(0.5 * 0.75, abs=0.01)
 

@@ -207,8 +207,9 @@ def snap_edges_to_faces(
     max_in: float,
     max_out: float,
     min_cover: float,
-    bin_size: float = 0.02,
-    cover_step: float = 0.1,
+    *,
+    bin_size: float,
+    cover_step: float,
     step_depth: float = 0.0,
     step_length: float = 0.0,
 ) -> tuple[Polygon, list[float]]:
@@ -380,8 +381,8 @@ def _face_of_edge(edge, wall_xy, max_in, max_out, min_cover, bin_size, cover_ste
     return float(edge["coord"] + side * np.median(u[at]))
 
 
-def pinned_axes(polygon: Polygon, wall_xy: np.ndarray, min_cover: float, bin_size: float = 0.02,
-                cover_step: float = 0.1) -> list[bool]:
+def pinned_axes(polygon: Polygon, wall_xy: np.ndarray, min_cover: float, *, bin_size: float,
+                cover_step: float) -> list[bool]:
     """Whether the footprint's place along x and along y is fixed by a wall face it lies on.
 
     An edge on a face (one within two ``bin_size`` of it covering ``min_cover`` of the edge,
@@ -531,11 +532,12 @@ def extract_footprints(
         high = own_walls & (z >= (np.median(ceiling_z) if len(ceiling_z) else z[mine].max()) - wall_band)
         if nz is not None and face_verticality > 0:
             high &= (1.0 - np.abs(nz)) >= face_verticality
-        polygon, clipped = snap_edges_to_faces(polygon, local_xy[high], max_clip, max_extend, face_cover, face_bin,
-                                               face_step, step_depth=max_clip, step_length=min_width)
+        polygon, clipped = snap_edges_to_faces(polygon, local_xy[high], max_clip, max_extend, face_cover,
+                                               bin_size=face_bin, cover_step=face_step, step_depth=max_clip,
+                                               step_length=min_width)
         polygon, filled = fill_unsupported_notches(polygon, local_xy[high], 0.75 * grid_size, notch_support,
                                                    min_depth=grid_size)
-        pinned = (pinned_axes(polygon, local_xy[high], face_cover, face_bin, face_step)
+        pinned = (pinned_axes(polygon, local_xy[high], face_cover, bin_size=face_bin, cover_step=face_step)
                   if max_clip > 0 or max_extend > 0 else [False, False])
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
         out[int(s)] = {
