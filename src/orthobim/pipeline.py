@@ -1,9 +1,10 @@
-"""What every stage script shares: its params, its logging, and how it fails.
+"""What every stage script shares: reading params.yaml, its logging, and how it fails.
 
-A stage reads only the params groups it declares in ``dvc.yaml``; :func:`stage_params` returns
-one group as a read-only attribute mapping, so a misspelt name fails loudly instead of silently
-falling back to a default. :func:`run_stage` turns the project's expected errors into one line
-on stderr and exit code 2, with no traceback.
+A stage reads its params through its settings class (:mod:`orthobim.settings`), which checks
+every value of the groups it declares in ``dvc.yaml`` before any work; :func:`load_params`
+reads the file for it. :func:`stage_params` returns one group as a read-only attribute mapping
+for code outside the stages. :func:`run_stage` turns the project's expected errors into one
+line on stderr and exit code 2, with no traceback.
 """
 
 from __future__ import annotations
