@@ -738,7 +738,7 @@ def test_stage_writes_points_and_report(tmp_path):
         ("all coordinates NaN or inf", "demo", "have NaN or infinite coordinates"),
         ("PLY without x y z", "demo", "has no x, y, z"),
         ("no scans", "demo", "holds no scan file"),
-        ("bad unit_scale", "bad", "unit_scale must be a number, got '1e-3'"),
+        ("bad unit_scale", "bad", "datasets.bad.unit_scale = '1e-3': must be a number"),
         ("unknown dataset", "nosuch", "params.yaml has no datasets.nosuch"),
     ],
 )

@@ -59,7 +59,7 @@ def _drop(data: dict, dotted: str) -> None:
 def _one_line(exc: pytest.ExceptionInfo, *parts: str) -> str:
     message = str(exc.value)
     assert "\n" not in message
-    assert message.startswith("params.yaml: ")
+    assert message.startswith(("params.yaml: ", "params.yaml has no "))
     for part in parts:
         assert part in message, f"{part!r} not in {message!r}"
     return message
@@ -82,7 +82,7 @@ def test_a_missing_key_is_named(stage, source):
     _drop(data, source)
     with pytest.raises(ParamsError) as exc:
         settings_class(stage).from_dict(data, name=ITEM.get(stage))
-    _one_line(exc, f"{source} is missing")
+    _one_line(exc, f"params.yaml has no {source}: add it")
 
 
 @pytest.mark.parametrize("stage, source", CASES)
@@ -163,7 +163,7 @@ def test_a_missing_group_is_named(tmp_path):
     data = copy.deepcopy(PARAMS)
     del data["classify_points"]
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(data), encoding="utf-8")
-    with pytest.raises(ParamsError, match=r"params.yaml: classify_points is missing"):
+    with pytest.raises(ParamsError, match=r"params.yaml has no classify_points: add it"):
         settings_class("classify_points").from_params(tmp_path / "params.yaml")
 
 

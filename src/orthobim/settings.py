@@ -254,7 +254,7 @@ def _lookup(data: Mapping, dotted: str, label: str, allowed: str | None = None):
         seen.append(part)
         if part not in node:
             hint = f" ({allowed})" if allowed else ""
-            raise ParamsError(f"{label}: {'.'.join(seen)} is missing: add it{hint}")
+            raise ParamsError(f"{label} has no {'.'.join(seen)}: add it{hint}")
         node = node[part]
     return node
 
@@ -330,6 +330,8 @@ class Settings:
     @classmethod
     def from_dict(cls, data: Mapping, *, name: str | None = None, label: str = PARAMS_FILE, **overrides):
         """Like :meth:`from_params`, from the already-parsed contents of params.yaml."""
+        if name is None and any("{name}" in entry for entry in cls.dvc_params()):
+            raise TypeError(f"{cls.__name__} reads one dataset's or building's params: pass name=")
         group = None if cls.GROUP is None else cls.GROUP.format(name=name)
         return cls._build(data, group, label, name, overrides)
 
@@ -359,7 +361,7 @@ class Settings:
         own = []
         values = {}
         if group is not None:
-            node = _lookup(data, group, label, f"{cls.__name__} settings")
+            node = _lookup(data, group, label, f"the group of {cls.__name__}'s settings")
             if not isinstance(node, Mapping):
                 raise _fail(label, group, node, f"must be a group of settings ({cls.__name__})")
             own = [f.name for f in fields(cls) if cls._source(f, group) == f"{group}.{f.name}"]
