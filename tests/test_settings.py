@@ -176,6 +176,16 @@ def test_settings_are_frozen_and_typed():
     assert features.feature_names == PARAMS["compute_features"]["features"] + PARAMS["compute_features"]["extra_features"]
 
 
+def test_no_setting_has_a_default():
+    """params.yaml is the only place that holds the values."""
+    for stage in STAGES:
+        for cls in _classes(settings_class(stage)):
+            for f in dataclasses.fields(cls):
+                assert f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING, (
+                    f"{cls.__name__}.{f.name} has a default"
+                )
+
+
 def test_every_field_has_a_documented_unit_or_kind():
     """Each settings class documents each of its fields (numpydoc ``name : type, unit``)."""
     for stage in STAGES:
