@@ -30,10 +30,10 @@ scan's. Per-dataset scores on all points come from the evaluate stage.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import logging
 import os
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import joblib

@@ -20,8 +20,8 @@ Either way the work is one pass over the lines, so fitting time grows linearly w
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import logging
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd

@@ -9,6 +9,7 @@ a rectilinear polygon per space, in local coordinates.
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import numpy as np
 import shapely
 from scipy import ndimage

@@ -10,9 +10,9 @@ row (ground truth, colour, intensity) travels with it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import logging
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd

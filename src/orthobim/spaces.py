@@ -13,9 +13,9 @@ with too few points is folded into its neighbour.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import logging
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
