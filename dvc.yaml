@@ -22,6 +22,7 @@ stages:
         - src/orthobim/pipeline.py
         - src/orthobim/plots.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - src/orthobim/synth/__init__.py
         - src/orthobim/synth/clutter.py
         - src/orthobim/synth/layout.py
@@ -46,6 +47,7 @@ stages:
       deps:
         - stages/ingest.py
         - src/orthobim/__init__.py
+        - src/orthobim/datasets.py
         - src/orthobim/errors.py
         - src/orthobim/io.py
         - src/orthobim/pipeline.py
@@ -63,6 +65,7 @@ stages:
         - src/orthobim/readers/scans.py
         - src/orthobim/readers/text.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - data/raw/${key}
       params:
         - datasets.${key}
@@ -84,6 +87,7 @@ stages:
         - src/orthobim/pipeline.py
         - src/orthobim/preprocess.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - data/${key}/points.parquet
       params:
         - subsample
@@ -105,6 +109,7 @@ stages:
         - src/orthobim/pipeline.py
         - src/orthobim/preprocess.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - data/${key}/subsampled.parquet
       params:
         - remove_noise
@@ -129,6 +134,7 @@ stages:
         - src/orthobim/pipeline.py
         - src/orthobim/preprocess.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - data/${key}/denoised.parquet
       params:
         - separate_levels
@@ -150,6 +156,7 @@ stages:
         - src/orthobim/pipeline.py
         - src/orthobim/preprocess.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - data/${key}/levels.parquet
         - data/${key}/storeys.json
       params:
@@ -176,6 +183,7 @@ stages:
         - src/orthobim/model.py
         - src/orthobim/pipeline.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - data/${item}/features.parquet
       params:
         - seed
@@ -202,6 +210,7 @@ stages:
       - src/orthobim/pipeline.py
       - src/orthobim/plots.py
       - src/orthobim/schema.py
+      - src/orthobim/settings.py
       - data/training
     params:
       - seed
@@ -233,6 +242,7 @@ stages:
         - src/orthobim/model.py
         - src/orthobim/pipeline.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - data/${key}/features.parquet
         - data/classifier/tree.joblib
       outs:
@@ -253,6 +263,7 @@ stages:
         - src/orthobim/pipeline.py
         - src/orthobim/plots.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - src/orthobim/spaces.py
         - data/${key}/classified.parquet
       params:
@@ -278,6 +289,7 @@ stages:
         - src/orthobim/model.py
         - src/orthobim/pipeline.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - data/${key}/spaces.parquet
       params:
         - extract_footprints
@@ -301,6 +313,7 @@ stages:
         - src/orthobim/model.py
         - src/orthobim/pipeline.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - src/orthobim/spaces.py
         - data/${key}/spaces.parquet
         - data/${key}/footprints.geojson
@@ -332,6 +345,7 @@ stages:
         - src/orthobim/pipeline.py
         - src/orthobim/plots.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - data/${key}/spaces.parquet
         - data/${key}/floorplan.geojson
         - data/${key}/storeys.json
@@ -358,6 +372,7 @@ stages:
         - src/orthobim/pipeline.py
         - src/orthobim/plots.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - data/${key}/model.json
       outs:
         - data/${key}/model.ifc
@@ -386,6 +401,7 @@ stages:
         - src/orthobim/pipeline.py
         - src/orthobim/plots.py
         - src/orthobim/schema.py
+        - src/orthobim/settings.py
         - data/${key}/spaces.parquet
         - data/${key}/model.json
         - data/raw/${key}

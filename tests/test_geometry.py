@@ -9,19 +9,17 @@ import shapely
 from shapely.affinity import translate
 from shapely.geometry import Polygon, box
 
-from conftest import sample_room
-from orthobim.fitting import fit_model
-from orthobim.floorplan import facing_pairs, place_floorplan
-from orthobim.footprints import extract_footprints, grid_footprint, rectilinear_edges
+from conftest import sample_room, settings
+from orthobim.fitting import FitModel, fit_model
+from orthobim.floorplan import PlaceFloorplan, facing_pairs, place_floorplan
+from orthobim.footprints import ExtractFootprints, extract_footprints, grid_footprint, rectilinear_edges
 from orthobim.frame import Frame, dominant_rotation, manhattan_frame
 from orthobim.model import plans_from_geojson, plans_to_geojson
 from orthobim.schema import PointClass
 
+#: extract_footprints' face_bin and face_step from params.yaml, for the helpers that take them.
+FACES = dict(bin_size=settings(ExtractFootprints).face_bin, cover_step=settings(ExtractFootprints).face_step)
 ROOMS = {0: (0.0, 0.0, 3.9, 3.0, 2.8), 1: (4.1, 0.0, 8.0, 3.0, 3.0), 2: (0.0, 3.2, 8.0, 5.0, 2.8)}
-PLAN = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, sample_points=5000, max_wall_gap=0.6,
-            min_overlap=0.3, snap_tolerance=0.05, exterior_thickness=0.3)
-FIT = dict(xtol=1e-4, ftol=1e-4, max_iter=50, exterior_thickness=None, search=0.45, end_margin=0.3,
-           min_face_points=30, max_thickness=0.6, min_reveal_points=40, slab_thickness=0.25, min_wall_length=0.1)
 
 
 def _scene(seed=1):
@@ -35,10 +33,11 @@ def _scene(seed=1):
 def _build(df, frame, method="least_squares", seed=0):
     xyz = frame.to_local(df[["x", "y", "z"]].to_numpy())
     cls, space, storey = df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy()
-    fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, grid_size=0.25, min_cell_points=3, close_gap=0.25, min_width=1.2, notch_support=0.5, max_clip=0.6, max_extend=2.5, face_cover=0.3, wall_band=0.5)
-    plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, [(0, 1), (0, 2), (1, 2)], np.random.default_rng(seed), **PLAN)
+    fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, settings=settings(ExtractFootprints))
+    plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, [(0, 1), (0, 2), (1, 2)], np.random.default_rng(seed),
+                               settings=settings(PlaceFloorplan))
     walls, spaces, slabs, report = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 3.0}],
-                                             z0=frame.origin[2], method=method, **FIT)
+                                             frame.origin[2], settings=settings(FitModel, method=method))
     return plans, walls, spaces, slabs, report
 
 
@@ -71,7 +70,8 @@ def test_grid_footprint_keeps_an_l_shape():
 def test_facing_edges_of_adjacent_rooms_are_paired_with_the_wall_between():
     df = _scene()
     xy = df[["x", "y"]].to_numpy()
-    fps = extract_footprints(xy, df["z"].to_numpy(), df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(), 0.25, 3, 0.25, 1.2, 0.5, 0.6, 2.5, 0.3, 0.5)
+    fps = extract_footprints(xy, df["z"].to_numpy(), df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy(),
+                             settings=settings(ExtractFootprints))
     pairs = facing_pairs({s: f.polygon for s, f in fps.items()}, [(0, 1)], max_gap=0.6, min_overlap=0.3)
     assert len(pairs) == 1
     assert pairs[0]["centre"] == pytest.approx(4.0, abs=0.02) and pairs[0]["gap"] == pytest.approx(0.2, abs=0.03)
@@ -169,7 +169,7 @@ def test_a_wall_whose_two_faces_coincide_keeps_the_plans_thickness():
     rng = np.random.default_rng(0)
     face = rng.normal(2.0, 0.003, 500)  # both rooms' points on one face: no thickness seen
     coord, thickness, _ = fit_line([{-1: face, 1: face + 0.0005}], 2.1, [0.2], [0.3], "least_squares",
-                                   1e-4, 1e-4, 50, min_face_points=30, min_thickness=0.05)
+                                   1e-4, 1e-4, 50, min_face_points=30, min_thickness=0.05, face_window=0.05, noise=0.02)
     assert thickness == [0.2]
 
 
@@ -185,11 +185,11 @@ def test_an_edge_short_of_a_far_end_wall_moves_out_onto_it():
     rng = np.random.default_rng(3)
     walls = np.vstack([_wall_line(rng, 0, 0, 11.5, 0), _wall_line(rng, 0, 3, 11.5, 3),
                        _wall_line(rng, 0, 0, 0, 3), _wall_line(rng, 11.5, 0, 11.5, 3)])
-    poly, moved = snap_edges_to_faces(box(0.05, 0.1, 10.0, 2.9), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, moved = snap_edges_to_faces(box(0.05, 0.1, 10.0, 2.9), walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds == pytest.approx((0.0, 0.0, 11.5, 3.0), abs=0.005)
     assert max(moved) == pytest.approx(1.5, abs=0.005)
     # reaching no farther than max_out, it stays where it was
-    poly, _ = snap_edges_to_faces(box(0.05, 0.1, 10.0, 2.9), walls, max_in=0.6, max_out=1.0, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(box(0.05, 0.1, 10.0, 2.9), walls, max_in=0.6, max_out=1.0, min_cover=0.3, **FACES)
     assert poly.bounds[2] == pytest.approx(10.0)
 
 
@@ -201,14 +201,14 @@ def test_a_window_reveal_beyond_the_face_pulls_the_edge_back_in():
                        _wall_line(rng, 4, 0, 4, 3)])
     jambs = np.vstack([_wall_line(rng, 1.5, 3.0, 1.5, 3.25, 300), _wall_line(rng, 2.7, 3.0, 2.7, 3.25, 300)])
     bulge = shapely.union_all([box(0, 0, 4, 3), box(1.5, 3.0, 2.75, 3.25)])
-    poly, _ = snap_edges_to_faces(bulge, np.vstack([walls, jambs]), max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(bulge, np.vstack([walls, jambs]), max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds == pytest.approx((0.0, 0.0, 4.0, 3.0), abs=0.005)
     assert len(rectilinear_edges(poly)) == 4
     # a window up to the ceiling leaves no face behind the bulge: the step is taken out
     no_head = np.vstack([walls, jambs])
     no_head = no_head[~((no_head[:, 1] > 2.95) & (no_head[:, 1] < 3.05) & (no_head[:, 0] > 1.5) & (no_head[:, 0] < 2.7))]
-    kept, _ = snap_edges_to_faces(bulge, no_head, max_in=0.6, max_out=2.5, min_cover=0.3)
-    flat, _ = snap_edges_to_faces(bulge, no_head, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2)
+    kept, _ = snap_edges_to_faces(bulge, no_head, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
+    flat, _ = snap_edges_to_faces(bulge, no_head, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2, **FACES)
     assert len(rectilinear_edges(kept)) == 8
     assert flat.bounds == pytest.approx((0.0, 0.0, 4.0, 3.0), abs=0.005)
     assert len(rectilinear_edges(flat)) == 4
@@ -221,11 +221,11 @@ def test_a_wall_seen_through_a_door_is_not_a_face():
     rng = np.random.default_rng(5)
     through_door = _wall_line(rng, 1.5, 4.0, 2.4, 4.0, 500)
     walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 0, 0, 3), _wall_line(rng, 6, 0, 6, 3), through_door])
-    poly, _ = snap_edges_to_faces(box(0, 0, 6, 3), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(box(0, 0, 6, 3), walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds[3] == pytest.approx(3.0)
     # with the room's own wall there (the door in it), an edge short of it moves onto it, not beyond
     own = np.vstack([_wall_line(rng, 0, 3, 1.5, 3, 700), _wall_line(rng, 2.4, 3, 6, 3, 1700)])
-    poly, _ = snap_edges_to_faces(box(0, 0, 6, 2.4), np.vstack([walls, own]), max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(box(0, 0, 6, 2.4), np.vstack([walls, own]), max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds[3] == pytest.approx(3.0, abs=0.005)
 
 
@@ -239,9 +239,9 @@ def test_ceiling_rings_called_wall_do_not_stop_a_footprint_short():
     df = pd.concat([room, ring], ignore_index=True)
     cls, space, storey = df["gt_class"].to_numpy(), df["gt_space"].to_numpy(), np.zeros(len(df), np.int16)
     nz = np.where(np.arange(len(df)) >= len(room), 1.0, np.where(cls == PointClass.WALL, 0.0, 1.0))
-    args = (df[["x", "y"]].to_numpy(), df["z"].to_numpy(), cls, space, storey, 0.25, 3, 0.25, 1.2, 0.5, 0.6, 2.5, 0.3, 0.5)
-    fooled = extract_footprints(*args)[0].polygon
-    vertical = extract_footprints(*args, face_verticality=0.5, nz=nz)[0].polygon
+    args = (df[["x", "y"]].to_numpy(), df["z"].to_numpy(), cls, space, storey)
+    fooled = extract_footprints(*args, settings=settings(ExtractFootprints))[0].polygon  # no normals: all count
+    vertical = extract_footprints(*args, settings=settings(ExtractFootprints, face_verticality=0.5), nz=nz)[0].polygon
     assert fooled.bounds[2] == pytest.approx(9.2, abs=0.02)
     assert vertical.bounds[2] == pytest.approx(11.5, abs=0.01)
 
@@ -253,8 +253,8 @@ def test_the_outer_face_is_where_the_reveals_end_not_a_quantile_of_them():
     rng = np.random.default_rng(7)
     depths = np.concatenate([rng.uniform(0.02, 0.175, 1400), rng.uniform(0.02, 0.35, 600), [0.47, 0.52]])
     assert np.quantile(depths, 0.98) < 0.335
-    assert outer_face(depths, min_points=40, cluster=10) == pytest.approx(0.35, abs=0.005)
-    assert outer_face(depths[:30], min_points=40, cluster=10) is None
+    assert outer_face(depths, min_points=40, cluster=10, window=0.02) == pytest.approx(0.35, abs=0.005)
+    assert outer_face(depths[:30], min_points=40, cluster=10, window=0.02) is None
 
 
 def test_a_corner_cell_the_grid_missed_leaves_no_step():
@@ -266,8 +266,8 @@ def test_a_corner_cell_the_grid_missed_leaves_no_step():
                        _wall_line(rng, 6, 0, 6, 4)])
     stepped = Polygon([(0.15, 0), (6, 0), (6, 4), (0, 4), (0, 0.3), (0.15, 0.3)])
     walls = walls[~((walls[:, 0] < 0.2) & (walls[:, 1] < 0.35))]  # the corner itself unseen
-    kept, _ = snap_edges_to_faces(stepped, walls, max_in=0.6, max_out=2.5, min_cover=0.3)
-    flat, _ = snap_edges_to_faces(stepped, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2)
+    kept, _ = snap_edges_to_faces(stepped, walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
+    flat, _ = snap_edges_to_faces(stepped, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2, **FACES)
     assert len(rectilinear_edges(kept)) == 6
     assert len(rectilinear_edges(flat)) == 4
     assert flat.bounds == pytest.approx((0.0, 0.0, 6.0, 4.0), abs=0.005)
@@ -286,7 +286,7 @@ def test_a_staircase_of_missed_cells_along_a_thinly_scanned_wall_is_taken_out():
                        _wall_line(rng, 6, 0, 6, 4)])
     stairs = Polygon([(0, 0.5), (0.5, 0.5), (0.5, 0.25), (1.25, 0.25), (1.25, 0.0), (1.5, 0.0), (1.5, -0.2),
                       (6, -0.2), (6, 4), (0, 4)])
-    flat, _ = snap_edges_to_faces(stairs, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2)
+    flat, _ = snap_edges_to_faces(stairs, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6, step_length=1.2, **FACES)
     assert len(rectilinear_edges(flat)) == 4
     assert flat.bounds == pytest.approx((0.0, 0.0, 6.0, 4.0), abs=0.005)
 
@@ -299,18 +299,18 @@ def test_nelder_mead_keeps_a_footprint_that_holds_all_its_points():
     uniform = rng.uniform((0, 0), (5, 3), (3000, 2))
     xy = np.vstack([uniform, rng.uniform((0, 0), (5, 0.1), (3000, 2))])
     room = box(0, 0, 5, 3)
-    settings = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, step=0.05)
-    placed, report = place_footprint(room, xy, **settings)
+    options = dict(xtol=1e-4, ftol=1e-4, max_iter=50, softness=0.05, step=0.05)
+    placed, report = place_footprint(room, xy, **options)
     assert report["shift"] == pytest.approx([0.0, 0.0], abs=1e-9)
     assert placed.equals(room)
     # a footprint found off its points is moved onto them
-    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **settings)
+    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **options)
     assert report["shift"] == pytest.approx([-0.2, -0.1], abs=0.03)
     # but not along an axis fixed by a wall face the footprint lies on
-    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **settings, pinned=(True, False))
+    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **options, pinned=(True, False))
     assert report["shift"][0] == 0.0
     assert report["shift"][1] == pytest.approx(-0.1, abs=0.03)
-    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **settings, pinned=(True, True))
+    _, report = place_footprint(translate(room, 0.2, 0.1), uniform, **options, pinned=(True, True))
     assert report["shift"] == [0.0, 0.0] and report["iterations"] == 0
 
 
@@ -319,9 +319,9 @@ def test_a_footprint_on_its_wall_faces_is_pinned_both_ways():
 
     rng = np.random.default_rng(11)
     walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 0, 0, 4)])
-    assert pinned_axes(box(0, 0, 6, 4), walls, 0.3) == [True, True]
-    assert pinned_axes(box(0, 0.2, 6, 4), walls, 0.3) == [True, False]  # 0.2 m off the y = 0 face
-    assert pinned_axes(box(0, 0, 6, 4), walls[:5], 0.3) == [False, False]
+    assert pinned_axes(box(0, 0, 6, 4), walls, 0.3, **FACES) == [True, True]
+    assert pinned_axes(box(0, 0.2, 6, 4), walls, 0.3, **FACES) == [True, False]  # 0.2 m off the y = 0 face
+    assert pinned_axes(box(0, 0, 6, 4), walls[:5], 0.3, **FACES) == [False, False]
 
 
 def test_a_vertex_in_the_middle_of_a_side_does_not_stop_the_edges_moving():
@@ -333,7 +333,7 @@ def test_a_vertex_in_the_middle_of_a_side_does_not_stop_the_edges_moving():
                        _wall_line(rng, 6, 0, 6, 4)])
     split = Polygon([(0.1, 0.1), (5.9, 0.1), (5.9, 3.9), (0.1, 3.9), (0.1, 2.0)])
     assert len(rectilinear_edges(split)) == 4
-    poly, _ = snap_edges_to_faces(split, walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(split, walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds == pytest.approx((0.0, 0.0, 6.0, 4.0), abs=0.005)
 
 
@@ -344,7 +344,7 @@ def test_behind_a_face_seen_all_along_the_edge_a_second_face_bounds_nothing():
     rng = np.random.default_rng(13)
     walls = np.vstack([_wall_line(rng, 0, 0, 6, 0), _wall_line(rng, 0, 3, 6, 3), _wall_line(rng, 0, 0, 0, 3),
                        _wall_line(rng, 6, 0, 6, 3), _wall_line(rng, 2, 3.15, 5, 3.15, 1000)])
-    poly, _ = snap_edges_to_faces(box(0, 0, 6, 3.2), walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(box(0, 0, 6, 3.2), walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.bounds[3] == pytest.approx(3.0, abs=0.005)
 
 
@@ -357,7 +357,7 @@ def test_a_short_edge_does_not_jump_to_a_stray_point_beyond_it():
                        _wall_line(rng, 0, 2.25, 0, 4), _wall_line(rng, 6, 0, 6, 4), _wall_line(rng, 0.5, 1.5, 0.5, 2.25),
                        _wall_line(rng, 0.22, 1.0, 0.28, 1.0, 20)])
     notched = Polygon([(0, 0), (6, 0), (6, 4), (0, 4), (0, 2.25), (0.5, 2.25), (0.5, 1.5), (0, 1.5)])
-    poly, _ = snap_edges_to_faces(notched, walls, max_in=0.6, max_out=2.5, min_cover=0.3)
+    poly, _ = snap_edges_to_faces(notched, walls, max_in=0.6, max_out=2.5, min_cover=0.3, **FACES)
     assert poly.difference(box(0, 0, 6, 4)).area == pytest.approx(0.0, abs=0.005)
     assert box(0, 0, 6, 4).difference(poly).area == pytest.approx(0.5 * 0.75, abs=0.01)
 
