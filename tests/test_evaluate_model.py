@@ -183,13 +183,20 @@ def test_a_wall_split_at_a_junction_matches_its_unsplit_twin(ref_split, res_spli
             assert row[key] == pytest.approx(0.0, abs=1e-12)
 
 
+def _merge(pieces, **kw):
+    """merge_collinear_walls with the pipeline's tolerances (params.yaml's evaluate group)."""
+    s = stage_settings(Evaluate)
+    return merge_collinear_walls(pieces, merge_angle_deg=s.merge_angle_deg, merge_offset_fraction=s.merge_offset_fraction,
+                                 merge_gap=s.merge_gap, **kw)
+
+
 def test_a_wall_cut_in_three_pieces_one_reversed_is_one_wall():
     pieces = [
         _wall("a", (0, 0), (3, 0)),
         _wall("c", (8, 0), (5, 0)),  # runs the other way
         _wall("b", (3, 0), (5, 0)),
     ]
-    (wall,), n_short = merge_collinear_walls(pieces)
+    (wall,), n_short = _merge(pieces)
     assert wall["id"] == "a+b+c"
     assert wall["merged_from"] == ["a", "b", "c"]
     assert np.allclose(wall["start"], [0, 0], atol=1e-12) and np.allclose(wall["end"], [8, 0], atol=1e-12)
@@ -198,7 +205,7 @@ def test_a_wall_cut_in_three_pieces_one_reversed_is_one_wall():
 
 def test_merged_attributes_are_length_weighted():
     pieces = [_wall("a", (0, 0), (6, 0), thickness=0.30, height=3.0), _wall("b", (6, 0), (8, 0), thickness=0.26, height=2.6)]
-    (wall,), _ = merge_collinear_walls(pieces)
+    (wall,), _ = _merge(pieces)
     assert wall["thickness"] == pytest.approx((6 * 0.30 + 2 * 0.26) / 8)
     assert wall["height"] == pytest.approx((6 * 3.0 + 2 * 2.6) / 8)
 
@@ -214,14 +221,14 @@ def test_merged_attributes_are_length_weighted():
     ],
 )
 def test_walls_that_are_not_one_straight_wall_stay_apart(other, why):
-    merged, _ = merge_collinear_walls([_wall("a", (0, 0), (4, 0)), other])
+    merged, _ = _merge([_wall("a", (0, 0), (4, 0)), other])
     assert len(merged) == 2, why
 
 
 def test_collinear_walls_of_other_thickness_merge_only_when_thickness_is_compared():
     pieces = [_wall("a", (0, 0), (4, 0), thickness=0.30), _wall("b", (4, 0), (8, 0), thickness=0.15)]
-    assert len(merge_collinear_walls(pieces)[0]) == 1
-    assert len(merge_collinear_walls(pieces, merge_thickness=0.05)[0]) == 2
+    assert len(_merge(pieces)[0]) == 1
+    assert len(_merge(pieces, merge_thickness=0.05)[0]) == 2
 
 
 def test_thickness_noise_does_not_split_the_result_differently_from_the_reference():

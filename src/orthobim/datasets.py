@@ -22,12 +22,12 @@ from ruamel.yaml.comments import CommentedMap
 from orthobim.errors import DatasetError, ParamsError
 from orthobim.io import atomic_path
 from orthobim.pipeline import PARAMS_FILE, load_params
+from orthobim.readers.labels import LABEL_SCHEMES
 from orthobim.settings import Settings, choice, number
 
 log = logging.getLogger("orthobim.datasets")
 
 NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
-LABEL_SCHEMES = ("none", "s3dis")
 DVC_FILE = "dvc.yaml"
 
 

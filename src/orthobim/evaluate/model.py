@@ -304,9 +304,9 @@ def _public_wall(wall: dict) -> dict:
 def merge_collinear_walls(
     walls: Sequence[Mapping],
     *,
-    merge_angle_deg: float = 1.0,
-    merge_offset_fraction: float = 0.25,
-    merge_gap: float = 0.02,
+    merge_angle_deg: float,
+    merge_offset_fraction: float,
+    merge_gap: float,
     merge_thickness: float | None = None,
     min_length: float = 1e-3,
 ) -> tuple[list[dict], int]:
@@ -367,7 +367,7 @@ def merge_collinear_walls(
     --------
     >>> pieces = [{"id": "a", "storey": 0, "start": [0, 0], "end": [4, 0], "thickness": 0.3, "height": 3.0},
     ...           {"id": "b", "storey": 0, "start": [8, 0], "end": [4, 0], "thickness": 0.3, "height": 3.0}]
-    >>> (wall,), n_short = merge_collinear_walls(pieces)
+    >>> (wall,), n_short = merge_collinear_walls(pieces, merge_angle_deg=1.0, merge_offset_fraction=0.25, merge_gap=0.02)
     >>> wall["id"], wall["start"], wall["end"], n_short
     ('a+b', [0.0, 0.0], [8.0, 0.0], 0)
     """
