@@ -11,8 +11,9 @@ export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 run: setup
 	$(VENV)/bin/dvc repro
 
+# two workers, one file each at a time: the pipeline-long reproduction runs beside the rest
 test: setup
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q -n 2 --dist loadfile
 
 setup: $(STAMP)
 

@@ -15,7 +15,10 @@ from dataclasses import dataclass
 
 from pathlib import Path
 
-from orthobim.evaluate import Evaluate, classification_metrics, evaluate_model, has_ground_truth, space_metrics
+from orthobim.evaluate import Evaluate
+from orthobim.evaluate.classification import classification_metrics, has_ground_truth
+from orthobim.evaluate.model import evaluate_model
+from orthobim.evaluate.spaces import space_metrics
 from orthobim.io import read_points, write_metrics
 from orthobim.model import read_model
 from orthobim.pipeline import run_stage

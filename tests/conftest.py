@@ -99,3 +99,13 @@ def real_data():
     if not REAL_DATA.is_dir():
         pytest.skip(f"real scans not found at {REAL_DATA}")
     return REAL_DATA
+
+
+#: Test files that run the whole pipeline; they start first, so that on two workers
+#: (`make test` runs pytest-xdist) the rest of the suite runs beside them instead of after.
+LONG_FIRST = ("test_reproduce.py",)
+
+
+def pytest_collection_modifyitems(config, items):
+    items.sort(key=lambda item: item.path.name not in LONG_FIRST)  # stable: the rest keep their order
+

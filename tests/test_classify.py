@@ -35,7 +35,7 @@ from orthobim.classify import (
     training_features,
 )
 from orthobim.errors import EmptyInputError, ParamsError, ScanReadError, SchemaError
-from orthobim.evaluate import classification_metrics, has_ground_truth
+from orthobim.evaluate.classification import classification_metrics, has_ground_truth
 from orthobim.io import read_json, read_points, write_points
 from orthobim.plots import plot_confusion
 from orthobim.schema import CLASSES, PointClass

@@ -48,7 +48,7 @@ from sklearn.svm import SVC
 from sklearn.tree import DecisionTreeClassifier
 
 from orthobim.errors import EmptyInputError, ParamsError, ScanReadError, SchemaError
-from orthobim.evaluate import classification_metrics
+from orthobim.evaluate.classification import classification_metrics
 from orthobim.io import atomic_path
 from orthobim.schema import CLASSES, XYZ, PointClass
 from orthobim.settings import Settings, choice, integer, names, number

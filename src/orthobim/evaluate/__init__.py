@@ -7,13 +7,14 @@ undefined), so a stage writes them with :func:`orthobim.io.write_json` unchanged
 - :mod:`~orthobim.evaluate.classification`: precision, recall, F1, overall accuracy (Tables 1, 4-6).
 - :mod:`~orthobim.evaluate.spaces`: space counts and the Rand Index (Table 7).
 - :mod:`~orthobim.evaluate.model`: buffered wall matching and parameter errors, room IoU (Tables 9-11).
+
+The package itself holds only the stage's settings: importing one kind of score (the
+classifier imports :mod:`~orthobim.evaluate.classification`) does not load the others, so a
+change to the model's scoring does not rerun the classifier's stages.
 """
 
 from dataclasses import dataclass
 
-from orthobim.evaluate.classification import SCORED_CODES, classification_metrics, has_ground_truth
-from orthobim.evaluate.model import evaluate_model, transform_model, wall_pairs
-from orthobim.evaluate.spaces import space_metrics
 from orthobim.settings import Settings, names, number, numbers
 
 
@@ -55,12 +56,4 @@ class Evaluate(Settings):
             raise fail("buffers", "must list at least one buffer (metres)")
 
 
-__all__ = [
-    "SCORED_CODES",
-    "classification_metrics",
-    "has_ground_truth",
-    "space_metrics",
-    "evaluate_model",
-    "transform_model",
-    "wall_pairs",
-]
+__all__ = ["Evaluate"]
