@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from scratch import ROOT, ScratchError, add_building, dataset_targets, make_scratch, remove_scratch, repro
+from scratch import ROOT, add_building, dataset_targets, repro, run_in_scratch
 
 #: Issue targets: (metric path, comparison, value).
 TARGETS = [
@@ -120,17 +120,7 @@ def main(argv=None) -> int:
     if not args.no_georef:
         buildings["demo_georef"] = {**demo, "rotation": 30.0, "offset": [690000.0, 5335000.0, 0.0]}
 
-    try:
-        work = make_scratch(args.keep, cache=args.cache, retrain=args.retrain)
-    except ScratchError as exc:
-        print(f"bench_buildings: {exc}", file=sys.stderr)
-        return 2
-    print(f"bench_buildings: scratch project {work}", flush=True)
-    try:
-        return _run(work, buildings, args)
-    finally:
-        if not args.keep:
-            remove_scratch(work)
+    return run_in_scratch("bench_buildings", args, lambda work: _run(work, buildings, args))
 
 
 def _run(work: Path, buildings: dict, args) -> int:

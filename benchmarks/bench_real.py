@@ -19,7 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from scratch import ROOT, ScratchError, add_scan, dataset_targets, make_scratch, remove_scratch, repro
+from scratch import ROOT, ScratchError, add_scan, dataset_targets, repro, run_in_scratch
 
 from orthobim.ifc import validate_ifc  # this checkout's: scratch put its src/ first on sys.path
 
@@ -75,17 +75,7 @@ def main(argv=None) -> int:
     if not REAL.is_dir():
         print(f"bench_real: skipped: no real scans at {REAL}")
         return 0
-    try:
-        work = make_scratch(args.keep, cache=args.cache, retrain=args.retrain)
-    except ScratchError as exc:
-        print(f"bench_real: {exc}", file=sys.stderr)
-        return 2
-    print(f"bench_real: scratch project {work}", flush=True)
-    try:
-        return _run(work, args.only or list(SCANS), args)
-    finally:
-        if not args.keep:
-            remove_scratch(work)
+    return run_in_scratch("bench_real", args, lambda work: _run(work, args.only or list(SCANS), args))
 
 
 def _run(work: Path, names: list[str], args) -> int:

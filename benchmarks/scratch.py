@@ -211,6 +211,25 @@ def remove_scratch(work: Path) -> None:
     shutil.rmtree(work, ignore_errors=True)
 
 
+def run_in_scratch(prog: str, args, run) -> int:
+    """``run(work)`` in a scratch project made from ``args`` (``keep``, ``cache``, ``retrain``).
+
+    The scratch is removed afterwards unless ``args.keep`` names it; a scratch that cannot be
+    made ends the benchmark with one line and exit code 2.
+    """
+    try:
+        work = make_scratch(args.keep, cache=args.cache, retrain=args.retrain)
+    except ScratchError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return 2
+    print(f"{prog}: scratch project {work}", flush=True)
+    try:
+        return run(work)
+    finally:
+        if not args.keep:
+            remove_scratch(work)
+
+
 # -- adding datasets -------------------------------------------------------------------------
 
 
