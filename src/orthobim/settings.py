@@ -42,8 +42,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from orthobim.errors import ParamsError
-
-PARAMS_FILE = "params.yaml"
+from orthobim.pipeline import PARAMS_FILE, load_params
 
 #: Every dvc.yaml stage's settings class, ``module:Class``: where a stage's knobs are named,
 #: typed, bounded and documented. Each lives beside the core that does the stage's work.
@@ -323,8 +322,6 @@ class Settings:
         ParamsError
             One line: the file, ``group.key``, the value and what is allowed.
         """
-        from orthobim.pipeline import load_params
-
         return cls.from_dict(load_params(path), name=name, label=str(path), **overrides)
 
     @classmethod
