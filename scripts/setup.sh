@@ -35,6 +35,12 @@ if [ "$lock_platform" = "$this_platform" ]; then
     echo "setup: installing the locked dependencies (requirements.lock) and orthobim into .venv"
     .venv/bin/python -m pip install -q -r requirements.lock
     .venv/bin/python -m pip install -q --no-deps -e .
+    # a dependency added to pyproject.toml but not yet to the lock would otherwise go missing
+    if ! .venv/bin/python -m pip check >/dev/null; then
+        .venv/bin/python -m pip check >&2 || true
+        echo "setup: error: requirements.lock does not satisfy pyproject.toml: run 'make lock'" >&2
+        exit 1
+    fi
 else
     echo "setup: warning: requirements.lock is for $lock_platform, this is $this_platform;" >&2
     echo "       installing the newest versions pyproject.toml allows (run 'make lock' to pin them)" >&2
