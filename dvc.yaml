@@ -382,6 +382,7 @@ stages:
         - src/orthobim/evaluate/__init__.py
         - src/orthobim/evaluate/classification.py
         - src/orthobim/evaluate/model.py
+        - src/orthobim/evaluate/settings.py
         - src/orthobim/evaluate/spaces.py
         - src/orthobim/frame.py
         - src/orthobim/io.py

@@ -185,3 +185,5 @@ evaluate:
   merge_angle_deg: 1.0        # collinear pieces of a wall are merged before matching, in both models
   merge_offset_fraction: 0.25 # within this fraction of the thinner wall's thickness across
   merge_gap: 0.02             # and this gap along
+  room_iou: 0.5               # a reference room is found when a result space overlaps it with this IoU
+  face_tolerance: 0.025       # an exterior wall's interior face is right within this of the reference's

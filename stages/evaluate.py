@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from pathlib import Path
 
-from orthobim.evaluate import Evaluate
+from orthobim.evaluate.settings import Evaluate
 from orthobim.evaluate.classification import classification_metrics, has_ground_truth
 from orthobim.evaluate.model import evaluate_model
 from orthobim.evaluate.spaces import space_metrics

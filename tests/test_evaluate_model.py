@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from conftest import settings as stage_settings
 from orthobim.errors import ModelError, ParamsError
-from orthobim.evaluate import Evaluate
+from orthobim.evaluate.settings import Evaluate
 from orthobim.io import dumps_json
 from orthobim.evaluate.model import (
     evaluate_model,
@@ -560,3 +560,60 @@ def test_metrics_are_json_with_the_tolerances_used(reference):
     parsed = json.loads(dumps_json(metrics))
     assert parsed["tolerances"]["assignment"] == "hungarian"
     assert parsed["walls"][0]["displacement"] is None
+
+
+# --- exterior walls' interior faces, rooms found ----------------------------------------------
+
+
+def _thinned(w, by=0.12, keep_face=True):
+    """An exterior wall thinner by ``by``; with ``keep_face`` its centre-line moves toward the rooms so
+    the interior face stays where it was (what a fit does that sees the wall from inside only)."""
+    if not w["exterior"]:
+        return w
+    w["thickness"] -= by
+    if keep_face:
+        mid = (np.add(w["start"], w["end"])) / 2
+        toward = np.array([4.0, 2.0]) - mid
+        u = _unit(w)
+        n = np.array([-u[1], u[0]])
+        n = n if n @ toward > 0 else -n
+        w["start"] = (np.add(w["start"], n * by / 2)).tolist()
+        w["end"] = (np.add(w["end"], n * by / 2)).tolist()
+    return w
+
+
+def test_exterior_faces_score_the_interior_face_not_the_centre_line(reference):
+    same_face = evaluate_model(reference, map_walls(reference, _thinned), settings=stage_settings(Evaluate))
+    faces = same_face["exterior_faces"]
+    # four exterior walls after merging, every one's room side known
+    assert faces["n_reference"] == 4 and faces["n_matched"] == 4
+    assert faces["mean_error"] == pytest.approx(0.0, abs=1e-9)
+    assert faces["within"] == 1.0
+    # the centre-lines are 6 cm off: not matched at 5 cm
+    assert by_buffer(same_face)[0.05]["n_matched"] == 1
+
+    moved = evaluate_model(reference, map_walls(reference, lambda w: _thinned(w, keep_face=False)),
+                           settings=stage_settings(Evaluate))["exterior_faces"]
+    assert moved["mean_error"] == pytest.approx(0.06, abs=1e-9)
+    assert moved["within"] == 0.0
+
+
+def test_rooms_found_counts_rooms_covered_by_one_space(reference):
+    result = copy.deepcopy(reference)
+    assert evaluate_model(reference, result, settings=stage_settings(Evaluate))["spaces"]["rooms_found"] == 1.0
+    # one space over both rooms: each room's best IoU is about a half, under the 0.5 bar for the smaller share
+    merged = copy.deepcopy(reference)
+    merged["spaces"] = [_space(1, 0.15, 0.15, 7.85, 3.85)]
+    found = evaluate_model(reference, merged, settings=stage_settings(Evaluate))["spaces"]["rooms_found"]
+    assert found == 0.0
+    lower = evaluate_model(reference, merged, settings=stage_settings(Evaluate, room_iou=0.45))["spaces"]["rooms_found"]
+    assert lower == 1.0
+
+
+def test_matching_is_also_given_for_interior_and_exterior_walls_apart(reference):
+    # exterior walls 7 cm off, the interior wall right
+    moved = map_walls(reference, lambda w: shifted(w) if w["exterior"] else w)
+    row = by_buffer(evaluate_model(reference, moved, settings=stage_settings(Evaluate)))[0.05]
+    assert row["interior"]["n_reference"] == 1 and row["interior"]["matching"] == 1.0
+    assert row["exterior"]["n_reference"] == 4 and row["exterior"]["matching"] == 0.0
+    assert row["matching"] == pytest.approx(1 / 5)

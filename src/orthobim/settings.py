@@ -61,7 +61,7 @@ STAGES = {
     "place_floorplan": "orthobim.floorplan:PlaceFloorplan",
     "fit_model": "orthobim.fitting:FitModel",
     "export_ifc": "orthobim.ifc:ExportIfc",
-    "evaluate": "orthobim.evaluate:Evaluate",
+    "evaluate": "orthobim.evaluate.settings:Evaluate",
 }
 
 __all__ = ["Settings", "STAGES", "settings_class", "number", "integer", "choice", "flag", "numbers", "names", "group"]

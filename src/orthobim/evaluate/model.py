@@ -744,7 +744,7 @@ def space_ious(reference: BuildingModel | Mapping, result: BuildingModel | Mappi
     return _iou_table(ref, res)
 
 
-def _space_metrics(reference: BuildingModel, result: BuildingModel, storeys: list) -> dict:
+def _space_metrics(reference: BuildingModel, result: BuildingModel, storeys: list, room_iou: float) -> dict:
     ref, res = _space_geometries(reference, result)
     table = _iou_table(ref, res)
     per_storey = []
@@ -775,10 +775,91 @@ def _space_metrics(reference: BuildingModel, result: BuildingModel, storeys: lis
         "n_spaces": len(res),
         "n_spaces_reference": len(ref),
         "mean_iou": float(np.mean(ious)) if ious else None,
+        # the rooms a person would call found: one result space covers most of each
+        "rooms_found": float(np.mean([v >= room_iou for v in ious])) if ious else None,
         "footprint_iou": total_inter / total_union if total_union > 0 else None,
         "n_degenerate_reference": sum(s["geometry"] is None for s in ref),
         "n_degenerate_result": sum(s["geometry"] is None for s in res),
         "storeys": per_storey,
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# Exterior walls' interior faces
+# --------------------------------------------------------------------------------------------
+
+
+def _inward(wall: dict, rooms, reach: float) -> float | None:
+    """+1 or -1: the side of the wall's left normal its rooms lie on; None if neither or both are rooms.
+
+    The side is the one whose strip of width ``reach`` just beyond the wall's face overlaps the
+    rooms more: a reference room's polygon ends at the face (a probe at one point could fall
+    between two rooms, where an interior wall meets this one).
+    """
+    start, end = wall["start"], wall["end"]
+    length = float(np.hypot(*(end - start)))
+    if rooms is None or length == 0:
+        return None
+    normal = np.array([-(end - start)[1], (end - start)[0]]) / length
+    overlap = []
+    for sign in (1.0, -1.0):
+        near, far = normal * sign * wall["thickness"] / 2, normal * sign * (wall["thickness"] / 2 + reach)
+        strip = shapely.Polygon([start + near, end + near, end + far, start + far])
+        overlap.append(shapely.intersection(strip, rooms).area)
+    if max(overlap) <= 0 or min(overlap) >= 0.5 * max(overlap):
+        return None
+    return 1.0 if overlap[0] > overlap[1] else -1.0
+
+
+def exterior_faces(rows: list[dict], ref_walls: list[dict], res_walls: list[dict], reference: BuildingModel,
+                   tolerance: float) -> dict:
+    """How far the interior face of each exterior reference wall is from its match's.
+
+    An exterior wall is seen from inside only: its interior face is what the scan shows, its
+    thickness (and so its centre-line) is measured only where openings show the outer face.
+    This scores the face alone. ``rows`` are the pair table of the widest buffer; a reference
+    wall whose room side cannot be told (no room polygon beside it) is left out, an unmatched
+    one counts as missed.
+
+    Returns
+    -------
+    dict
+        ``n_reference`` (exterior walls scored), ``n_matched``, ``mean_error`` (metres, matched
+        pairs), ``within`` (fraction of ``n_reference`` whose face is within ``tolerance``) and
+        ``tolerance``.
+    """
+    ref_by_id = {w["id"]: w for w in ref_walls}
+    res_by_id = {w["id"]: w for w in res_walls}
+    rooms = {}
+    for space in reference.spaces:
+        if len(space.polygon) >= 3:
+            rooms.setdefault(space.storey, []).append(shapely.Polygon(np.asarray(space.polygon, dtype=np.float64)))
+    rooms = {k: shapely.union_all(v) for k, v in rooms.items()}
+    errors, n_reference = [], 0
+    for row in rows:
+        ref = ref_by_id.get(row["reference"])
+        if ref is None or not ref["exterior"]:
+            continue
+        side = _inward(ref, rooms.get(ref["storey"]), tolerance)
+        if side is None:
+            continue
+        n_reference += 1
+        if not row["matched"]:
+            continue
+        res = res_by_id[row["result"]]
+        direction = ref["end"] - ref["start"]
+        normal = np.array([-direction[1], direction[0]]) / np.hypot(*direction)
+        # the interior face of each: the centre-line moved half the thickness toward the room
+        face_ref = float(ref["start"] @ normal) + side * ref["thickness"] / 2
+        mid = (np.asarray(row["result_start"]) + np.asarray(row["result_end"])) / 2
+        face_res = float(mid @ normal) + side * res["thickness"] / 2
+        errors.append(abs(face_res - face_ref))
+    return {
+        "n_reference": n_reference,
+        "n_matched": len(errors),
+        "mean_error": float(np.mean(errors)) if errors else None,
+        "within": sum(e <= tolerance for e in errors) / n_reference if n_reference else None,
+        "tolerance": tolerance,
     }
 
 
@@ -820,7 +901,7 @@ def evaluate_model(
         The reference model (from the scanner simulator).
     result : dict
         The reconstructed model (from the fitting stage).
-    settings : orthobim.evaluate.Evaluate
+    settings : orthobim.evaluate.settings.Evaluate
         The stage's settings (``buffers``, ``match_angle_deg``, ``min_coverage``, ``merge_*``):
         buffers : sequence of float, metres
             Half-widths of the matching rectangles; the paper's 5, 10 and 20 cm by default.
@@ -849,10 +930,13 @@ def evaluate_model(
         ``n_matched`` (counts of normalised walls; result walls on storeys absent from the
         reference count in ``n_result``), the mean errors of matched pairs ``displacement``,
         ``length``, ``thickness``, ``height`` (metres, absolute; None when nothing matched),
-        and ``storeys``, the same per storey.
+        ``storeys``, the same per storey, and ``interior`` and ``exterior``, the same for the
+        reference's interior and exterior walls (without ``n_result``).
+        ``exterior_faces``: the interior faces of exterior walls, see :func:`exterior_faces`.
         ``spaces``: ``n_spaces``, ``n_spaces_reference``, ``mean_iou`` (mean over reference
         spaces of the best IoU with a result space of the same storey, 0 where none
-        overlaps), ``footprint_iou`` (area of the intersection of the union of footprints over
+        overlaps), ``rooms_found`` (fraction of reference spaces with a best IoU of at least
+        ``room_iou``), ``footprint_iou`` (area of the intersection of the union of footprints over
         the area of their union, summed over storeys), ``n_degenerate_*`` (spaces without
         area, left out of the IoU) and ``storeys``.
         ``normalisation``: per model the raw and merged wall counts and ``n_zero_length``.
@@ -894,12 +978,19 @@ def evaluate_model(
     per_buffer = []
     for b in buffers:
         rows = _match(ref, res, storeys, b, match_angle_deg, min_coverage, assignment)
+        if b == max(buffers):
+            faces = exterior_faces(rows, ref, res, reference, settings.face_tolerance)
         summary = _summary(rows, b)
         summary["storeys"] = [
             {"storey": s, **{k: v for k, v in _summary([r for r in rows if r["storey"] == s], b).items() if k != "buffer"}}
             for s in storeys
             if any(r["storey"] == s for r in rows)
         ]
+        # a scan shows an interior wall from both sides, an exterior one from inside only
+        exterior = {w["id"]: bool(w["exterior"]) for w in ref}
+        for kind, flag in (("interior", False), ("exterior", True)):
+            part = [r for r in rows if r["reference"] is not None and exterior[r["reference"]] == flag]
+            summary[kind] = {k: v for k, v in _summary(part, b).items() if k not in ("buffer", "n_result")}
         per_buffer.append(summary)
         log.info(
             "buffer %.2f m: %d of %d reference walls matched (%d result walls)",
@@ -910,7 +1001,8 @@ def evaluate_model(
         )
     return {
         "walls": per_buffer,
-        "spaces": _space_metrics(reference, result, storeys),
+        "spaces": _space_metrics(reference, result, storeys, settings.room_iou),
+        "exterior_faces": faces,
         "normalisation": normalisation,
         "storeys": {"only_in_reference": only_ref, "only_in_result": only_res},
         "tolerances": tolerances,
