@@ -39,6 +39,11 @@ synthesize:
     windows_per_metre: 0.25     # per metre of exterior wall, and one at least in each room's (0: no windows)
     entrance_doors: 2           # door_width x door_height doors in the ground floor corridor's exterior walls
     clutter_per_m2: 0.12      # desks, chairs, cabinets, bookshelves per square metre of floor
+    wall_clutter_per_m: 0.0   # extra cabinets/bookshelves flush to the walls, per metre of room wall face
+    open_plan: 0.0            # share of each storey's room-to-room walls left out (those rooms become one space)
+    columns: 0                # free-standing box columns per storey, floor to ceiling, in rooms (reference: columns)
+    column_size: [0.3, 0.6]   # side of a square column
+    glass_walls: 0            # interior walls per storey that are glass: only rails and mullions return points
   scanner:
     angular_step: 0.6         # between rays, azimuth and elevation
     min_elevation: -60.0      # the tripod's blind cone below
@@ -52,6 +57,17 @@ synthesize:
     blobs: 3                  # far-away clusters (trees, cars seen through openings)
     blob_points: 400
     blob_distance: [25.0, 80.0]
+    trajectory: tripod        # tripod (stations as above) or mobile (a path through every corridor and room)
+    mobile_spacing: 0.05      # between a mobile scanner's positions along its path, one scan line each
+    mobile_height: 1.2        # the mobile scanner's height above the floor
+    mobile_line_step: 1.0     # between the rays of its line (a vertical circle, less the cone below min_elevation)
+    mobile_turn: 7.0          # the line's plane turns this much about the vertical from one position to the next
+    ceiling: full             # ceiling returns kept: full, partial (crop_fraction of the spaces lose theirs), none
+    floor: full               # floor returns kept, likewise
+    crop_fraction: 0.5        # share of the spaces a partial ceiling or floor crop takes
+    crop_top: null            # height above each storey's floor above which all returns are cropped (null: none)
+  # Each building may override any of the keys above for itself, e.g.
+  #   bench_glass: {seed: 5, ..., layout: {glass_walls: 2}, scanner: {range_noise: 0.012, ceiling: none}}
   buildings:
     demo: {seed: 1, storeys: 2, rooms: 10, size: [28.0, 16.0], rotation: 0.0, offset: [0.0, 0.0, 0.0]}
     train_1: {seed: 101, storeys: 1, rooms: 8, size: [24.0, 14.0], rotation: 12.0, offset: [0.0, 0.0, 0.0]}

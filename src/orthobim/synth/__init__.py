@@ -18,9 +18,11 @@ triangle mesh), and :mod:`~orthobim.synth.reference` (ground truth and the final
 
 from __future__ import annotations
 
+import difflib
 import logging
 import time
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 import pandas as pd
@@ -31,7 +33,8 @@ from orthobim.synth.layout import Layout, SpaceLocator, make_layout
 from orthobim.synth.mesh import build_mesh
 from orthobim.synth.params import BuildingParams, LayoutParams, ScannerParams
 from orthobim.synth.reference import build_reference, reference_geojson, transform_points
-from orthobim.synth.scanner import place_stations, scan, scatter_blobs
+from orthobim.synth.scanner import apply_crop, crop_spaces, make_trajectory, place_stations, scan, scatter_blobs
+from orthobim.errors import ParamsError
 from orthobim.settings import Settings, group
 
 __all__ = ["Scene", "Synthesize", "synthesize", "write_scene", "reference_geojson", "transform_points"]
@@ -39,6 +42,10 @@ __all__ = ["Scene", "Synthesize", "synthesize", "write_scene", "reference_geojso
 log = logging.getLogger("orthobim.synth")
 
 COLUMNS = ("x", "y", "z", "intensity", "gt_class", "gt_space", "gt_storey")
+
+#: Keys of a ``synthesize.buildings.NAME`` entry that override a shared group for that building
+#: alone, with some of the group's keys: ``scanner: {range_noise: 0.012, ceiling: none}``.
+OVERRIDES = {"layout": LayoutParams, "scanner": ScannerParams}
 
 
 @dataclass(frozen=True)
@@ -53,11 +60,57 @@ class Synthesize(Settings):
         The simulated scanner (``synthesize.scanner``).
     building : BuildingParams
         The building itself (``synthesize.buildings.NAME``).
+
+    A building's entry may also hold ``layout`` and ``scanner``: mappings of some keys of those
+    groups that hold for this building alone (the shared groups give the rest), so a benchmark
+    can vary one condition at a time from a base building. :attr:`layout` and :attr:`scanner`
+    are then the building's own, checked as the shared ones are; a bad or unknown key is
+    named as ``synthesize.buildings.NAME.scanner.KEY``.
     """
 
     layout: LayoutParams = group(LayoutParams, param="synthesize.layout")
     scanner: ScannerParams = group(ScannerParams, param="synthesize.scanner")
     building: BuildingParams = group(BuildingParams, param="synthesize.buildings.{name}")
+
+    @classmethod
+    def _build(cls, data, group, label, name, overrides):
+        where = BuildingParams.GROUP.format(name=name)
+        node = data.get("synthesize", {}).get("buildings", {}).get(name) if isinstance(data, Mapping) else None
+        given = overrides.get("building")
+        entry = {**(node if isinstance(node, Mapping) else {}), **(given if isinstance(given, Mapping) else {})}
+        own = {k: entry.pop(k) for k in OVERRIDES if k in entry}
+        if isinstance(node, Mapping):
+            _check_keys(entry, [f.name for f in fields(BuildingParams)] + list(OVERRIDES), where, label)
+        if not own or not isinstance(node, Mapping):
+            return super()._build(data, group, label, name, overrides)
+        # the shared groups and the building's plain keys as usual, then this building's overrides
+        stripped = {**data, "synthesize": {**data["synthesize"],
+                                           "buildings": {**data["synthesize"]["buildings"], name: entry}}}
+        rest = {k: v for k, v in overrides.items() if k != "building"}
+        base = super()._build(stripped, group, label, name, rest)
+        changed = {}
+        for key, params in OVERRIDES.items():
+            if key not in own:
+                continue
+            value = own[key]
+            if not isinstance(value, Mapping):
+                raise ParamsError(f"{label}: {where}.{key} = {value!r}: must be a group of some "
+                                  f"{params.GROUP} keys, e.g. {{{fields(params)[0].name}: ...}}")
+            _check_keys(value, [f.name for f in fields(params)], f"{where}.{key}", label)
+            shared = getattr(base, key)
+            merged = {**{f.name: getattr(shared, f.name) for f in fields(params)}, **value}
+            changed[key] = params._from_group(merged, f"{where}.{key}", label, None, {})
+        return replace(base, **changed)
+
+
+def _check_keys(node: Mapping, allowed: list[str], where: str, label: str) -> None:
+    """Raise ParamsError naming the first key of ``node`` not in ``allowed``."""
+    for key in node:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), allowed, n=1)
+            hint = f"did you mean {close[0]}? " if close else ""
+            shown = "{...}" if isinstance(node[key], Mapping) else repr(node[key])
+            raise ParamsError(f"{label}: {where}.{key} = {shown}: unknown key: {hint}{where} takes {', '.join(allowed)}")
 
 
 @dataclass(frozen=True)
@@ -107,12 +160,16 @@ def synthesize(*, settings: Synthesize) -> Scene:
     b, lp, sp = settings.building, settings.layout, settings.scanner
     rng = np.random.default_rng(b.seed)
     plan = make_layout(b, lp, rng)
-    stations = place_stations(plan, sp, rng)
-    furniture = place_clutter(plan, stations, lp, rng)
+    mobile = sp.trajectory == "mobile"
+    stations = make_trajectory(plan, sp) if mobile else place_stations(plan, sp, rng)
+    furniture = place_clutter(plan, stations, lp, rng, path=mobile)
     mesh = build_mesh(plan, furniture, rng)
-    log.info("mesh: %d triangles; casting %d stations", len(mesh.triangles), len(stations))
+    log.info("mesh: %d triangles; casting %d %s", len(mesh.triangles), len(stations),
+             "positions along the path" if mobile else "stations")
     cloud = scan(mesh, stations, sp, SpaceLocator(plan.spaces), rng)
     far = scatter_blobs(plan, sp, rng)
+    # the export's crop is drawn last, so a cropped scan is the uncropped one less some points
+    cloud = apply_crop(cloud, crop_spaces(plan, sp, rng))
     merged = {k: np.concatenate([cloud[k], far[k]]) for k in cloud}
     xyz = transform_points(merged.pop("xyz"), b.rotation, b.offset)
     points = pd.DataFrame({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]})

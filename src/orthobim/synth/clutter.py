@@ -9,7 +9,9 @@ Items are drawn at ``clutter_per_m2`` per square metre of room interior, kept wh
 the room, clear of each other, of the doors' swing zones and of the scanner stations (a
 surveyor sets the tripod in a free spot); nothing taller than a window's sill stands right in
 front of it (a desk may, a bookshelf may not). Bookshelves and cabinets mostly stand against a
-wall, as in real offices; chairs mostly sit at desks.
+wall, as in real offices; chairs mostly sit at desks. ``wall_clutter_per_m`` adds cabinets
+and bookshelves flush against the walls (an archive, a library), per metre of wall face.
+Columns are kept clear like stations; a mobile scanner's whole path is.
 """
 
 from __future__ import annotations
@@ -215,6 +217,10 @@ def _free_spot(interior: Polygon, kind: str, rng: np.random.Generator):
     return centre, yaw
 
 
+#: Kinds that ``wall_clutter_per_m`` adds against the walls, and how often each.
+WALL_KINDS, WALL_KIND_WEIGHTS = ("cabinet", "bookshelf"), (0.4, 0.6)
+
+
 def _furnish(space: Space, floor: float, ceiling: float, blocked, below_sill, p: LayoutParams,
              rng: np.random.Generator):
     """Furniture for one room; ``blocked`` plan areas stay free, ``below_sill`` (zone, sill
@@ -258,10 +264,21 @@ def _furnish(space: Space, floor: float, ceiling: float, blocked, below_sill, p:
             seat = centre + front * (desk_depth / 2 + cd / 2 + 2 * CLEARANCE)
             # the chair's back faces away from the desk, a little askew
             try_place("chair", cw, cd, cboxes, (seat, yaw + np.pi + rng.uniform(-0.4, 0.4)))
+    if p.wall_clutter_per_m > 0:
+        # drawn after the room's other items, so without it the room is furnished as before
+        extra = int(rng.poisson(p.wall_clutter_per_m * space.interior.exterior.length))
+        for _ in range(extra):
+            kind = WALL_KINDS[int(rng.choice(len(WALL_KINDS), p=WALL_KIND_WEIGHTS))]
+            width, depth, boxes = DESIGNS[kind](rng, headroom)
+            for _ in range(ATTEMPTS):
+                spot = _wall_spot(space.interior, width, depth, rng)
+                if spot is not None and try_place(kind, width, depth, boxes, spot) is not None:
+                    break
     return placed
 
 
-def place_clutter(plan: Layout, stations, p: LayoutParams, rng: np.random.Generator) -> list[Furniture]:
+def place_clutter(plan: Layout, stations, p: LayoutParams, rng: np.random.Generator,
+                  path: bool = False) -> list[Furniture]:
     """Furnish every room of every storey.
 
     Parameters
@@ -271,8 +288,11 @@ def place_clutter(plan: Layout, stations, p: LayoutParams, rng: np.random.Genera
     stations : sequence of Station
         Scanner stations (``xyz``, ``storey``); furniture keeps :data:`STATION_CLEARANCE` from them.
     p : LayoutParams
-        Reads ``clutter_per_m2``.
+        Reads ``clutter_per_m2`` and ``wall_clutter_per_m``.
     rng : numpy.random.Generator
+    path : bool
+        ``stations`` are a mobile scanner's positions in path order: the whole path is kept
+        :data:`STATION_CLEARANCE` clear.
 
     Returns
     -------
@@ -283,8 +303,13 @@ def place_clutter(plan: Layout, stations, p: LayoutParams, rng: np.random.Genera
     for storey in plan.storeys:
         blocked = door_zones(plan, storey.index)
         windows = window_zones(plan, storey.index)
-        blocked += [shapely.Point(s.xyz[0], s.xyz[1]).buffer(STATION_CLEARANCE) for s in stations
-                    if s.storey == storey.index]
+        mine = [s.xyz[:2] for s in stations if s.storey == storey.index]
+        if path and len(mine) > 1:
+            blocked.append(shapely.LineString(mine).buffer(STATION_CLEARANCE))
+        else:
+            blocked += [shapely.Point(x, y).buffer(STATION_CLEARANCE) for x, y in mine]
+        blocked += [c.footprint().buffer(CLEARANCE, join_style="mitre") for c in plan.columns
+                    if c.storey == storey.index]
         for space in plan.spaces:
             if space.storey != storey.index or space.kind != "room":
                 continue

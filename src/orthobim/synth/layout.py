@@ -57,6 +57,14 @@ MAX_ATTEMPTS = 50
 #: openings in one exterior wall (metres).
 OPENING_GAP = 0.30
 
+#: Columns keep this far from the wall faces around them and from each other (metres): clear
+#: of doors' swings and windows, with room to walk round them.
+COLUMN_CLEARANCE = 1.0
+#: Walls shorter than this (metres) are not made glass partitions.
+GLASS_MIN_LENGTH = 1.5
+#: Positions tried for each column before it is left out.
+COLUMN_ATTEMPTS = 50
+
 EXTERIOR = -1
 
 Rect = tuple[float, float, float, float]  # (x0, y0, x1, y1), metres
@@ -103,6 +111,7 @@ class Wall:
     spaces: tuple[int, int]  # (a, b); b = -1 for the outside
     face_heights: tuple[float, float]  # ceiling heights on the a side and the b side, metres
     extension: tuple[float, float] = (0.0, 0.0)
+    glass: bool = False  # a glass partition: only its frame returns points
 
     @property
     def exterior(self) -> bool:
@@ -166,6 +175,27 @@ class Slab:
     bottom: float
 
 
+@dataclass(frozen=True)
+class Column:
+    """A free-standing box column in ``space``, from its storey's floor to the space's ceiling.
+
+    ``centre`` and ``size`` (along x, along y) in metres; ``base`` is the floor top and
+    ``height`` the space's ceiling height above it.
+    """
+
+    id: str
+    storey: int
+    space: int
+    centre: tuple[float, float]
+    size: tuple[float, float]
+    base: float
+    height: float
+
+    def footprint(self) -> Polygon:
+        (cx, cy), (sx, sy) = self.centre, self.size
+        return box(cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2)
+
+
 @dataclass
 class Layout:
     """A whole building in its local frame."""
@@ -177,6 +207,7 @@ class Layout:
     walls: list[Wall] = field(default_factory=list)
     openings: list[Opening] = field(default_factory=list)
     slabs: list[Slab] = field(default_factory=list)
+    columns: list[Column] = field(default_factory=list)
 
     def space(self, space_id: int) -> Space:
         return self._by_id[space_id]
@@ -724,6 +755,150 @@ def _clean(geometry) -> Polygon:
     return shapely.orient_polygons(shapely.simplify(geometry, 0.0))
 
 
+def _open_plan(spaces: list[Space], walls: list[Wall], doors: list[Opening], share: float, first_id: int,
+               rng: np.random.Generator):
+    """Leave out about ``share`` of a storey's room-to-room walls; the rooms either side become one.
+
+    The pairs of rooms sharing a wall are taken in a random order and ``round(share * pairs)``
+    of them merged (a merge that would enclose another space is skipped). A merged space keeps
+    the highest of its rooms' ceilings; the walls left between two of its parts go, with their
+    doors; collinear walls that now separate the same two spaces with the same thickness
+    become one; space ids are made consecutive again and corners closed afresh.
+    """
+    kind = {s.id: s.kind for s in spaces}
+    pairs = sorted({tuple(sorted(w.spaces)) for w in walls
+                    if not w.exterior and kind[w.spaces[0]] == "room" and kind[w.spaces[1]] == "room"})
+    target = int(round(share * len(pairs)))
+    parent = {s.id: s.id for s in spaces}
+
+    def root(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    rects = {s.id: list(s.rects) for s in spaces}
+    merged = 0
+    for k in rng.permutation(len(pairs)) if pairs else []:
+        if merged >= target:
+            break
+        a, b = (root(i) for i in pairs[int(k)])
+        if a == b:
+            continue
+        union = _rect_polygon(rects[a] + rects[b])
+        if union.geom_type != "Polygon" or len(union.interiors):
+            continue
+        keep, gone = min(a, b), max(a, b)
+        parent[gone] = keep
+        rects[keep] += rects.pop(gone)
+        merged += 1
+    groups: dict[int, list[Space]] = {}
+    for s in spaces:
+        groups.setdefault(root(s.id), []).append(s)
+    renumber = {old: first_id + k for k, old in enumerate(sorted(groups))}
+    new_spaces = []
+    for old, members in sorted(groups.items()):
+        head = members[0]
+        if len(members) == 1:
+            new_spaces.append(replace(head, id=renumber[old]))
+            continue
+        rs = tuple(r for m in members for r in m.rects)
+        new_spaces.append(replace(head, id=renumber[old], rects=rs, ceiling_height=max(m.ceiling_height for m in members),
+                                  centreline=_clean(_rect_polygon(rs))))
+    ceiling = {s.id: s.ceiling_height for s in new_spaces}
+    sid = {s.id: renumber[root(s.id)] for s in spaces}
+    kept = []
+    for w in walls:
+        a = sid[w.spaces[0]]
+        b = EXTERIOR if w.exterior else sid[w.spaces[1]]
+        if a == b:
+            continue
+        faces = (ceiling[a], ceiling[a]) if b == EXTERIOR else (ceiling[a], ceiling[b])
+        kept.append(replace(w, spaces=(a, b), face_heights=faces, height=max(faces), extension=(0.0, 0.0)))
+    kept_ids = {w.id for w in kept}
+    doors = [d for d in doors if d.wall in kept_ids]
+    kept, doors = _join_collinear(kept, doors)
+    log.info("open plan: %d of %d room-to-room walls' pairs merged, %d spaces left", merged, len(pairs), len(new_spaces))
+    return new_spaces, _close_corners(kept), doors
+
+
+def _join_collinear(walls: list[Wall], doors: list[Opening]):
+    """Join walls meeting end to start, alone at their node, in line, with the same spaces and
+    thickness; the doors in a joined wall are measured from its new start."""
+    walls = list(walls)
+    while True:
+        nodes = _incidence(walls)
+        pair = None
+        for ends in nodes.values():
+            if len(ends) != 2:
+                continue
+            (i, ei), (j, ej) = ends
+            if {ei, ej} != {0, 1}:
+                continue
+            first, second = (i, j) if ei == 1 else (j, i)
+            u, v = walls[first], walls[second]
+            if (u.spaces == v.spaces and u.thickness == v.thickness and u.face_heights == v.face_heights
+                    and float(u.direction @ v.direction) > 1 - 1e-9):
+                pair = first, second
+                break
+        if pair is None:
+            return walls, doors
+        first, second = pair
+        u, v = walls[first], walls[second]
+        joined = replace(u, end=v.end)
+        moved = []
+        for d in doors:
+            if d.wall in (u.id, v.id):
+                offset = round(float((np.asarray(d.centre) - np.asarray(joined.start)) @ joined.direction), 6)
+                d = replace(d, wall=joined.id, offset=offset)
+            moved.append(d)
+        doors = moved
+        walls = [joined if k == first else w for k, w in enumerate(walls) if k != second]
+
+
+def _place_columns(plan: Layout, storey: Storey, n: int, p: LayoutParams, rng: np.random.Generator) -> list[Column]:
+    """``n`` square columns (side drawn from ``column_size``) in the rooms of ``storey``.
+
+    Each goes into a room drawn with probability by floor area, at a uniform position
+    :data:`COLUMN_CLEARANCE` clear of the room's wall faces and of the other columns; one
+    that finds no place in :data:`COLUMN_ATTEMPTS` tries is left out.
+    """
+    rooms = [s for s in plan.spaces if s.storey == storey.index and s.kind == "room"]
+    if not rooms or n == 0:
+        return []
+    areas = np.array([s.interior.area for s in rooms])
+    columns: list[Column] = []
+    for k in range(n):
+        side = _draw(rng, p.column_size, FINE)
+        for _ in range(COLUMN_ATTEMPTS):
+            room = rooms[int(rng.choice(len(rooms), p=areas / areas.sum()))]
+            free = room.interior.buffer(-(COLUMN_CLEARANCE + side / 2), join_style="mitre")
+            if free.is_empty:
+                continue
+            x0, y0, x1, y1 = free.bounds
+            x, y = _snap(rng.uniform(x0, x1), x0, x1, FINE), _snap(rng.uniform(y0, y1), y0, y1, FINE)
+            if not free.covers(shapely.Point(x, y)):
+                continue
+            if any(max(abs(x - c.centre[0]) - (side + c.size[0]) / 2, abs(y - c.centre[1]) - (side + c.size[1]) / 2)
+                   < COLUMN_CLEARANCE for c in columns):
+                continue
+            columns.append(Column(id=f"S{storey.index}C{len(columns):02d}", storey=storey.index, space=room.id,
+                                  centre=(x, y), size=(side, side), base=storey.elevation,
+                                  height=room.ceiling_height))
+            break
+    if len(columns) < n:
+        log.info("storey %d: only %d of %d columns found room", storey.index, len(columns), n)
+    return columns
+
+
+def _pick_glass(plan: Layout, storey: int, n: int, rng: np.random.Generator) -> set[str]:
+    """Ids of ``n`` interior walls of ``storey`` (at least :data:`GLASS_MIN_LENGTH` long) made glass."""
+    candidates = [w.id for w in plan.walls if w.storey == storey and not w.exterior and w.length >= GLASS_MIN_LENGTH]
+    if not candidates or n == 0:
+        return set()
+    picked = rng.choice(len(candidates), size=min(n, len(candidates)), replace=False)
+    return {candidates[int(i)] for i in picked}
+
+
 def _draw_storey(index: int, elevation: float, building: BuildingParams, p: LayoutParams, first_id: int,
                  exterior_thickness: float, rng: np.random.Generator):
     width, depth = building.size
@@ -750,6 +925,8 @@ def _draw_storey(index: int, elevation: float, building: BuildingParams, p: Layo
             f"could not connect every room of storey {index} by doors in {MAX_ATTEMPTS} layouts: "
             "lower synthesize.layout.door_width or raise min_room_width"
         )
+    if p.open_plan > 0:
+        spaces, walls, doors = _open_plan(spaces, walls, doors, p.open_plan, first_id, rng)
     solids = shapely.union_all([w.footprint() for w in walls])
     spaces = [replace(s, interior=_clean(s.centreline.difference(solids))) for s in spaces]
     return spaces, walls, doors
@@ -802,6 +979,14 @@ def make_layout(building: BuildingParams, p: LayoutParams, rng: np.random.Genera
         exterior_openings += windows
     # grouped by storey, each storey's interior doors first
     plan.openings = sorted(plan.openings + exterior_openings, key=lambda o: o.storey)
+    # columns and glass come after everything else, so they leave the plan as it was
+    if p.columns:
+        for storey in plan.storeys:
+            plan.columns += _place_columns(plan, storey, p.columns, p, rng)
+    if p.glass_walls:
+        glass = set().union(*(_pick_glass(plan, s.index, p.glass_walls, rng) for s in plan.storeys))
+        plan.walls = [replace(w, glass=True) if w.id in glass else w for w in plan.walls]
+        log.info("glass partitions: %s", ", ".join(sorted(glass)))
     last = plan.storeys[-1]
     roof = round(last.elevation + last.height - p.slab_thickness, 6)
     plan.slabs.append(Slab(storey=last.index, kind="ceiling", space=None, polygon=plan.outline(),

@@ -5,7 +5,8 @@ and a reflectivity for the intensity model. A slab's faces are labelled one by o
 is the floor of the storey above it, its underside the ceiling of the storey below. An
 opening's reveals (the jambs, a window's sill, the head) are the faces of the wall pieces
 around it, so they are walls and span the wall's full depth; glass is not modelled, so rays
-through a window or an entrance door leave the building.
+through a window or an entrance door leave the building, and a glass partition is only its
+frame (:func:`glass_frame`). Columns are boxes labelled as walls (vertical structure).
 
 Vertices are float32 (what the ray caster takes) in the building's local frame, where
 coordinates stay below a hundred metres and float32 holds them to a few micrometres; normals
@@ -28,6 +29,10 @@ from orthobim.synth.layout import Layout, Wall
 #: How far a ceiling board reaches into the walls around it (metres), so no ray slips
 #: through the seam between board and wall into the plenum.
 CEILING_TUCK = 0.02
+#: A glass partition's frame: rails along the bottom and top of each glazed piece, and
+#: mullions at its ends and about every GLASS_MULLION_SPACING metres, the wall's full depth
+#: (metres). The panes return nothing: a scanner sees through glass.
+GLASS_RAIL, GLASS_MULLION, GLASS_MULLION_SPACING = 0.06, 0.05, 1.2
 
 # Reflectivity ranges (0..1) drawn per storey for structure and per item for furniture.
 WALL_REFLECTIVITY = (0.55, 0.8)
@@ -146,6 +151,27 @@ def wall_pieces(wall: Wall, openings) -> list[tuple[float, float, float, float]]
     return pieces
 
 
+def glass_frame(pieces) -> list[tuple[float, float, float, float]]:
+    """The frame of a glass partition's solid pieces, as (u0, u1, z0, z1) like :func:`wall_pieces`.
+
+    >>> glass_frame([(0.0, 2.4, 0.0, 2.7)])[:3]
+    [(0.0, 2.4, 0.0, 0.06), (0.0, 2.4, 2.64, 2.7), (0.0, 0.05, 0.06, 2.64)]
+    """
+    out = []
+    for u0, u1, z0, z1 in pieces:
+        rail = min(GLASS_RAIL, (z1 - z0) / 2)
+        out += [(u0, u1, z0, z0 + rail), (u0, u1, round(z1 - rail, 6), z1)]
+        if z1 - z0 <= 2 * rail + 1e-9:
+            continue
+        count = max(1, int(round((u1 - u0) / GLASS_MULLION_SPACING)))
+        width = min(GLASS_MULLION, (u1 - u0) / 2)
+        for k in range(count + 1):
+            c = u0 + (u1 - u0) * k / count
+            a = min(max(c - width / 2, u0), u1 - width)
+            out.append((round(a, 6), round(a + width, 6), round(z0 + rail, 6), round(z1 - rail, 6)))
+    return out
+
+
 def build_mesh(plan: Layout, furniture: list[Furniture], rng: np.random.Generator) -> TriangleMesh:
     """The whole building (slabs, ceiling boards, walls, furniture) as one labelled mesh.
 
@@ -187,10 +213,15 @@ def build_mesh(plan: Layout, furniture: list[Furniture], rng: np.random.Generato
     for w in plan.walls:
         label = (int(PointClass.WALL), w.storey, refl[w.storey]["wall"])
         d, n = w.direction, w.left
-        for u0, u1, z0, z1 in wall_pieces(w, by_wall.get(w.id, [])):
+        pieces = wall_pieces(w, by_wall.get(w.id, []))
+        for u0, u1, z0, z1 in glass_frame(pieces) if w.glass else pieces:
             ends = np.array([np.asarray(w.start) + u * d + sn * 0.5 * w.thickness * n for u in (u0, u1) for sn in (-1, 1)])
             (bx0, by0), (bx1, by1) = ends.min(axis=0), ends.max(axis=0)
             mb.add_box(box_corners(bx0, by0, bx1, by1, w.base + z0, w.base + z1), label)
+    for c in plan.columns:  # structure, like a wall
+        (cx, cy), (sx, sy) = c.centre, c.size
+        mb.add_box(box_corners(cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2, c.base, c.base + c.height),
+                   (int(PointClass.WALL), c.storey, refl[c.storey]["wall"]))
     for item in furniture:
         label = (int(PointClass.CLUTTER), item.storey, rng.uniform(*CLUTTER_REFLECTIVITY))
         for piece in item.pieces:

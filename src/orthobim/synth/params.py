@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from orthobim.settings import Settings, integer, number, numbers
+from orthobim.settings import Settings, choice, integer, number, numbers
 
 #: Least wall kept between a window's head and the ceiling (metres); a window drawn taller is
 #: made shorter. Here, not in layout.py, because the params check needs it too.
@@ -53,6 +53,19 @@ class LayoutParams(Settings):
         Doors of ``door_width`` x ``door_height`` in the ground floor corridor's exterior walls.
     clutter_per_m2 : float, per square metre
         Desks, chairs, cabinets and bookshelves per square metre of floor.
+    wall_clutter_per_m : float, per metre
+        Extra cabinets and bookshelves flush against the walls, per metre of a room's wall
+        faces (0: none beyond ``clutter_per_m2``'s).
+    open_plan : float, in [0, 1]
+        Share of each storey's room-to-room walls left out; the rooms either side become one
+        open-plan space (in the reference too).
+    columns : int
+        Free-standing box columns per storey, floor to ceiling, in rooms.
+    column_size : (float, float), metres
+        Range of a column's side (square columns).
+    glass_walls : int
+        Interior walls per storey that are glass partitions: only their frames (rails and
+        mullions) return points; the reference keeps them as walls (``glass: true``).
     """
 
     GROUP = "synthesize.layout"
@@ -74,6 +87,11 @@ class LayoutParams(Settings):
     windows_per_metre: float = number(low=0, unit="per m")
     entrance_doors: int = integer(low=0)
     clutter_per_m2: float = number(low=0, unit="per m2")
+    wall_clutter_per_m: float = number(low=0, unit="per m")
+    open_plan: float = number(low=0, high=1)
+    columns: int = integer(low=0)
+    column_size: tuple[float, float] = numbers(size=2, low=0.05, ordered=True, unit="m")
+    glass_walls: int = integer(low=0)
 
     def validate(self, fail):
         if self.door_height >= self.ceiling_height[0]:
@@ -117,6 +135,26 @@ class ScannerParams(Settings):
         Points per blob.
     blob_distance : (float, float), metres
         Range of a blob's distance.
+    trajectory : {"tripod", "mobile"}
+        Tripod stations (``area_per_station``, ``angular_step``), or a mobile scanner walked
+        along a path through every corridor and room of each storey.
+    mobile_spacing : float, metres
+        Between a mobile scanner's positions along its path (one scan line each).
+    mobile_height : float, metres
+        A mobile scanner's height above the floor.
+    mobile_line_step : float, degrees
+        Between the rays of a mobile scanner's line (a full circle in a vertical plane, less
+        the blind cone below ``min_elevation``).
+    mobile_turn : float, degrees
+        How far the line's plane turns about the vertical from one position to the next.
+    ceiling, floor : {"full", "partial", "none"}
+        Which ceiling (floor) returns the exported scan keeps: all, those of all but a
+        ``crop_fraction`` share of the spaces, or none.
+    crop_fraction : float, in [0, 1]
+        Share of the spaces whose ceiling (floor) returns a ``partial`` crop drops.
+    crop_top : float or null, metres
+        Height above its storey's floor above which every return is cropped, as a mobile
+        scanner's export is (null: no height crop).
     """
 
     GROUP = "synthesize.scanner"
@@ -133,6 +171,15 @@ class ScannerParams(Settings):
     blobs: int = integer(low=0)
     blob_points: int = integer(low=0, unit="points")
     blob_distance: tuple[float, float] = numbers(size=2, low=0, ordered=True, unit="m")
+    trajectory: str = choice("tripod", "mobile")
+    mobile_spacing: float = number(low=0.005, unit="m")
+    mobile_height: float = number(low=0.1, unit="m")
+    mobile_line_step: float = number(low=0.05, high=30.0, unit="deg")
+    mobile_turn: float = number(low=0, high=180.0, unit="deg")
+    ceiling: str = choice("full", "partial", "none")
+    floor: str = choice("full", "partial", "none")
+    crop_fraction: float = number(low=0, high=1)
+    crop_top: float = number(low=0, low_open=True, unit="m", nullable=True)
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,12 @@ lists of ``[x, y]`` vertices, counter-clockwise, the first vertex not repeated a
     footprint}``: centre-line ``start`` to ``end`` with space ``spaces[0]`` on its left and
     ``spaces[1]`` on its right (-1 outside); ``face_heights`` are the ceiling heights on the two
     sides; ``footprint`` is the wall solid in plan, which at an L corner runs past the
-    centre-line's end by half the other wall's thickness.
+    centre-line's end by half the other wall's thickness. A glass partition also has
+    ``glass: true`` (the key is left out of other walls).
+``columns``
+    ``{id, storey, space, centre, size, base, height, footprint}``: free-standing box columns
+    (``size`` along the local x and y before the rotation), present only when the building has
+    any; they are not walls, and a space's ``polygon`` does not cut them out.
 ``openings``
     ``{wall, storey, kind, centre, width, height, sill}``: every hole through a wall, ``kind``
     ``door`` (sill 0; in an exterior wall, an entrance) or ``window``; ``centre`` is the middle
@@ -109,7 +114,7 @@ def build_reference(plan: Layout, stations, building: BuildingParams) -> dict:
             {"id": w.id, "storey": w.storey, "start": _xy(w.start, rot, off)[0], "end": _xy(w.end, rot, off)[0],
              "thickness": w.thickness, "height": w.height, "base": w.base + dz, "spaces": list(w.spaces),
              "exterior": w.exterior, "face_heights": list(w.face_heights),
-             "footprint": _ring(w.footprint(), rot, off)}
+             "footprint": _ring(w.footprint(), rot, off), **({"glass": True} if w.glass else {})}
             for w in plan.walls
         ],
         "openings": [
@@ -125,6 +130,13 @@ def build_reference(plan: Layout, stations, building: BuildingParams) -> dict:
         "stations": transform_points(np.array([s.xyz for s in stations], dtype=np.float64).reshape(-1, 3),
                                      rot, off).tolist(),
     }
+    if plan.columns:
+        ref["columns"] = [
+            {"id": c.id, "storey": c.storey, "space": c.space, "centre": _xy(c.centre, rot, off)[0],
+             "size": list(c.size), "base": c.base + dz, "height": c.height,
+             "footprint": _ring(c.footprint(), rot, off)}
+            for c in plan.columns
+        ]
     return ref
 
 
