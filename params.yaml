@@ -60,7 +60,7 @@ synthesize:
     trajectory: tripod        # tripod (stations as above) or mobile (a path through every corridor and room)
     mobile_spacing: 0.05      # between a mobile scanner's positions along its path, one scan line each
     mobile_height: 1.2        # the mobile scanner's height above the floor
-    mobile_line_step: 1.0     # between the rays of its line (a vertical circle, less the cone below min_elevation)
+    mobile_line_step: 0.5     # between the rays of its line (a vertical circle, less the cone below min_elevation)
     mobile_turn: 7.0          # the line's plane turns this much about the vertical from one position to the next
     ceiling: full             # ceiling returns kept: full, partial (crop_fraction of the spaces lose theirs), none
     floor: full               # floor returns kept, likewise

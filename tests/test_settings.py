@@ -145,6 +145,10 @@ def test_an_unknown_key_near_a_known_one_is_suggested():
         ("orthobim.synth:Synthesize", {"layout": {"door_height": 3.0}}, "synthesize.layout.door_height",
          "below the lowest ceiling"),
         ("orthobim.synth:Synthesize", {"building": {"size": [10.0]}}, "synthesize.buildings.demo.size", "2 numbers"),
+        ("orthobim.synth:Synthesize", {"building": {"scanner": {"range_noise": -0.01}}},
+         "synthesize.buildings.demo.scanner.range_noise", ">= 0"),
+        ("orthobim.synth:Synthesize", {"building": {"layout": {"open_plan": 1.5}}},
+         "synthesize.buildings.demo.layout.open_plan", "<= 1"),
     ],
 )
 def test_a_value_out_of_range_or_not_among_the_choices_is_named(cls_path, overrides, name, where):

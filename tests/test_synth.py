@@ -357,7 +357,7 @@ def test_reveal_points_sit_on_the_reference_openings(fine):
     assert checked >= 8
 
 
-@pytest.mark.parametrize("scene_name", ["tiny", "two", "fine"])
+@pytest.mark.parametrize("scene_name", ["tiny", "two", "fine", "mobile", "open_plan", "columns"])
 def test_no_point_lies_inside_a_solid_wall(scene_name, request):
     scene = request.getfixturevalue(scene_name)
     pts = _scan_points(scene)
@@ -456,12 +456,12 @@ DEEP = {"seed": 0, "storeys": 1, "rooms": 6, "size": [12.0, 21.0], "rotation": 0
 
 
 @pytest.mark.parametrize("building", [TWO_STOREYS, BIG, DEEP], ids=["small", "big", "deeper-than-wide"])
-def test_layout_invariants(building):
+def test_layout_invariants(building, layout=LAYOUT):
     w, d = building["size"]
     rect = box(0, 0, w, d)
     lo_i, hi_i = LAYOUT["interior_wall_thickness"]
     lo_e, hi_e = LAYOUT["exterior_wall_thickness"]
-    for seed, ref in _layouts(range(12), building):
+    for seed, ref in _layouts(range(12), building, layout):
         for storey in ref["storeys"]:
             k = storey["id"]
             spaces = [s for s in ref["spaces"] if s["storey"] == k]
@@ -670,3 +670,336 @@ def test_stage_writes_its_folder_afresh(tmp_path, monkeypatch):
     assert (tmp_path / "tiny.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no temp folders left
     assert stage.run_stage(stage.main, ["--name", "nope", "--out", str(out), "--preview", str(tmp_path / "x.png")]) == 2
+
+
+# --------------------------------------------------------------------------------------------
+# conditions a benchmark varies per building (synthesize.buildings.NAME.layout / .scanner)
+
+
+def _with(building, layout=None, scanner=None):
+    """A building entry that overrides some shared keys for itself, as params.yaml would."""
+    entry = dict(building)
+    if layout:
+        entry["layout"] = layout
+    if scanner:
+        entry["scanner"] = scanner
+    return entry
+
+
+def _settings(entry):
+    params = {"synthesize": {"layout": LAYOUT, "scanner": SCANNER, "buildings": {"test": entry, "base": TINY}}}
+    return Synthesize.from_dict(params, name="test"), Synthesize.from_dict(params, name="base")
+
+
+def test_a_buildings_overrides_hold_for_it_alone():
+    own, base = _settings(_with(TINY, layout={"windows_per_metre": 0.0}, scanner={"range_noise": 0.012}))
+    assert (own.layout.windows_per_metre, own.scanner.range_noise) == (0.0, 0.012)
+    assert (base.layout.windows_per_metre, base.scanner.range_noise) == (LAYOUT["windows_per_metre"],
+                                                                       SCANNER["range_noise"])
+    # everything else as shared, and the building's own keys as given
+    assert own.scanner.angular_step == base.scanner.angular_step and own.layout.door_width == base.layout.door_width
+    assert own.building == base.building
+    plan = make_layout(own.building, own.layout, np.random.default_rng(TINY["seed"]))
+    exterior = {w.id for w in plan.walls if w.exterior}
+    assert not [o for o in plan.openings if o.kind == "window"] and [o for o in plan.openings if o.wall in exterior]
+
+
+@pytest.mark.parametrize("entry, message", [
+    (_with(TINY, scanner={"range_nose": 0.01}),
+     "synthesize.buildings.test.scanner.range_nose = 0.01: unknown key: did you mean range_noise?"),
+    (_with(TINY, scanner={"range_noise": -0.01}), "synthesize.buildings.test.scanner.range_noise = -0.01: must be"),
+    (_with(TINY, scanner={"trajectory": "drone"}), "synthesize.buildings.test.scanner.trajectory = 'drone': must be one"),
+    (_with(TINY, layout={"door_height": 3.5}), "synthesize.buildings.test.layout.door_height = 3.5: must be below"),
+    ({**TINY, "scaner": {}}, "synthesize.buildings.test.scaner = {...}: unknown key: did you mean scanner?"),
+    ({**TINY, "layout": 0.3}, "synthesize.buildings.test.layout = 0.3: must be a group of some synthesize.layout keys"),
+])
+def test_a_bad_override_is_named_in_one_line(entry, message):
+    with pytest.raises(ParamsError) as exc:
+        _settings(entry)
+    assert message in str(exc.value) and "\n" not in str(exc.value)
+
+
+def _surface_rows(scene):
+    """Returns of walls, floors and clutter (not ceilings, not outliers), in scan order."""
+    pts = scene.points
+    return pts[pts["gt_class"].isin([PointClass.WALL, PointClass.FLOOR, PointClass.CLUTTER])].reset_index(drop=True)
+
+
+def test_no_ceiling_drops_every_ceiling_return_and_nothing_else(tiny):
+    bare = _synth(_with(TINY, scanner={"ceiling": "none"}))
+    assert not (bare.points["gt_class"] == PointClass.CEILING).any()
+    assert (tiny.points["gt_class"] == PointClass.CEILING).sum() > 10_000
+    # the same scan less the ceiling's returns (and its rays' mixed pixels)
+    pd.testing.assert_frame_equal(_surface_rows(bare), _surface_rows(tiny), check_exact=True)
+    assert bare.reference == tiny.reference  # the building is the same; only the export differs
+
+
+def test_partial_ceiling_and_floor_crop_a_share_of_the_spaces(tiny):
+    part = _synth(_with(TINY, scanner={"ceiling": "partial", "floor": "partial", "crop_fraction": 0.5}))
+    spaces = [s["id"] for s in tiny.reference["spaces"]]
+    for cls in (PointClass.CEILING, PointClass.FLOOR):
+        before = tiny.points[tiny.points["gt_class"] == cls]
+        after = part.points[part.points["gt_class"] == cls]
+        kept = set(after["gt_space"])
+        assert set(before["gt_space"]) == set(spaces)
+        assert len(kept) == len(spaces) - round(0.5 * len(spaces))
+        # the spaces kept keep every one of their returns
+        pd.testing.assert_frame_equal(after.reset_index(drop=True),
+                                      before[before["gt_space"].isin(kept)].reset_index(drop=True), check_exact=True)
+
+
+def test_a_height_crop_cuts_every_storey_at_its_own_height(two):
+    top = 2.3  # below every ceiling (ceiling_height starts at 2.6 m)
+    cut = _synth(_with(TWO_STOREYS, scanner={"crop_top": top}))
+    pts = _scan_points(cut)
+    elevation = {s["id"]: s["elevation"] for s in cut.reference["storeys"]}
+    above = pts["z"].to_numpy() - pts["gt_storey"].map(elevation).to_numpy()
+    walls = pts["gt_class"] == PointClass.WALL
+    assert not (pts["gt_class"] == PointClass.CEILING).any()
+    assert above.max() <= top + 1e-9
+    # walls are still seen up to the cut on both storeys
+    for k in (0, 1):
+        assert above[walls & (pts["gt_storey"] == k)].max() > top - 0.1
+    assert len(cut.points) < 0.75 * len(two.points)
+
+
+def test_noise_and_density_follow_the_scanners_settings(tiny, fine):
+    noisy = _synth(_with(TINY, scanner={"range_noise": 0.015}))
+
+    def floor_spread(scene):
+        pts = _scan_points(scene)
+        return float(pts.loc[pts["gt_class"] == PointClass.FLOOR, "z"].std())
+
+    # along the ray, so the floor's spread scales with the range noise (the same rays, other draws)
+    assert 3.0 < floor_spread(noisy) / floor_spread(tiny) < 4.5
+    # half the angular step: about four times the points
+    assert 3.3 < len(fine.points) / len(tiny.points) < 4.7
+
+
+MOBILE = {"trajectory": "mobile", "mobile_line_step": 2.0, "mobile_spacing": 0.05}
+
+
+@pytest.fixture(scope="module")
+def mobile():
+    return _synth(_with(TINY, scanner=MOBILE))
+
+
+def test_a_mobile_scan_runs_along_a_path_through_every_space(mobile):
+    from orthobim.synth.scanner import PATH_WALL_CLEARANCE
+
+    pos = np.asarray(mobile.reference["stations"])
+    assert len(pos) > 200
+    step = np.hypot(*np.diff(pos[:, :2], axis=0).T)
+    spacing = MOBILE["mobile_spacing"]
+    assert np.median(step) == pytest.approx(spacing, abs=2e-3)
+    assert step.max() < spacing + 2e-3 and (step > 0.9 * spacing).mean() > 0.9  # shorter only at turns
+    assert np.allclose(pos[:, 2], SCANNER["mobile_height"], atol=1e-3)
+    # it enters every room, and stays clear of the walls except through doorways
+    rooms = {s["id"]: Polygon(s["polygon"]) for s in mobile.reference["spaces"]}
+    visited = {sid for sid, p in rooms.items() if shapely.contains_xy(p, pos[:, 0], pos[:, 1]).sum() > 10}
+    assert visited == set(rooms)
+    walls = shapely.union_all([Polygon(w["footprint"]) for w in mobile.reference["walls"]])
+    doors = shapely.union_all([shapely.Point(o["centre"]).buffer(o["width"] / 2 + PATH_WALL_CLEARANCE)
+                               for o in mobile.reference["openings"] if o["kind"] == "door"])
+    away = ~shapely.contains_xy(doors, pos[:, 0], pos[:, 1])
+    gaps = shapely.distance(walls, shapely.points(pos[away, :2]))
+    assert gaps.min() > PATH_WALL_CLEARANCE - PATH_GRID_TOL
+
+
+#: How far a mobile path's grid routing may cut a corner of its clearance (metres).
+PATH_GRID_TOL = 0.06
+
+
+def test_a_mobile_scan_is_the_same_every_time(mobile):
+    again = _synth(_with(TINY, scanner=MOBILE))
+    pd.testing.assert_frame_equal(mobile.points, again.points, check_exact=True)
+    assert mobile.reference == again.reference
+
+
+def test_a_mobile_scans_density_is_even_along_its_path(mobile, tiny):
+    from scipy.spatial import cKDTree
+
+    pos = np.asarray(mobile.reference["stations"])[::5, :2]
+
+    def floor_counts(scene):
+        floor = scene.points[scene.points["gt_class"] == PointClass.FLOOR]
+        tree = cKDTree(floor[["x", "y"]].to_numpy())
+        return np.array([len(near) for near in tree.query_ball_point(pos, 0.5)])
+
+    walked, tripod = floor_counts(mobile), floor_counts(tiny)
+    cv = lambda c: c.std() / c.mean()  # noqa: E731
+    # a tripod's floor is dense at its stations and thin between; a walked one about even
+    assert cv(walked) < 0.35 and cv(walked) < 0.7 * cv(tripod)
+    assert np.percentile(walked, 5) > 0.4 * np.median(walked)
+    assert not _scan_points(mobile)[["x", "y"]].isna().any().any()
+
+
+OPEN = {"seed": 7, "storeys": 1, "rooms": 5, "size": [14.0, 9.0], "rotation": 0.0, "offset": [0.0, 0.0, 0.0]}
+
+
+@pytest.fixture(scope="module")
+def open_plan():
+    return _synth(_with(OPEN, layout={"open_plan": 1.0}))
+
+
+def test_open_plan_leaves_out_the_walls_between_rooms(open_plan):
+    plain = _synth(OPEN)
+    kinds = lambda ref: {s["id"]: s["kind"] for s in ref["spaces"]}  # noqa: E731
+
+    def room_pairs(ref):
+        kind = kinds(ref)
+        return [w for w in ref["walls"] if not w["exterior"] and {kind[a] for a in w["spaces"]} == {"room"}]
+
+    assert room_pairs(plain.reference) and not room_pairs(open_plan.reference)
+    assert len(open_plan.reference["spaces"]) < len(plain.reference["spaces"])
+    ids = [s["id"] for s in open_plan.reference["spaces"]]
+    assert ids == list(range(len(ids)))  # consecutive again
+    # walls that now run on in line with the same spaces are one wall, and every opening is
+    # still on its wall
+    walls = {w["id"]: w for w in open_plan.reference["walls"]}
+    for u in walls.values():
+        for v in walls.values():
+            joined = np.allclose(u["end"], v["start"]) and u["spaces"] == v["spaces"]
+            in_line = np.dot(_wall_frame(u)[1], _wall_frame(v)[1]) > 1 - 1e-9
+            assert not (joined and in_line and u["thickness"] == v["thickness"]), (u["id"], v["id"])
+    for o in open_plan.reference["openings"]:
+        w = walls[o["wall"]]
+        start, d, n, length = _wall_frame(w)
+        rel = np.asarray(o["centre"]) - start
+        assert abs(rel @ n) < 1e-9 and o["width"] / 2 < rel @ d < length - o["width"] / 2
+    # the open space's points carry it: its floor is scanned and labelled as one space
+    floor = open_plan.points[open_plan.points["gt_class"] == PointClass.FLOOR]
+    assert set(floor["gt_space"]) == set(ids)
+
+
+OPEN_LAYOUT = {**LAYOUT, "open_plan": 0.6}
+
+
+@pytest.mark.parametrize("layout", [OPEN_LAYOUT], ids=["open-plan"])
+def test_open_plan_layouts_keep_the_invariants(layout):
+    test_layout_invariants(BIG, layout)
+
+
+@pytest.mark.parametrize("scene_name", ["open_plan", "columns"])
+def test_wall_points_lie_on_walls_or_columns(scene_name, request):
+    scene = request.getfixturevalue(scene_name)
+    pts = _scan_points(scene)
+    wall = pts[pts["gt_class"] == PointClass.WALL]
+    on = np.zeros(len(wall), dtype=bool)
+    for w in scene.reference["walls"]:
+        mine = wall["gt_storey"].to_numpy() == w["storey"]
+        openings = [o for o in scene.reference["openings"] if o["wall"] == w["id"]]
+        on |= _on_wall_surface(wall, w, openings)[0] & mine
+    for c in scene.reference.get("columns", []):
+        on |= _on_column(wall, c)
+    assert on.all(), f"{(~on).sum()} wall points off every wall and column"
+
+
+def _on_column(points, c):
+    """Points on the faces of column ``c`` (in a scene without rotation)."""
+    (cx, cy), (sx, sy) = c["centre"], c["size"]
+    dx, dy = np.abs(points["x"].to_numpy() - cx), np.abs(points["y"].to_numpy() - cy)
+    z = points["z"].to_numpy() - c["base"]
+    inside = (dx < sx / 2 + TOL) & (dy < sy / 2 + TOL) & (z > -TOL) & (z < c["height"] + TOL)
+    return inside & ((np.abs(dx - sx / 2) < TOL) | (np.abs(dy - sy / 2) < TOL))
+
+
+COLUMNS = {"seed": 7, "storeys": 1, "rooms": 3, "size": [12.0, 9.0], "rotation": 0.0, "offset": [0.0, 0.0, 0.0]}
+
+
+@pytest.fixture(scope="module")
+def columns():
+    return _synth(_with(COLUMNS, layout={"columns": 2}))
+
+
+def test_columns_are_scanned_as_structure_and_listed_apart_from_walls(columns):
+    ref = columns.reference
+    assert len(ref["columns"]) == 2 and "columns" not in _synth(COLUMNS).reference
+    wall_ids = {w["id"] for w in ref["walls"]}
+    pts = _scan_points(columns)
+    rooms = {s["id"]: Polygon(s["polygon"]) for s in ref["spaces"] if s["kind"] == "room"}
+    stations = np.asarray(ref["stations"])
+    for c in ref["columns"]:
+        assert c["id"] not in wall_ids
+        foot = Polygon(c["footprint"])
+        assert rooms[c["space"]].contains(foot)
+        assert c["height"] == pytest.approx(next(s["ceiling"] - s["floor"] for s in ref["spaces"]
+                                                  if s["id"] == c["space"]))
+        z = pts["z"].to_numpy() - c["base"]
+        on = _on_column(pts, c) & (z > TOL) & (z < c["height"] - TOL)  # its faces, not the floor or ceiling at them
+        assert on.sum() > 100
+        assert (pts.loc[on, "gt_class"] == PointClass.WALL).all()
+        assert (pts.loc[on, "gt_space"] == c["space"]).all()
+        # nothing inside it, and the tripod stood clear of it
+        (cx, cy), (sx, sy) = c["centre"], c["size"]
+        inner = ((np.abs(pts["x"] - cx) < sx / 2 - TOL) & (np.abs(pts["y"] - cy) < sy / 2 - TOL)
+                 & (pts["z"] > c["base"] + TOL) & (pts["z"] < c["base"] + c["height"] - TOL))
+        assert not inner.any()
+        assert shapely.distance(foot, shapely.points(stations[:, :2])).min() >= 0.5 - 1e-9
+
+
+def _face_density(scene, w):
+    """Returns per square metre of wall ``w``'s two long faces."""
+    pts = _scan_points(scene)
+    mine = pts[(pts["gt_class"] == PointClass.WALL) & (pts["gt_storey"] == w["storey"])]
+    openings = [o for o in scene.reference["openings"] if o["wall"] == w["id"]]
+    return _on_wall_surface(mine, w, openings)[1].sum() / (2 * _wall_frame(w)[3] * w["height"])
+
+
+def test_a_glass_partition_returns_few_points_but_stays_a_wall():
+    scene, plain = _synth(_with(COLUMNS, layout={"glass_walls": 1})), _synth(COLUMNS)
+    glass = [w for w in scene.reference["walls"] if w.get("glass")]
+    assert len(glass) == 1 and not glass[0]["exterior"]
+    # the same wall, where it is opaque (the plan is the same: glass is drawn after it)
+    same = next(w for w in plain.reference["walls"] if w["id"] == glass[0]["id"])
+    assert {k: v for k, v in glass[0].items() if k != "glass"} == same
+    opaque = _face_density(plain, same)
+    assert opaque > 30
+    assert 0 < _face_density(scene, glass[0]) < 0.25 * opaque  # its frame, not its panes
+
+
+def test_wall_side_furniture_stands_flush_against_the_walls():
+    from orthobim.synth.clutter import place_clutter
+    from orthobim.synth.scanner import place_stations
+
+    def flush(layout):
+        own, _ = _settings(_with(BIG, layout=layout))
+        rng = np.random.default_rng(BIG["seed"])
+        plan = make_layout(own.building, own.layout, rng)
+        items = place_clutter(plan, place_stations(plan, own.scanner, rng), own.layout, rng)
+        rings = {s.id: s.interior.exterior for s in plan.spaces}
+        return [i for i in items if i.footprint.distance(rings[i.space]) < 0.011]
+
+    plain, lined = flush({}), flush({"wall_clutter_per_m": 0.5})
+    extra = len(lined) - len(plain)
+    assert extra > 20 and extra > len(plain)
+    assert {i.kind for i in lined} >= {"cabinet", "bookshelf"}
+
+
+THREE = {"seed": 5, "storeys": 3, "rooms": 3, "size": [10.0, 7.0], "rotation": 0.0, "offset": [0.0, 0.0, 0.0]}
+
+
+def _interior_walls(ref, storey):
+    return {tuple(np.round(w["start"] + w["end"], 2)) for w in ref["walls"] if w["storey"] == storey and not w["exterior"]}
+
+
+def test_three_storeys_each_with_its_own_floor_and_layout():
+    scene = _synth(THREE)
+    ref = scene.reference
+    pts = _scan_points(scene)
+    floor = pts[pts["gt_class"] == PointClass.FLOOR]
+    elevations = [s["elevation"] for s in ref["storeys"]]
+    assert len(elevations) == 3 and np.all(np.diff(elevations) > 2.5)
+    levels = np.unique(np.round(floor["z"].to_numpy() / 0.1))  # 10 cm bins: noise stays in one or two
+    found = [e for e in elevations if np.any(np.abs(levels * 0.1 - e) < 0.1)]
+    assert found == elevations and set(floor["gt_storey"]) == {0, 1, 2}
+    # each storey is drawn afresh: no two have the same interior walls
+    walls = [_interior_walls(ref, k) for k in range(3)]
+    assert walls[0] != walls[1] and walls[1] != walls[2] and walls[0] != walls[2]
+    ceiling = pts[pts["gt_class"] == PointClass.CEILING]
+    assert set(ceiling["gt_storey"]) == {0, 1, 2}
+
+
+def test_two_storeys_mostly_differ_in_layout():
+    differ = sum(_interior_walls(ref, 0) != _interior_walls(ref, 1) for _, ref in _layouts(range(6)))
+    assert differ == 6

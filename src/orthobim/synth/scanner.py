@@ -433,7 +433,9 @@ def _route(free, targets: list[np.ndarray]) -> np.ndarray:
     n = len(cells)
     graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
     nodes = [int(np.argmin(np.hypot(*(cells - t).T))) for t in targets]
-    path = [nodes[0]]
+    room = free.buffer(0.5 * PATH_GRID)
+    shapely.prepare(room)
+    line = [cells[nodes[0]]]
     for a, b in zip(nodes, nodes[1:]):
         if a == b:
             continue
@@ -442,19 +444,17 @@ def _route(free, targets: list[np.ndarray]) -> np.ndarray:
         while k != a and k >= 0:
             leg.append(k)
             k = pred[k]
-        path += leg[::-1]
-    points = cells[path]
-    # straighten: from each kept point, on to the last point still in sight
-    room = free.buffer(0.5 * PATH_GRID)
-    shapely.prepare(room)
-    kept, i = [0], 0
-    while i < len(points) - 1:
-        j = i + 1
-        while j + 1 < len(points) and shapely.covers(room, shapely.LineString([points[i], points[j + 1]])):
-            j += 1
-        kept.append(j)
-        i = j
-    return points[kept]
+        points = cells[[a] + leg[::-1]]
+        # straighten each leg on its own (a whole tour would cut off the visits): from each
+        # kept point on to the last point still in sight
+        i = 0
+        while i < len(points) - 1:
+            j = i + 1
+            while j + 1 < len(points) and shapely.covers(room, shapely.LineString([points[i], points[j + 1]])):
+                j += 1
+            line.append(points[j])
+            i = j
+    return np.array(line)
 
 
 def make_trajectory(plan: Layout, sp: ScannerParams) -> list[Station]:
