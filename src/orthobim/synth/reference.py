@@ -39,7 +39,8 @@ lists of ``[x, y]`` vertices, counter-clockwise, the first vertex not repeated a
     ``{storey, kind, space, polygon, top, bottom}``: ``floor`` slabs (space null) under every
     storey, ``ceiling`` boards of each space, and the roof (``ceiling``, space null).
 ``stations``
-    ``[[x, y, z], ...]``: the scanner positions.
+    ``[[x, y, z], ...]``: the scanner positions; for a mobile scan, its positions along the
+    path in order, ``mobile_spacing`` apart.
 ``transform``
     ``{rotation, offset}``: what was applied to go from the local frame to this one.
 """
