@@ -11,9 +11,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-#: More scanner positions than this on a storey are a mobile scanner's path, drawn as a line.
-MANY_STATIONS = 200
-
 
 def plot_spaces(points, graph, path, max_points: int = 200_000) -> None:
     """Top-down picture of the parsed spaces, one panel per storey, with the adjacency graph.
@@ -205,10 +202,7 @@ def plot_scan_truth(points, reference, path, max_points: int = 600_000, seed: in
                     linewidth=2.0 if window else 3.0, solid_capstyle="butt")
         stations = np.array([s for s in reference["stations"]
                              if st["elevation"] <= s[2] < st["elevation"] + st["height"]]).reshape(-1, 3)
-        if len(stations) > MANY_STATIONS:  # a mobile scanner's positions: draw its path
-            ax.plot(stations[:, 0], stations[:, 1], "k-", linewidth=0.6, zorder=5)
-        else:
-            ax.plot(stations[:, 0], stations[:, 1], "k+", markersize=7, markeredgewidth=1.2, zorder=5)
+        ax.plot(stations[:, 0], stations[:, 1], "k+", markersize=7, markeredgewidth=1.2, zorder=5)
         spaces = [s for s in reference["spaces"] if s["storey"] == k]
         for s in spaces:
             p = Polygon(s["polygon"]).representative_point()
