@@ -262,9 +262,10 @@ def scan(mesh: TriangleMesh, stations: list[Station], sp: ScannerParams, locator
     if sp.trajectory == "mobile":
         for storey in sorted({s.storey for s in stations}):
             mine = [s for s in stations if s.storey == storey]
-            parts += _scan_mobile(scene, mesh, mine, sp, locator, rng)
+            own = _scan_mobile(scene, mesh, mine, sp, locator, rng)
+            parts += own
             log.info("storey %d: %d points from %d positions along %.1f m of path", storey,
-                     sum(len(p["xyz"]) for p in parts), len(mine), len(mine) * sp.mobile_spacing)
+                     sum(len(p["xyz"]) for p in own), len(mine), len(mine) * sp.mobile_spacing)
     else:
         for k, station in enumerate(stations):
             part = _scan_station(scene, mesh, station, sp, locator, rng)
@@ -436,10 +437,15 @@ def _route(free, targets: list[np.ndarray]) -> np.ndarray:
     room = free.buffer(0.5 * PATH_GRID)
     shapely.prepare(room)
     line = [cells[nodes[0]]]
-    for a, b in zip(nodes, nodes[1:]):
+    a = nodes[0]
+    for b in nodes[1:]:
         if a == b:
             continue
-        _, pred = dijkstra(graph, directed=False, indices=a, return_predecessors=True)
+        dist, pred = dijkstra(graph, directed=False, indices=a, return_predecessors=True)
+        if not np.isfinite(dist[b]):  # walled off (a door narrower than the path's clearance)
+            log.warning("mobile path: no way from (%.2f, %.2f) to (%.2f, %.2f) m; that target is left out",
+                        *cells[a], *cells[b])
+            continue
         leg, k = [], b
         while k != a and k >= 0:
             leg.append(k)
@@ -454,6 +460,7 @@ def _route(free, targets: list[np.ndarray]) -> np.ndarray:
                 j += 1
             line.append(points[j])
             i = j
+        a = b
     return np.array(line)
 
 
