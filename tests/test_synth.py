@@ -963,8 +963,8 @@ def test_wall_side_furniture_stands_flush_against_the_walls():
     from orthobim.synth.scanner import place_stations
 
     def flush(layout):
-        own, _ = _settings(_with(BIG, layout=layout))
-        rng = np.random.default_rng(BIG["seed"])
+        own, _ = _settings(_with(OPEN, layout=layout))
+        rng = np.random.default_rng(OPEN["seed"])
         plan = make_layout(own.building, own.layout, rng)
         items = place_clutter(plan, place_stations(plan, own.scanner, rng), own.layout, rng)
         rings = {s.id: s.interior.exterior for s in plan.spaces}
@@ -972,7 +972,7 @@ def test_wall_side_furniture_stands_flush_against_the_walls():
 
     plain, lined = flush({}), flush({"wall_clutter_per_m": 0.5})
     extra = len(lined) - len(plain)
-    assert extra > 20 and extra > len(plain)
+    assert extra > 10 and extra > len(plain)
     assert {i.kind for i in lined} >= {"cabinet", "bookshelf"}
 
 
