@@ -1000,6 +1000,6 @@ def test_three_storeys_each_with_its_own_floor_and_layout():
     assert set(ceiling["gt_storey"]) == {0, 1, 2}
 
 
-def test_two_storeys_mostly_differ_in_layout():
+def test_two_storeys_differ_in_layout():
     differ = sum(_interior_walls(ref, 0) != _interior_walls(ref, 1) for _, ref in _layouts(range(6)))
     assert differ == 6

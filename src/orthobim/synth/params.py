@@ -200,6 +200,9 @@ class BuildingParams(Settings):
         About z, applied to the finished scene.
     offset : (float, float, float), metres
         ``[x, y, z]`` added after the rotation (a georeferencing offset).
+
+    The entry may also hold ``layout`` and ``scanner``: some keys of those groups, for this
+    building alone; :class:`orthobim.synth.Synthesize` reads and checks them.
     """
 
     GROUP = "synthesize.buildings.{name}"
