@@ -236,13 +236,15 @@ stages:
       outs:
         - data/${key}/classified.parquet
 
-  # Section 3.3.2: every point's space (Algorithm 1) and the room adjacency graph.
+  # Section 3.3.2: every point's space (Algorithm 1; the free space where the ceiling is missing)
+  # and the room adjacency graph.
   parse_spaces:
     foreach: ${datasets}
     do:
       cmd: >-
         PYTHONPATH=src python stages/parse_spaces.py data/${key}/classified.parquet
         data/${key}/spaces.parquet data/${key}/adjacency.json data/${key}/spaces.png
+        metrics/${key}/parse_spaces.json
       deps:
         - stages/parse_spaces.py
         - src/orthobim/__init__.py
@@ -259,6 +261,9 @@ stages:
       outs:
         - data/${key}/spaces.parquet
         - data/${key}/adjacency.json
+      metrics:
+        - metrics/${key}/parse_spaces.json:
+            cache: false
       plots:
         - data/${key}/spaces.png
 

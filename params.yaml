@@ -128,6 +128,12 @@ parse_spaces:
   wall_min_neighbours: 3      # a wall point cuts the ceiling only amid this many (stray returns do not; 1: all)
   face_probe: 0.4             # a wall point takes the space its face fronts, looked up this far along its normal (0: nearest patch)
   face_depth: 1.0             # and only a space this deep in front of the face counts (rooms are; the ground outside a door is not)
+  cover_cell: 0.25            # the ceiling's cover of a storey's scanned (non-wall) area is measured on this grid
+  full_cover: 0.9             # a storey whose ceiling covers this much takes its spaces from the ceiling alone (Algorithm 1; the demo's cover 0.99)
+  min_cover: 0.2              # below this the ceiling is ignored; between, rooms without ceiling come from the free space (a cropped or mobile scan)
+  free_close: 0.3             # gaps up to this wide in the scanned free space (a far floor's rings) are closed
+  door_radius: 0.55           # free space is cut into room cores at passages narrower than twice this (doors are 0.8-1.0 m)
+  min_seed_area: 1.0          # free-space cores smaller than this (m2) are not rooms
   adjacency_distance: 1.0     # Table 14 (8)
 
 # Section 3.4: geometry provision.

@@ -1,11 +1,13 @@
-"""Stage parse_spaces: every point's space (Algorithm 1) and the room adjacency graph."""
+"""Stage parse_spaces: every point's space (Algorithm 1, or the free space where the ceiling
+is missing) and the room adjacency graph; per storey, how much ceiling was seen and where its
+spaces came from."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from orthobim.io import read_points, write_json, write_points
+from orthobim.io import read_points, write_json, write_metrics, write_points
 from orthobim.pipeline import run_stage
 from orthobim.plots import plot_spaces
 from orthobim.spaces import ParseSpaces, graph_to_json, parse_spaces
@@ -17,6 +19,7 @@ def parse_args(argv):
     parser.add_argument("out_points", help="point table with space and space2 (Parquet)")
     parser.add_argument("out_graph", help="adjacency graph (JSON, networkx node-link)")
     parser.add_argument("out_picture", help="top-down picture of the spaces and the graph (PNG)")
+    parser.add_argument("out_metrics", help="per storey: ceiling cover, space source, seeds and spaces (JSON)")
     return parser.parse_args(argv)
 
 
@@ -28,6 +31,8 @@ def main(argv=None):
     write_points(args.out_points, spaces)
     write_json(args.out_graph, graph_to_json(graph))
     plot_spaces(spaces, graph, args.out_picture)
+    storeys = graph.graph.get("storeys", {})
+    write_metrics(args.out_metrics, {"n_spaces": graph.number_of_nodes(), "storeys": storeys})
 
 
 if __name__ == "__main__":

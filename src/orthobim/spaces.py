@@ -69,6 +69,19 @@ class ParseSpaces(Settings):
     face_depth : float, metres
         And only a space this deep in front of the face counts (rooms are; the ground outside
         a door is not).
+    cover_cell : float, metres
+        The ceiling's cover of a storey's scanned area is measured on this grid.
+    full_cover : float, in [0, 1]
+        A storey whose ceiling covers this fraction of it takes its spaces from the ceiling
+        alone (Algorithm 1); below, also from the free space between walls (needs label_cell).
+    min_cover : float, in [0, 1]
+        Below this cover the ceiling is ignored and the free space alone gives the spaces.
+    free_close : float, metres
+        Gaps up to this wide in the scanned free space (a far floor's rings) are closed.
+    door_radius : float, metres
+        The free space is cut at passages narrower than twice this (doorways) into room cores.
+    min_seed_area : float, m²
+        Free-space cores smaller than this are not rooms.
     adjacency_distance : float, metres
         Spaces whose points come this close are adjacent (Table 14 (8): 1 m).
     """
@@ -88,6 +101,12 @@ class ParseSpaces(Settings):
     wall_min_neighbours: int = integer(low=1, unit="points")
     face_probe: float = number(low=0, unit="m")
     face_depth: float = number(low=0, unit="m")
+    cover_cell: float = number(low=0, low_open=True, unit="m")
+    full_cover: float = number(low=0, high=1)
+    min_cover: float = number(low=0, high=1)
+    free_close: float = number(low=0, unit="m")
+    door_radius: float = number(low=0, low_open=True, unit="m")
+    min_seed_area: float = number(low=0, unit="m2")
     adjacency_distance: float = number(low=0, low_open=True, unit="m")
 
 
@@ -203,6 +222,31 @@ def nearest_spaces(xy: np.ndarray, ceiling_xy: np.ndarray, labels: np.ndarray, n
     return first, second, d_first, d_second
 
 
+def wall_cells(
+    barrier_xy: np.ndarray, index, shape, cell: float, barrier_min_points: int, barrier_close: float
+) -> np.ndarray:
+    """The wall cells of a grid in XY: those holding ``barrier_min_points`` wall points or more.
+
+    ``index(xy)`` maps points (metres) to integer cells of a grid of ``shape`` cells of
+    ``cell`` metres; gaps up to ``barrier_close`` metres in a wall's dotted line are closed.
+
+    Returns
+    -------
+    ndarray of bool, shape ``shape``
+    """
+    from scipy import ndimage
+
+    blocked = np.zeros(shape, dtype=np.int64)
+    if len(barrier_xy):
+        b = index(barrier_xy)
+        np.add.at(blocked, (b[:, 0], b[:, 1]), 1)
+    wall = blocked >= barrier_min_points
+    if barrier_close > 0:
+        k = 2 * int(round(barrier_close / (2 * cell))) + 1
+        wall = ndimage.binary_closing(np.pad(wall, k), np.ones((k, k), dtype=bool))[k:-k, k:-k]
+    return wall
+
+
 def spread_within_walls(
     seeds_xy: np.ndarray,
     seed_labels: np.ndarray,
@@ -244,14 +288,7 @@ def spread_within_walls(
     lo = everything.min(axis=0) - cell
     shape = np.floor((everything.max(axis=0) + cell - lo) / cell).astype(np.int64) + 1
     index = lambda xy: np.floor((xy - lo) / cell).astype(np.int64)  # noqa: E731
-    blocked = np.zeros(shape, dtype=np.int64)
-    if len(barrier_xy):
-        b = index(barrier_xy)
-        np.add.at(blocked, (b[:, 0], b[:, 1]), 1)
-    wall = blocked >= barrier_min_points
-    if barrier_close > 0:
-        k = 2 * int(round(barrier_close / (2 * cell))) + 1
-        wall = ndimage.binary_closing(np.pad(wall, k), np.ones((k, k), dtype=bool))[k:-k, k:-k]
+    wall = wall_cells(barrier_xy, index, shape, cell, barrier_min_points, barrier_close)
     free = ~wall
     if domain_xy is not None and len(domain_xy):
         inside = np.zeros(shape, dtype=bool)
@@ -307,8 +344,136 @@ def spread_within_walls(
     return centres, labels, label_at
 
 
-def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Algorithm 1 on one storey's points (columns x, y, z, class, and nz if known).
+def ceiling_cover(nonwall_xy: np.ndarray, ceiling_xy: np.ndarray, cell: float) -> float:
+    """The fraction of a storey's scanned area that its ceiling points cover, in [0, 1].
+
+    The scanned area is the XY occupancy of the storey's non-wall points (floor, ceiling,
+    furniture) on a grid of ``cell`` metres; the ceiling covers the cells holding a ceiling
+    point. A cropped export or a mobile scan without the ceiling gives 0; a scan with the
+    ceiling of every room close to 1 (far from the scanner the ceiling thins out, and a
+    coarse ``cell`` keeps its rings from counting as gaps).
+
+    >>> xy = np.array([[0.1, 0.1], [1.1, 0.1], [2.1, 0.1], [3.1, 0.1]])
+    >>> ceiling_cover(xy, xy[:1], 1.0)
+    0.25
+    """
+    if len(nonwall_xy) == 0:
+        return 0.0
+    occupied = np.unique(np.floor(nonwall_xy / cell).astype(np.int64), axis=0)
+    if len(ceiling_xy) == 0:
+        return 0.0
+    ceiled = np.unique(np.floor(ceiling_xy / cell).astype(np.int64), axis=0)
+    both = np.vstack([occupied, ceiled])
+    n_union = len(np.unique(both, axis=0))
+    return float(len(occupied) + len(ceiled) - n_union) / float(len(occupied))
+
+
+def free_space_seeds(
+    nonwall_xy: np.ndarray,
+    barrier_xy: np.ndarray,
+    cell: float,
+    barrier_min_points: int,
+    barrier_close: float,
+    free_close: float,
+    door_radius: float,
+    min_seed_area: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rooms as the cores of the free space between walls, for a storey with no ceiling to cluster.
+
+    The free space is what was scanned inside (the XY occupancy of the floor, furniture and
+    any ceiling points on a grid of ``cell`` metres, gaps up to ``free_close`` closed), and
+    where the floor was cropped away the area the walls enclose, less the wall cells (as in
+    :func:`spread_within_walls`). Rooms meet at doorways, passages narrower than a room: cells
+    farther than ``door_radius`` from any non-free cell (a Euclidean distance transform, so
+    more than half a door's width) form one connected core per room, and a passage no wider
+    than ``2 * door_radius`` joins none. Cores smaller than ``min_seed_area`` square metres
+    (the thick middle of a wall, a niche) are dropped.
+
+    Returns
+    -------
+    seeds_xy : ndarray of shape (m, 2), metres
+        Centres of the cores' cells.
+    seed_labels : ndarray of int, shape (m,)
+        The core of each cell, ``0..k-1`` by decreasing area (ties by position).
+    free_xy : ndarray of shape (f, 2), metres
+        Centres of every free cell: where labels may spread.
+    """
+    from scipy import ndimage
+
+    everything = np.vstack([nonwall_xy, barrier_xy]) if len(barrier_xy) else nonwall_xy
+    if len(everything) == 0:
+        return np.empty((0, 2)), np.empty(0, dtype=np.int64), np.empty((0, 2))
+    # a margin of empty cells, so that the distance transform sees the scan's edge as an edge
+    margin = int(np.ceil(max(door_radius, free_close) / cell)) + 2
+    lo = everything.min(axis=0) - margin * cell
+    shape = tuple(np.floor((everything.max(axis=0) - lo) / cell).astype(np.int64) + margin + 1)
+    index = lambda xy: np.floor((xy - lo) / cell).astype(np.int64)  # noqa: E731
+    wall = wall_cells(barrier_xy, index, shape, cell, barrier_min_points, barrier_close)
+    occupied = np.zeros(shape, dtype=bool)
+    if len(nonwall_xy):
+        k = index(nonwall_xy)
+        occupied[k[:, 0], k[:, 1]] = True
+    if free_close > 0:
+        k = 2 * int(round(free_close / (2 * cell))) + 1
+        occupied = ndimage.binary_closing(occupied, np.ones((k, k), dtype=bool))
+    enclosed = ndimage.binary_fill_holes(wall) & ~wall
+    free = (occupied | enclosed) & ~wall
+    depth = ndimage.distance_transform_edt(free) * cell
+    cores, n = ndimage.label(depth > door_radius)
+    ii, jj = np.nonzero(free)
+    free_xy = np.column_stack([lo[0] + (ii + 0.5) * cell, lo[1] + (jj + 0.5) * cell])
+    if n == 0:
+        return np.empty((0, 2)), np.empty(0, dtype=np.int64), free_xy
+    flat = cores.ravel()
+    area = np.bincount(flat, minlength=n + 1)[1:] * cell * cell
+    first = np.full(n + 1, flat.size, dtype=np.int64)
+    np.minimum.at(first, flat, np.arange(flat.size))
+    big = np.flatnonzero(area >= min_seed_area) + 1
+    order = sorted(big, key=lambda c: (-area[c - 1], first[c]))
+    remap = np.full(n + 1, -1, dtype=np.int64)
+    remap[np.array(order, dtype=np.int64)] = np.arange(len(order))
+    labels = remap[cores]
+    ii, jj = np.nonzero(labels >= 0)
+    seeds_xy = np.column_stack([lo[0] + (ii + 0.5) * cell, lo[1] + (jj + 0.5) * cell])
+    return seeds_xy, labels[ii, jj], free_xy
+
+
+def combine_seeds(
+    ceiling_xy: np.ndarray, ceiling_labels: np.ndarray, free_xy: np.ndarray, free_labels: np.ndarray, cell: float
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Ceiling clusters as seeds, and a free-space core as a seed of its own where no ceiling is.
+
+    A free-space core (see :func:`free_space_seeds`) with a clustered ceiling point within
+    ``cell`` metres of one of its cells' centres is a room the ceiling already names; a core holding
+    none is a room whose ceiling was not scanned (cropped, or out of the scanner's reach), and
+    takes the next label after the ceiling's.
+
+    Returns
+    -------
+    seeds_xy, seed_labels : ndarray of shape (m, 2) and (m,)
+        The ceiling points, then the cells of the cores with no ceiling.
+    n_free : int
+        How many cores became seeds.
+    """
+    n_ceiling = int(ceiling_labels.max()) + 1 if len(ceiling_labels) else 0
+    if len(free_labels) == 0:
+        return ceiling_xy, ceiling_labels, 0
+    if len(ceiling_xy):
+        hit = np.isfinite(cKDTree(ceiling_xy).query(free_xy, k=1, distance_upper_bound=cell, workers=-1)[0])
+    else:
+        hit = np.zeros(len(free_xy), dtype=bool)
+    ceiled = np.unique(free_labels[hit])
+    own = np.setdiff1d(np.unique(free_labels), ceiled)  # ascending: they keep their order by size
+    remap = np.full(int(free_labels.max()) + 1, -1, dtype=np.int64)
+    remap[own] = n_ceiling + np.arange(len(own))
+    new = remap[free_labels]
+    take = new >= 0
+    return np.vstack([ceiling_xy, free_xy[take]]), np.concatenate([ceiling_labels, new[take]]), len(own)
+
+
+def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+    """Algorithm 1 on one storey's points (columns x, y, z, class, and nz if known), or, where
+    the ceiling covers less than ``full_cover`` of the storey, the free space between its walls.
 
     ``settings`` as for :func:`parse_spaces` (``adjacency_distance`` is not used here).
 
@@ -317,7 +482,11 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
     space, space2 : ndarray of int, shape (n,)
         Local space labels ``0..k-1`` (``space2`` -1 except for wall points between spaces).
     d_second : ndarray of float, shape (n,)
-        XY distance of each point to its second space's ceiling, metres.
+        XY distance of each point to its second space's seeds (ceiling or free-space core), metres.
+    report : dict
+        ``ceiling_cover`` (see :func:`ceiling_cover`), ``space_source`` (``"ceiling"``: Algorithm
+        1; ``"ceiling+floor"``: ceiling clusters and free-space cores where no ceiling is;
+        ``"floor"``: free-space cores alone), ``n_ceiling_seeds`` and ``n_floor_seeds``.
     """
     p = settings
     ceiling_wall_distance, dbscan_eps, dbscan_min_samples = p.ceiling_wall_distance, p.dbscan_eps, p.dbscan_min_samples
@@ -350,19 +519,60 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
     labels = merge_split_ceilings(core, labels, xyz[cutting, :2], hole_gap, ceiling_wall_distance / 2)
     clustered = labels >= 0
     core, labels = core[clustered], labels[clustered]
+    n_ceiling = int(labels.max()) + 1 if len(labels) else 0
+    # how much of the storey the ceiling saw decides where its rooms come from: a full ceiling
+    # names them (Algorithm 1); where it is partial or missing (a cropped export, a mobile
+    # scan) the free space between the walls names the rooms it does not
+    cover = ceiling_cover(xyz[~is_wall, :2], ceiling[:, :2], p.cover_cell)
+    if label_cell <= 0 or (n_ceiling > 0 and cover >= p.full_cover):
+        source = "ceiling"
+    elif n_ceiling == 0 or cover < p.min_cover:
+        source = "floor"
+        core, labels = core[:0], labels[:0]
+    else:
+        source = "ceiling+floor"
+    domain = xyz[~is_wall, :2] if face_probe > 0 else None
+    n_free = 0
+    if source != "ceiling":
+        free_seeds, free_labels, free_cells = free_space_seeds(
+            xyz[~is_wall, :2], xyz[cutting, :2], label_cell, barrier_min_points, barrier_close,
+            p.free_close, p.door_radius, p.min_seed_area,
+        )
+        core, labels, n_free = combine_seeds(core, labels, free_seeds, free_labels, label_cell)
+    # where the free space found no room the ceiling does not name, the seeds are Algorithm 1's
+    # and so is everything after
+    free_rooms = n_free > 0
+    if free_rooms:
+        domain = free_cells
+    report = {
+        "ceiling_cover": cover, "space_source": source,
+        "n_ceiling_seeds": n_ceiling if source != "floor" else 0,
+        "n_floor_seeds": int(n_free),
+    }
     n_spaces = int(labels.max()) + 1 if len(labels) else 0
     if n_spaces == 0:
+        if source == "ceiling":
+            raise EmptyInputError(
+                f"no ceiling patch of more than {min_points} points is left after removing ceiling points "
+                f"within {ceiling_wall_distance} m of walls: does the scan have a ceiling, and is the unit metres?"
+            )
         raise EmptyInputError(
-            f"no ceiling patch of more than {min_points} points is left after removing ceiling points "
-            f"within {ceiling_wall_distance} m of walls: does the scan have a ceiling, and is the unit metres?"
+            f"no room found: no ceiling patch of more than {min_points} points, and no free space between "
+            f"the walls wider than {2 * p.door_radius} m and of {p.min_seed_area} m² or more: is the unit metres?"
         )
     first, second, d_first, d_second = nearest_spaces(xyz[:, :2], core, labels, n_spaces)
     if label_cell > 0:
         cells, cell_labels, label_at = spread_within_walls(
             core, labels, xyz[cutting, :2], label_cell, barrier_min_points, barrier_close,
             # the faces' probes must not find the ground outside: labels stay near scanned points
-            domain_xy=xyz[~is_wall, :2] if face_probe > 0 else None, domain_reach=face_probe,
+            # (or, with no ceiling, in the free space between the walls)
+            domain_xy=domain, domain_reach=face_probe,
         )
+        if free_rooms:
+            # a free-space core stops door_radius short of its walls, farther than a ceiling
+            # patch: by their seeds the walls of a room without ceiling would go to the rooms
+            # behind them; the spread labels reach every room's faces alike
+            first, second, d_first, d_second = nearest_spaces(xyz[:, :2], cells, cell_labels, n_spaces)
         first = first.copy()
         # a floor, ceiling or furniture point takes the space spread to its cell (or the
         # nearest spread cell); a wall point lies between two rooms: near a ceiling patch it
@@ -393,7 +603,7 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
             d_second[w] = np.where(seen, d_other[decided], d_swapped)
     second = np.where(second == first, -1, second)
     space2 = np.where(is_wall, second, -1)
-    return first, space2, d_second
+    return first, space2, d_second, report
 
 
 def wall_face_sides(
@@ -487,6 +697,18 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
             patch's, as Algorithm 1. Needs ``label_cell``.
         face_depth : float
             ... and only a space at least this deep (metres) in front of the face counts.
+        cover_cell : float
+            Grid (metres) on which :func:`ceiling_cover` measures how much of a storey its
+            ceiling covers.
+        full_cover : float
+            A storey whose ceiling covers at least this fraction is parsed from its ceiling alone,
+            as Algorithm 1; below, rooms the ceiling does not name come from the free space
+            (:func:`free_space_seeds`, :func:`combine_seeds`). Needs ``label_cell``.
+        min_cover : float
+            Below this cover the ceiling is not used at all: a few patches of it would split a
+            room the free space sees whole.
+        free_close, door_radius, min_seed_area
+            See :func:`free_space_seeds`; the free space is cut on the ``label_cell`` grid.
 
     Returns
     -------
@@ -494,8 +716,10 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
         The input with ``space`` (globally unique ids, storey by storey) and ``space2`` (the
         second space of a wall point between two spaces, else -1).
     graph : networkx.Graph
-        Nodes are space ids with storey, n_points, area (m²), floor and ceiling (z, metres);
-        edges join adjacent spaces with their distance and the number of wall points between.
+        Nodes are space ids with storey, n_points, area (m²), floor and ceiling (z, metres;
+        None where the space has no such points); edges join adjacent spaces with their
+        distance and the number of wall points between. ``graph.graph["storeys"]`` holds, per
+        storey id (a string), the report of :func:`parse_storey` and ``n_spaces``.
     """
     adjacency_distance = settings.adjacency_distance
     for column in ("class", "storey"):
@@ -504,7 +728,7 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
     out = points.copy()
     out["space"] = np.int32(-1)
     out["space2"] = np.int32(-1)
-    graph = nx.Graph()
+    graph = nx.Graph(storeys={})
     next_id = 0
     storeys = sorted(int(s) for s in np.unique(out["storey"]) if s >= 0)
     if not storeys:
@@ -512,12 +736,13 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
     for storey in storeys:
         index = np.flatnonzero(out["storey"].to_numpy() == storey)
         part = out.iloc[index]
-        if not (part["class"].to_numpy() == PointClass.CEILING).any():
+        if settings.label_cell <= 0 and not (part["class"].to_numpy() == PointClass.CEILING).any():
             raise EmptyInputError(
-                f"storey {storey} has no ceiling points, so its rooms cannot be told apart: "
-                "space parsing needs the ceiling in the scan"
+                f"storey {storey} has no ceiling points, so its rooms cannot be told apart by Algorithm 1 "
+                "(label_cell 0): set label_cell > 0 to parse its free space instead"
             )
-        local, local2, d_second = parse_storey(part, settings=settings)
+        local, local2, d_second, report = parse_storey(part, settings=settings)
+        graph.graph["storeys"][str(storey)] = {**report, "n_spaces": int(local.max()) + 1}
         ids = next_id + local
         ids2 = np.where(local2 >= 0, next_id + local2, -1)
         # a wall point's second space counts only if that space's ceiling is near (a shared wall)
@@ -526,7 +751,11 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
         out.iloc[index, out.columns.get_loc("space2")] = ids2.astype(np.int32)
         n_local = int(local.max()) + 1
         _add_storey_to_graph(graph, out.iloc[index], storey, range(next_id, next_id + n_local), adjacency_distance)
-        log.info("storey %d: %d spaces from %d points", storey, n_local, len(index))
+        log.info(
+            "storey %d: %d spaces from %d points (ceiling cover %.2f: %s, %d ceiling and %d free-space seeds)",
+            storey, n_local, len(index), report["ceiling_cover"], report["space_source"],
+            report["n_ceiling_seeds"], report["n_floor_seeds"],
+        )
         next_id += n_local
     return out, graph
 
