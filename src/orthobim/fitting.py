@@ -297,18 +297,27 @@ def _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter, del
 
 
 def space_elevations(points: pd.DataFrame) -> dict[int, dict]:
-    """Each space's floor and ceiling elevation: the median z of its floor and ceiling points."""
+    """Each space's floor and ceiling elevation: the median z of its floor and ceiling points.
+
+    A space with no ceiling points (a scan without the ceiling, a cropped export) takes the top
+    of its own walls as its ceiling (``ceiling_source`` "walls"), as separate_levels takes a
+    storey's highest point; with no wall points either, None (the storey's ceiling).
+    """
     labelled = points[(points["space"] >= 0) & points["class"].isin((PointClass.FLOOR, PointClass.CEILING))]
     stats = labelled.groupby(["space", "class"])["z"].agg(["median", "size"])
+    walls = points[(points["space"] >= 0) & (points["class"] == PointClass.WALL)]
+    wall_top = walls.groupby("space")["z"].max()
     out = {}
     for s in np.unique(points["space"].to_numpy()):
         if s < 0:
             continue
         floor = stats.loc[(s, PointClass.FLOOR)] if (s, PointClass.FLOOR) in stats.index else None
         ceiling = stats.loc[(s, PointClass.CEILING)] if (s, PointClass.CEILING) in stats.index else None
+        top = float(wall_top.loc[s]) if ceiling is None and s in wall_top.index else None
         out[int(s)] = {
             "floor": float(floor["median"]) if floor is not None else None,
-            "ceiling": float(ceiling["median"]) if ceiling is not None else None,
+            "ceiling": float(ceiling["median"]) if ceiling is not None else top,
+            "ceiling_source": "ceiling" if ceiling is not None else ("walls" if top is not None else None),
             "n_floor": int(floor["size"]) if floor is not None else 0,
             "n_ceiling": int(ceiling["size"]) if ceiling is not None else 0,
         }

@@ -77,7 +77,8 @@ def _odd_cells(length: float, grid_size: float) -> int:
 
 
 def grid_footprint(
-    xy: np.ndarray, grid_size: float, min_cell_points: int = 1, close_gap: float = 0.0, min_width: float = 0.0
+    xy: np.ndarray, grid_size: float, min_cell_points: int = 1, close_gap: float = 0.0, min_width: float = 0.0,
+    fill_first: bool = False,
 ) -> Polygon:
     """The bounding box of ``xy`` minus its empty grid cells.
 
@@ -98,6 +99,10 @@ def grid_footprint(
         deep, would otherwise push the room's edge into the wall. Rooms and corridors are
         wider, and an opening keeps a rectilinear shape wider than its element unchanged.
         A grid too coarse for the element (wider than twice ``min_width``) skips it.
+    fill_first : bool
+        Fill the holes before the opening, not after: for a space seen only by its walls (a
+        scan cropped to a band below the ceiling), whose cells are a thin ring the opening
+        would take away whole.
 
     Returns
     -------
@@ -129,6 +134,8 @@ def grid_footprint(
         padded = np.pad(occupied, pad)
         if k_close > 1:
             padded = ndimage.binary_closing(padded, np.ones((k_close, k_close), dtype=bool))
+        if fill_first:
+            padded = ndimage.binary_fill_holes(padded)
         if k_open > 1:
             padded = ndimage.binary_opening(padded, np.ones((k_open, k_open), dtype=bool))
         occupied = padded[pad:-pad, pad:-pad]
@@ -528,7 +535,13 @@ def extract_footprints(
         mine = (space == s) & structural
         if mine.sum() < 3:
             continue
-        polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, close_gap, min_width)
+        if (mine & ~is_wall).any():
+            polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, close_gap, min_width)
+        else:
+            # no floor or ceiling (a scan cropped to a band of the walls): the walls' ring, its
+            # doorways (narrower than a room) closed, is the outline of the room
+            polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, max(close_gap, min_width), min_width,
+                                     fill_first=True)
         own_walls = (space == s) & is_wall
         ceiling_z = z[(space == s) & (cls == PointClass.CEILING)]
         high = own_walls & (z >= (np.median(ceiling_z) if len(ceiling_z) else z[mine].max()) - wall_band)
