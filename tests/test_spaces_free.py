@@ -168,11 +168,19 @@ def test_a_full_ceiling_is_parsed_by_algorithm_1_alone(rooms):
     assert out["space"].equals(other["space"]) and out["space2"].equals(other["space2"])
 
 
-def test_a_storey_with_nothing_between_its_walls_fails_clearly(rng):
-    """Two parallel walls 0.8 m apart: no ceiling, and no room wider than a doorway."""
+def test_a_storey_where_nothing_tells_rooms_apart_is_one_space(rng):
+    """Two parallel walls 0.8 m apart: no ceiling, and no free space wider than a doorway."""
     pts = _labelled(pd.concat([_wall(rng, 0, 0, 5, 0, 0, 2.8, 0), _wall(rng, 0, 0.8, 5, 0.8, 0, 2.8, 0)], ignore_index=True))
-    with pytest.raises(EmptyInputError, match="no room found"):
-        _parse(pts)
+    out, graph = _parse(pts)
+    report = graph.graph["storeys"]["0"]
+    assert report["space_source"] == "storey" and report["n_floor_seeds"] == 0
+    assert (out["space"] == 0).all() and (out["space2"] == -1).all()
+    assert graph.number_of_nodes() == 1
+
+
+def test_algorithm_1_alone_still_needs_the_ceiling(rooms):
+    with pytest.raises(EmptyInputError, match="no ceiling"):
+        _parse(_without_ceiling(rooms["lintels"]), label_cell=0.0)
 
 
 def test_a_storey_without_ceiling_gives_a_valid_model_and_ifc(rooms, tmp_path):

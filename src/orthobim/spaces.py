@@ -9,6 +9,14 @@ record the second-nearest space, since a wall between two rooms belongs to both.
 Two knowledge-based repairs keep the result a set of rooms rather than of ceiling patches:
 a ceiling split by a hole in the scan (no wall under the gap) is merged back, and a space left
 with too few points is folded into its neighbour.
+
+Algorithm 1 needs the ceiling. Scans often lack it, wholly or in part (mobile scanners,
+exports cropped to a band of the walls), so each storey first measures how much of its
+scanned area the ceiling covers (:func:`ceiling_cover`). A storey the ceiling covers is
+parsed as above. Elsewhere the free space between the walls is cut at its doorways into one
+core per room (:func:`free_space_seeds`); cores with no ceiling cluster in them are rooms the
+ceiling missed and become seeds of their own (:func:`combine_seeds`), or every core is a seed
+where there is no ceiling to speak of; labels then spread within the walls as before.
 """
 
 from __future__ import annotations
@@ -486,7 +494,8 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
     report : dict
         ``ceiling_cover`` (see :func:`ceiling_cover`), ``space_source`` (``"ceiling"``: Algorithm
         1; ``"ceiling+floor"``: ceiling clusters and free-space cores where no ceiling is;
-        ``"floor"``: free-space cores alone), ``n_ceiling_seeds`` and ``n_floor_seeds``.
+        ``"floor"``: free-space cores alone; ``"storey"``: neither found a room, and the storey is
+        one space), ``n_ceiling_seeds`` and ``n_floor_seeds``.
     """
     p = settings
     ceiling_wall_distance, dbscan_eps, dbscan_min_samples = p.ceiling_wall_distance, p.dbscan_eps, p.dbscan_min_samples
@@ -556,10 +565,15 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
                 f"no ceiling patch of more than {min_points} points is left after removing ceiling points "
                 f"within {ceiling_wall_distance} m of walls: does the scan have a ceiling, and is the unit metres?"
             )
-        raise EmptyInputError(
-            f"no room found: no ceiling patch of more than {min_points} points, and no free space between "
-            f"the walls wider than {2 * p.door_radius} m and of {p.min_seed_area} m² or more: is the unit metres?"
+        # nothing tells rooms apart (a scan of a room's furniture and a few pieces of its walls):
+        # the storey is one space, which a one-room scan is, rather than no model at all
+        log.warning(
+            "no ceiling patch of more than %d points and no free space between the walls wider than %.2f m "
+            "and of %.2f m² or more: the storey is taken as one space", min_points, 2 * p.door_radius, p.min_seed_area,
         )
+        report["space_source"] = "storey"
+        n = len(points)
+        return np.zeros(n, dtype=np.int64), np.full(n, -1, dtype=np.int64), np.full(n, np.inf), report
     first, second, d_first, d_second = nearest_spaces(xyz[:, :2], core, labels, n_spaces)
     if label_cell > 0:
         cells, cell_labels, label_at = spread_within_walls(
