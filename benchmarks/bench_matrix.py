@@ -35,23 +35,25 @@ BASE = {"storeys": 1, "rooms": 8, "size": [24.0, 14.0], "rotation": 17.0, "offse
 CELLS: dict[str, dict] = {
     "base": {},
     "no_windows": {"layout": {"windows_per_metre": 0.0}},
-    "ceiling_partial": {"ceiling": "partial"},
-    "ceiling_none": {"ceiling": "none"},
+    "ceiling_partial": {"scanner": {"ceiling": "partial", "crop_fraction": 0.5}},
+    "ceiling_none": {"scanner": {"ceiling": "none"}},
+    "cropped_top": {"scanner": {"crop_top": 2.3}},  # a mobile scan's export cut below the ceiling
     "sparse": {"scanner": {"angular_step": 1.2}},
     "noisy": {"scanner": {"range_noise": 0.012}},
     "few_stations": {"scanner": {"area_per_station": 80.0}},
-    "mobile": {"trajectory": "mobile"},
-    "open_plan": {"open_plan": 0.5},
-    "columns": {"columns": 4},
-    "glass": {"glass_walls": 2},
-    "furniture_at_walls": {"layout": {"clutter_per_m2": 0.25}},
+    "mobile": {"scanner": {"trajectory": "mobile"}},
+    "open_plan": {"layout": {"open_plan": 0.5}},
+    "columns": {"layout": {"columns": 4}},
+    "glass": {"layout": {"glass_walls": 2}},
+    "furniture_at_walls": {"layout": {"wall_clutter_per_m": 0.5}},
     "two_storeys": {"storeys": 2},
     "three_storeys": {"storeys": 3},
 }
 #: Everything at once.
 CELLS["all"] = {
-    "storeys": 2, "ceiling": "partial", "trajectory": "mobile", "open_plan": 0.5, "columns": 4, "glass_walls": 2,
-    "layout": {"windows_per_metre": 0.0, "clutter_per_m2": 0.25}, "scanner": {"angular_step": 1.2, "range_noise": 0.012},
+    "storeys": 2,
+    "layout": {"windows_per_metre": 0.0, "open_plan": 0.5, "columns": 4, "glass_walls": 2, "wall_clutter_per_m": 0.5},
+    "scanner": {"trajectory": "mobile", "ceiling": "partial", "crop_fraction": 0.5, "range_noise": 0.012},
 }
 
 #: The issue's targets per cell: (metric path, comparison, value, which cells).

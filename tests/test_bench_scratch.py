@@ -192,3 +192,23 @@ def test_a_scratch_folder_must_be_outside_the_project_and_not_someone_elses(tmp_
     (other / "notes.txt").write_text("mine")
     with pytest.raises(scratch.ScratchError, match="neither empty nor a scratch project"):
         scratch.make_scratch(other, root=ROOT)
+
+
+def test_every_cell_of_the_robustness_matrix_is_a_building_the_simulator_accepts():
+    import bench_matrix
+    from orthobim.pipeline import load_params
+    from orthobim.synth import Synthesize
+
+    params = load_params()
+    for name, cell in bench_matrix.CELLS.items():
+        entry = bench_matrix.building(1301, cell)
+        data = {**params, "synthesize": {**params["synthesize"], "buildings": {f"matrix_{name}": entry}}}
+        built = Synthesize.from_dict(data, name=f"matrix_{name}")
+        for group in ("layout", "scanner"):
+            for key, value in cell.get(group, {}).items():
+                assert getattr(getattr(built, group), key) == value, (name, group, key)
+    # one condition per cell, the base's others kept; nested groups merge rather than replace
+    assert bench_matrix.building(7, {"storeys": 3})["storeys"] == 3
+    assert bench_matrix.building(7, {"storeys": 3})["rooms"] == bench_matrix.BASE["rooms"]
+    both = bench_matrix.building(7, {"scanner": {"ceiling": "none"}})
+    assert both["scanner"] == {"ceiling": "none"} and both["seed"] == 7
