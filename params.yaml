@@ -161,11 +161,20 @@ fit_model:
   xtol: 0.0001                # Table 8
   ftol: 0.0001
   max_iter: 50
-  exterior_thickness: null    # null: measured at openings' reveals, else the smallest shared wall (the paper)
-  max_thickness: 0.6          # the thickest wall looked for in reveals
-  min_reveal_points: 40       # reveal points needed to measure an exterior wall
-  exterior_per_wall: false    # false: every exterior wall takes the median of those measured at reveals
-  reveal_cluster: 10          # the outer face is the deepest reveal point with this many others within `noise` before it
+  # A wall seen from one side only (an exterior wall, from inside) shows its interior face; its
+  # thickness, hence where its centre-line lies (half of it outward), comes from the first of:
+  #   its own line's window and door reveals ("reveals"), else its outer face seen as a façade
+  #   through another opening ("facade"); else the median of the building's walls measured so
+  #   ("building_median"); else the assumption below ("assumed"). Each wall's model.json record,
+  #   IFC (Orthobim_Provenance) and the fit report say which. The paper: the smallest shared wall.
+  exterior_thickness: null    # a number forces every such wall to it ("params"); null: the chain above
+  exterior_per_wall: true     # false: every exterior wall takes the building's median even where its own evidence differs
+  assumed_exterior_thickness: 0.30  # no evidence anywhere in the building: a typical outer wall (null: the smallest shared wall, the paper's rule)
+  max_thickness: 0.6          # the thickest wall looked for in reveals and façades
+  min_reveal_points: 150      # reveal points a line of exterior wall needs to be measured (fewer: a short piece whose points beyond are not reveals)
+  reveal_cluster: 10          # the outer face is first the deepest reveal point with this many others within `noise` before it
+  reveal_span: 0.08           # then the end of the reveals' last reveal_span before it (2 x their mean - its start: the range noise does not push it out)
+  facade_extent: 0.3          # façade points locate an outer face if they span this along the wall and in height
   noise: 0.02                 # the scan's range noise: reveals lie beyond it; the paper's Nelder-Mead loss is quadratic within it
   face_window: 0.05           # a face's own returns lie within this of it (its position is their median)
   search: 0.45                # half-width of the band searched for a wall's face points

@@ -30,14 +30,14 @@ def _scene(seed=1):
     return df
 
 
-def _build(df, frame, method="least_squares", seed=0):
+def _build(df, frame, method="least_squares", seed=0, **fit):
     xyz = frame.to_local(df[["x", "y", "z"]].to_numpy())
     cls, space, storey = df["class"].to_numpy(), df["space"].to_numpy(), df["storey"].to_numpy()
     fps = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, settings=settings(ExtractFootprints))
     plans, _ = place_floorplan(xyz[:, :2], cls, space, fps, [(0, 1), (0, 2), (1, 2)], np.random.default_rng(seed),
                                settings=settings(PlaceFloorplan))
     walls, spaces, slabs, report = fit_model(plans, xyz, cls, space, storey, [{"id": 0, "floor": 0.0, "ceiling": 3.0}],
-                                             frame.origin[2], settings=settings(FitModel, method=method))
+                                             frame.origin[2], settings=settings(FitModel, method=method, **fit))
     return plans, walls, spaces, slabs, report
 
 
@@ -88,12 +88,22 @@ def test_fitted_walls_match_the_scene(method):
     assert shared["face_heights"] == pytest.approx([2.8, 3.0], abs=0.005)
     corridor = w[(1, 2)]
     assert corridor["start"][1] == pytest.approx(3.1, abs=0.005)
-    # exterior walls take the smallest shared thickness, as the paper does
-    assert report["storeys"][0]["exterior_thickness"] == pytest.approx(0.2, abs=0.005)
+    # no openings, no façade: the exterior walls take the assumed thickness outward of their faces
+    assumed = settings(FitModel).assumed_exterior_thickness
+    assert report["thickness_sources"] == {"assumed": 7, "shared": 3}
     top = [x for x in walls if x["spaces"] == [2, -1] and abs(x["start"][1] - x["end"][1]) < 1e-9]
-    assert len(top) == 1 and top[0]["start"][1] == pytest.approx(5.1, abs=0.005)
-    assert top[0]["length"] == pytest.approx(8.2, abs=0.01)
+    assert len(top) == 1 and top[0]["start"][1] == pytest.approx(5.0 + assumed / 2, abs=0.005)
+    assert top[0]["thickness"] == assumed and top[0]["thickness_source"] == "assumed"
+    assert top[0]["length"] == pytest.approx(8.0 + assumed, abs=0.01)
     assert len(spaces) == 3 and {s["kind"] for s in slabs} == {"floor", "ceiling"}
+
+
+def test_with_no_assumption_exterior_walls_take_the_smallest_shared_wall_as_the_paper_does():
+    _, walls, _, _, report = _build(_scene(), Frame(0.0, (0.0, 0.0, 0.0)), assumed_exterior_thickness=None)
+    top = [x for x in walls if x["spaces"] == [2, -1] and abs(x["start"][1] - x["end"][1]) < 1e-9][0]
+    assert top["thickness"] == pytest.approx(0.2, abs=0.005) and top["thickness_source"] == "smallest_shared"
+    assert top["start"][1] == pytest.approx(5.1, abs=0.005) and top["length"] == pytest.approx(8.2, abs=0.01)
+    assert report["thickness_sources"] == {"shared": 3, "smallest_shared": 7}
 
 
 def test_the_model_follows_a_rotated_georeferenced_scan():
@@ -143,14 +153,21 @@ def test_exterior_thickness_is_measured_at_a_window_reveal():
     window = pd.DataFrame({"x": x, "y": -depth, "z": z, "gt_class": np.int8(PointClass.WALL), "gt_space": np.int32(0)})
     window["class"], window["space"], window["storey"] = window["gt_class"], window["gt_space"], np.int16(0)
     plans, walls, spaces, slabs, report = _build(pd.concat([df, window], ignore_index=True), Frame(0.0, (0.0, 0.0, 0.0)))
-    assert report["storeys"][0]["exterior_source"] == "reveals"
-    assert report["storeys"][0]["exterior_thickness"] == pytest.approx(0.35, abs=0.01)
     outer = [w for w in walls if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
-    assert outer["thickness_source"] == "reveals"
+    assert outer["thickness_source"] == "reveals" and outer["thickness"] == pytest.approx(0.35, abs=0.01)
     assert outer["start"][1] == pytest.approx(-0.175, abs=0.01)
+    # room 1's piece of the same straight outer wall shares its line, so its reveals
+    beside = [w for w in walls if w["spaces"] == [-1, 1] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
+    assert beside["thickness_source"] == "reveals" and beside["start"][1] == pytest.approx(-0.175, abs=0.01)
     # walls without openings take the median of the measured ones
     top = [w for w in walls if w["spaces"] == [2, -1] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
     assert top["thickness"] == pytest.approx(0.35, abs=0.01) and top["start"][1] == pytest.approx(5.175, abs=0.01)
+    assert top["thickness_source"] == "building_median"
+    assert report["thickness_sources"] == {"building_median": 5, "reveals": 2, "shared": 3}
+    assert report["storeys"][0]["walls_with_reveals"] == 2
+    # a thickness given in params is taken by every wall seen from one side, whatever its evidence
+    forced = _build(pd.concat([df, window], ignore_index=True), Frame(0.0, (0.0, 0.0, 0.0)), exterior_thickness=0.25)
+    assert forced[4]["thickness_sources"] == {"params": 7, "shared": 3}
 
 
 def test_a_doorway_does_not_push_the_footprint_out():
@@ -253,8 +270,20 @@ def test_the_outer_face_is_where_the_reveals_end_not_a_quantile_of_them():
     rng = np.random.default_rng(7)
     depths = np.concatenate([rng.uniform(0.02, 0.175, 1400), rng.uniform(0.02, 0.35, 600), [0.47, 0.52]])
     assert np.quantile(depths, 0.98) < 0.335
-    assert outer_face(depths, min_points=40, cluster=10, window=0.02) == pytest.approx(0.35, abs=0.005)
-    assert outer_face(depths[:30], min_points=40, cluster=10, window=0.02) is None
+    assert outer_face(depths, min_points=40, cluster=10, window=0.02, span=0.08) == pytest.approx(0.35, abs=0.005)
+    assert outer_face(depths[:30], min_points=40, cluster=10, window=0.02, span=0.08) is None
+
+
+def test_range_noise_does_not_push_the_outer_face_out():
+    """A 0.35 m reveal scanned with 1 cm range noise: its deepest dense points lie 2-3 cm beyond the face."""
+    from orthobim.fitting import outer_face
+
+    rng = np.random.default_rng(8)
+    depths = rng.uniform(0.0, 0.35, 4000) + rng.normal(0.0, 0.01, 4000)
+    r = np.sort(depths[depths > 0.02])
+    deepest_dense = r[np.flatnonzero(r[10:] - r[:-10] <= 0.02)[-1] + 10]
+    assert deepest_dense > 0.365  # the former estimate
+    assert outer_face(depths[depths > 0.02], min_points=40, cluster=10, window=0.02, span=0.08) == pytest.approx(0.35, abs=0.004)
 
 
 def test_a_corner_cell_the_grid_missed_leaves_no_step():

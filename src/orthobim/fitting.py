@@ -49,17 +49,28 @@ class FitModel(Settings):
     max_iter : int, iterations
         Nelder-Mead's iteration cap (Table 8: 50).
     exterior_thickness : float or None, metres
-        Thickness of exterior walls; null: measured at openings' reveals, else the smallest
-        shared wall (the paper).
+        Forces the thickness of every wall seen from one side (source ``params``); null: the
+        evidence chain (see :func:`fit_plan`).
+    assumed_exterior_thickness : float or None, metres
+        The thickness assumed for a wall seen from one side where no wall of the building shows
+        its outer face (source ``assumed``); null: the smallest fitted shared wall, the paper's
+        rule (source ``smallest_shared``).
     max_thickness : float, metres
-        The thickest wall looked for in reveals.
+        The thickest wall looked for in reveals and façades.
     min_reveal_points : int, points
         Reveal points needed to measure an exterior wall.
     exterior_per_wall : bool
-        false: every exterior wall takes the median of those measured at reveals.
+        true: each exterior wall with evidence of its own (reveals, else a façade) takes it, the
+        others the building's median of those; false: every exterior wall takes that median.
     reveal_cluster : int, points
-        The outer face is the deepest reveal point with this many others within ``noise``
-        before it.
+        The outer face is first put at the deepest reveal point with this many others within
+        ``noise`` before it.
+    reveal_span : float, metres
+        Then at the end of the reveal depths in the last ``reveal_span`` before it (twice their
+        mean less the span's start), which the range noise does not push outward.
+    facade_extent : float, metres
+        Façade points (an outer face seen through another opening) locate a wall's outer face
+        if they span this much along the wall and in height (10th to 90th percentile).
     noise : float, metres
         The scan's range noise: reveals lie beyond it; the paper's Nelder-Mead loss is
         quadratic within it.
@@ -86,10 +97,13 @@ class FitModel(Settings):
     ftol: float = number(low=0, low_open=True)
     max_iter: int = integer(low=1, unit="iterations")
     exterior_thickness: float | None = number(low=0, low_open=True, unit="m", nullable=True)
+    assumed_exterior_thickness: float | None = number(low=0, low_open=True, unit="m", nullable=True)
     max_thickness: float = number(low=0, low_open=True, unit="m")
     min_reveal_points: int = integer(low=1, unit="points")
     exterior_per_wall: bool = flag()
     reveal_cluster: int = integer(low=1, unit="points")
+    reveal_span: float = number(low=0, low_open=True, unit="m")
+    facade_extent: float = number(low=0, low_open=True, unit="m")
     noise: float = number(low=0, low_open=True, unit="m")
     face_window: float = number(low=0, low_open=True, unit="m")
     search: float = number(low=0, low_open=True, unit="m")
@@ -163,19 +177,86 @@ def reveal_depths(u: np.ndarray, face: float, outward: int, max_thickness: float
     return depth[(depth > noise) & (depth <= max_thickness)]
 
 
-def outer_face(depths: np.ndarray, min_points: int, cluster: int, *, window: float) -> float | None:
-    """The outer face behind the reveals: the deepest depth with ``cluster`` others within ``window`` before it.
+def outer_face(depths: np.ndarray, min_points: int, cluster: int, *, window: float, span: float) -> float | None:
+    """The outer face behind the reveals: where their depths end, metres from the inner face.
 
     A jamb is seen more and more obliquely towards the outer face, so its points thin out
     there and a high quantile of their depths falls short of it (by 2-4 cm on the
-    benchmark's buildings); the deepest point that still has neighbours does not, while a
-    stray mixed pixel beyond has none. None with fewer than ``min_points`` depths.
+    benchmark's buildings). The deepest depth with ``cluster`` others within ``window`` before
+    it does not, and a stray mixed pixel beyond has none; but it lies in the tail that the
+    range noise spreads beyond the face, farther out the noisier the scan and the more points
+    there are (+5 mm at 4 mm noise, +18 mm at 10 mm on the simulator). So the end is then
+    taken from the depths in the last ``span`` before it: spread evenly over ``[a, t]``, their
+    mean is ``(a + t) / 2`` whatever the noise, which blurs both ends alike; hence
+    ``t = 2 * mean - a``, iterated with ``a = t - span``. Never beyond the first estimate: a
+    plane at the end (a window frame, a façade) would pull the mean out. None with fewer than
+    ``min_points`` depths.
+
+    >>> depths = np.linspace(0.0, 0.3, 301)
+    >>> round(outer_face(depths, 40, 10, window=0.02, span=0.08), 3)
+    0.3
     """
     if len(depths) < max(min_points, cluster + 1):
         return None
     r = np.sort(depths)
     dense = np.flatnonzero(r[cluster:] - r[:-cluster] <= window)
-    return float(r[dense[-1] + cluster]) if len(dense) else None
+    if not len(dense):
+        return None
+    first = float(r[dense[-1] + cluster])
+    r = r[r <= first + window]  # the noise tail of the face, not the strays beyond it
+    t = first
+    for _ in range(3):
+        top = r[r >= t - span]
+        if len(top) < cluster:
+            break
+        t = min(2.0 * float(top.mean()) - (t - span), first)
+    return t
+
+
+def facade_depth(depths: np.ndarray, along: np.ndarray, z: np.ndarray, *, min_points: int, window: float,
+                 extent: float) -> float | None:
+    """An outer face seen directly: a plane parallel to the wall among points beyond its inner face.
+
+    From inside, a wall's outer face shows only through an opening of another wall (across
+    an L-shaped building's inner corner, through an entrance door). Its points share one depth
+    while spreading along the wall and in height; a reveal's (a jamb at one position along the
+    wall, a sill or head at one height) spread in depth instead.
+
+    Parameters
+    ----------
+    depths, along, z : ndarray of shape (n,), metres
+        The points' depth beyond the inner face, position along the wall and height.
+    min_points : int
+        Points the plane needs, within ``window`` of its depth.
+    window : float
+        Half-width of the plane's band of depths (the range noise).
+    extent : float
+        The plane spans at least this along the wall and in height (10th to 90th percentile).
+
+    Returns
+    -------
+    float or None
+        The plane's depth (the median of its points), or None where no such plane is seen. A
+        plane is the densest band of depths ``2 * window`` wide, holding more points than the
+        two bands of that width either side of it together (evenly spread depths hold as many).
+    """
+    if len(depths) < min_points:
+        return None
+    order = np.argsort(depths, kind="stable")
+    r = depths[order]
+    n_in = np.searchsorted(r, r + 2.0 * window, side="right") - np.arange(len(r))
+    i = int(np.argmax(n_in))
+    lo, hi = r[i], r[i] + 2.0 * window
+    count = lambda a, b: int(np.searchsorted(r, b, side="right") - np.searchsorted(r, a, side="left"))  # noqa: E731
+    inside = count(lo, hi)
+    flanks = count(lo - 2.0 * window, lo - 1e-12) + count(hi + 1e-12, hi + 2.0 * window)
+    if inside < min_points or inside <= flanks:
+        return None
+    sel = order[i:i + inside]
+    spread = lambda v: float(np.quantile(v, 0.9) - np.quantile(v, 0.1))  # noqa: E731
+    if spread(along[sel]) < extent or spread(z[sel]) < extent:
+        return None
+    return float(np.median(depths[sel]))
 
 
 def fit_line(
@@ -217,7 +298,10 @@ def fit_line(
     coord : float
     thickness : list of float
     report : list of dict
-        Per wall: face positions, support counts, RMS residual.
+        Per wall: face positions, support counts, RMS residual, and ``how`` its thickness was
+        found: ``shared`` (its two faces), ``collinear`` (one face, twice its distance to the
+        line that shared walls on it fixed), ``exterior`` (one face, ``exterior_thickness``
+        given) or ``plan`` (no face: the plan's).
     """
     faces_by_wall = [{k: v for k, v in f.items() if len(v) >= min_face_points} for f in faces_by_wall]
     medians = [{k: face_position(v, window=face_window) for k, v in faces.items()} for faces in faces_by_wall]
@@ -235,15 +319,18 @@ def fit_line(
             for k in m
         ]
         coord = float(np.average([c for c, _ in one_sided], weights=[w for _, w in one_sided])) if one_sided else coord0
-    thickness = []
+    thickness, how = [], []
     for med, t0, t_ext in zip(medians, thickness0, exterior_thickness):
         if -1 in med and 1 in med and med[1] > med[-1]:
             thickness.append(med[1] - med[-1])
+            how.append("shared")
         elif med:
             _, f = next(iter(med.items()))
             thickness.append(2.0 * abs(coord - f) if centres else t_ext)
+            how.append("collinear" if centres else "exterior")
         else:
             thickness.append(t0)
+            how.append("plan")
 
     if method == "nelder_mead":
         coord, thickness = _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter, noise)
@@ -251,13 +338,15 @@ def fit_line(
         raise ValueError(f"fit method must be one of {METHODS}, not {method!r}")
     # two faces that are really one (both sides' points on the same face), or a one-sided wall
     # whose line sits on its face, give no real thickness: keep the plan's, or the exterior one
+    how = [h if t >= min_thickness else ("plan" if t0 >= min_thickness else "exterior")
+           for h, t, t0 in zip(how, thickness, thickness0)]
     thickness = [
         t if t >= min_thickness else max(t0 if t0 >= min_thickness else t_ext, min_thickness)
         for t, t0, t_ext in zip(thickness, thickness0, exterior_thickness)
     ]
 
     report = []
-    for faces, t in zip(faces_by_wall, thickness):
+    for faces, t, h in zip(faces_by_wall, thickness, how):
         res = [v - (coord + k * t / 2.0) for k, v in faces.items()]
         r = np.concatenate(res) if res else np.empty(0)
         r = r[np.abs(r) <= face_window]  # the face's own returns, as face_position counts them
@@ -265,6 +354,7 @@ def fit_line(
             "faces": {int(k): face_position(v, window=face_window) for k, v in faces.items()},
             "n_points": int(len(r)),
             "residual": float(np.sqrt(np.mean(r * r))) if len(r) else None,
+            "how": h,
         })
     return coord, thickness, report
 
@@ -315,18 +405,91 @@ def space_elevations(points: pd.DataFrame) -> dict[int, dict]:
     return out
 
 
-def _model_exterior_thickness(given: float | None, pooled: float | None, shared: list[float]) -> float | None:
-    """The thickness of walls seen from one side: given, else the outer face of all exterior
-    walls' reveals together, else the smallest fitted shared wall (the paper's rule); None if
-    there is none of these."""
-    if given is not None:
-        return given
-    if pooled is not None:
-        return pooled
-    return min(shared) if shared else None
+#: Sources of a wall's thickness that measured that wall itself (the IFC's ThicknessMeasured).
+MEASURED_SOURCES = ("shared", "collinear", "reveals", "facade")
 
 
-def fit_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, settings: FitModel) -> dict:
+def prepare_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, settings: FitModel) -> dict:
+    """Each wall's face points, and what its points beyond show of the outer face of a wall seen from one side.
+
+    The evidence is gathered per line and side (the pieces of one straight outer wall, one
+    per room, share a line and so a centre-line: they get one thickness, and their interior
+    faces stay where they were measured): first the reveals of the openings in its pieces
+    (:func:`outer_face`), else a façade (:func:`facade_depth`) among the wall points beyond the
+    face that are not its room's (its room's are its reveals).
+
+    Returns
+    -------
+    dict
+        ``faces`` (wall index to :func:`face_points`' dict) and ``evidence`` (wall index, for
+        the walls seen from one side with evidence, to ``{"thickness", "source", "n_points"}``,
+        source ``reveals`` or ``facade``).
+    """
+    p = settings
+    is_wall = points["class"].to_numpy() == PointClass.WALL
+    wall_xy = local_xy[is_wall]
+    wall_space = points["space"].to_numpy()[is_wall]
+    wall_z = points["z"].to_numpy()[is_wall]
+    by_line: dict[int, list[int]] = {}
+    for i, w in enumerate(plan.walls):
+        by_line.setdefault(w["line"], []).append(i)
+
+    # the wall points sorted across each axis once, so that each line looks at its own band
+    # only: the fit stays linear in the number of walls
+    across = {axis: np.argsort(wall_xy[:, 1 - axis], kind="stable") for axis in (0, 1)}
+    across_u = {axis: wall_xy[order, 1 - axis] for axis, order in across.items()}
+    faces, groups = {}, {}
+    for line_index, walls in by_line.items():
+        axis = plan.lines[line_index]["axis"]
+        order, u_sorted = across[axis], across_u[axis]
+        coord = plan.lines[line_index]["coord"]
+        lo, hi = np.searchsorted(u_sorted, [coord - p.search, coord + p.search], side="left")
+        band = order[lo:hi]
+        u, s, z, space = wall_xy[band, 1 - axis], wall_xy[band, axis], wall_z[band], wall_space[band]
+        for i in walls:
+            wall = plan.walls[i]
+            faces[i] = face_points(plan, wall, u, s, space, p.search, p.end_margin)
+            seen = {k: v for k, v in faces[i].items() if len(v) >= p.min_face_points}
+            if len(seen) != 1:
+                continue
+            (side, u_face), = seen.items()
+            face = face_position(u_face, window=p.face_window)
+            room = wall["spaces"][(side + 1) // 2]
+            a, b = sorted((plan.lines[wall["start_line"]]["coord"], plan.lines[wall["end_line"]]["coord"]))
+            beyond = (space != room) & (s >= a + p.end_margin) & (s <= b - p.end_margin)
+            depth = (u[beyond] - face) * -side
+            keep = (depth > p.noise) & (depth <= p.max_thickness)
+            g = groups.setdefault((line_index, side), {"walls": [], "reveals": [], "depth": [], "along": [], "z": []})
+            g["walls"].append(i)
+            g["reveals"].append(reveal_depths(u_face, face, -side, p.max_thickness, noise=p.noise))
+            g["depth"].append(depth[keep])
+            g["along"].append(s[beyond][keep])
+            g["z"].append(z[beyond][keep])
+
+    evidence = {}
+    for g in groups.values():
+        reveals = np.concatenate(g["reveals"])
+        t = outer_face(reveals, p.min_reveal_points, p.reveal_cluster, window=p.noise, span=p.reveal_span)
+        found = {"thickness": t, "source": "reveals", "n_points": int(len(reveals))} if t is not None else None
+        if found is None:
+            depth = np.concatenate(g["depth"])
+            t = facade_depth(depth, np.concatenate(g["along"]), np.concatenate(g["z"]),
+                             min_points=p.min_face_points, window=p.noise, extent=p.facade_extent)
+            found = {"thickness": t, "source": "facade", "n_points": int(len(depth))} if t is not None else None
+        if found is not None:
+            for i in g["walls"]:
+                evidence[i] = dict(found)
+    return {"faces": faces, "evidence": evidence}
+
+
+def measured_median(prepared: list[dict]) -> float | None:
+    """The median thickness of the walls whose own evidence measured it (over every storey given)."""
+    values = [e["thickness"] for prep in prepared for e in prep["evidence"].values()]
+    return float(np.median(values)) if values else None
+
+
+def fit_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, settings: FitModel,
+             prepared: dict | None = None, building_median: float | None = None) -> dict:
     """Fit one storey's plan to its points; returns the fitted lines and walls (local frame).
 
     Parameters
@@ -340,117 +503,94 @@ def fit_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, settings
     settings : FitModel
         The stage's settings, :class:`FitModel`; what some of them do here:
         exterior_thickness : float or None
-            Thickness of walls seen from one side. None measures it: from the reveals of the
-            wall's openings (all exterior walls' reveals together, or each wall's own with
-            ``exterior_per_wall``), else the smallest fitted shared-wall thickness, as the paper does.
-        max_thickness : float
-            The thickest wall looked for in reveals, metres.
-        min_reveal_points : int
-            Reveal points needed to measure a wall's thickness from them.
+            Thickness of walls seen from one side; None: the evidence chain below.
         exterior_per_wall : bool
-            Give each exterior wall with enough reveals its own measured thickness; by default
-            every exterior wall takes the one measured from all reveals together, which is
-            steadier (a wall whose windows were seen obliquely shows little of their depth) and
-            keeps collinear pieces of one outer wall on one centre-line.
-        reveal_cluster : int
-            See :func:`outer_face` (``cluster``).
+            Give each wall seen from one side its own evidence where it has some; false: the
+            building's median for all of them.
+        assumed_exterior_thickness : float or None
+            Where no wall of the building has evidence; None: the smallest fitted shared wall.
+        max_thickness, min_reveal_points, reveal_cluster, reveal_span, facade_extent
+            See :func:`prepare_plan`, :func:`outer_face` and :func:`facade_depth`.
         face_window, noise : float
             See :func:`fit_line`; a point is a reveal's beyond ``noise`` of the face, and the outer
             face's points cluster within ``noise`` (:func:`outer_face`'s ``window``).
+    prepared : dict, optional
+        :func:`prepare_plan`'s result for this storey (made here if not given).
+    building_median : float, optional
+        The median of the measured walls of the whole building (:func:`measured_median`); this
+        storey's if not given.
 
     Returns
     -------
     dict
         ``lines`` (with fitted ``coord``), ``walls`` (with ``thickness``, ``thickness_source``,
-        ``n_points``, ``residual``, ``faces``), ``exterior_thickness`` (the model-wide value)
-        and ``exterior_source``.
+        ``n_points``, ``residual``, ``faces``), ``building_median`` and ``n_reveal_walls``,
+        ``n_facade_walls``. A wall seen from one side has ``thickness_source`` ``params``
+        (``exterior_thickness`` given), ``reveals`` or ``facade`` (its own line's evidence),
+        ``building_median``, ``assumed`` or ``smallest_shared`` (the paper's rule), or
+        ``collinear`` where a shared wall fixed its line; one seen from both sides ``shared``;
+        one not seen ``plan``.
     """
     p = settings
-    exterior_thickness, method, xtol, ftol, max_iter = p.exterior_thickness, p.method, p.xtol, p.ftol, p.max_iter
-    search, end_margin, min_face_points = p.search, p.end_margin, p.min_face_points
-    max_thickness, min_reveal_points, min_thickness = p.max_thickness, p.min_reveal_points, p.min_thickness
-    exterior_per_wall, reveal_cluster, face_window, noise = p.exterior_per_wall, p.reveal_cluster, p.face_window, p.noise
-    is_wall = points["class"].to_numpy() == PointClass.WALL
-    wall_xy = local_xy[is_wall]
-    wall_space = points["space"].to_numpy()[is_wall]
+    prepared = prepared if prepared is not None else prepare_plan(plan, local_xy, points, settings=settings)
+    faces, evidence = prepared["faces"], prepared["evidence"]
+    if building_median is None:
+        building_median = measured_median([prepared])
     by_line: dict[int, list[int]] = {}
     for i, w in enumerate(plan.walls):
         by_line.setdefault(w["line"], []).append(i)
 
-    # the wall points sorted across each axis once, so that each line looks at its own band
-    # only: the fit stays linear in the number of walls
-    across = {axis: np.argsort(wall_xy[:, 1 - axis], kind="stable") for axis in (0, 1)}
-    across_u = {axis: wall_xy[order, 1 - axis] for axis, order in across.items()}
-    faces = {}
-    for line_index, walls in by_line.items():
-        axis = plan.lines[line_index]["axis"]
-        order, u_sorted = across[axis], across_u[axis]
-        coord = plan.lines[line_index]["coord"]
-        lo, hi = np.searchsorted(u_sorted, [coord - search, coord + search], side="left")
-        band = order[lo:hi]
-        u, s = wall_xy[band, 1 - axis], wall_xy[band, axis]
-        for i in walls:
-            faces[i] = face_points(plan, plan.walls[i], u, s, wall_space[band], search, end_margin)
-
-    # exterior walls with openings: their reveals tell their thickness
-    measured, depths = {}, []
-    for i, f in faces.items():
-        seen = {k: v for k, v in f.items() if len(v) >= min_face_points}
-        if len(seen) == 1:
-            (side, u_face), = seen.items()
-            d = reveal_depths(u_face, face_position(u_face, window=face_window), -side, max_thickness, noise=noise)
-            t = outer_face(d, min_reveal_points, reveal_cluster, window=noise)
-            if t is not None:
-                measured[i] = t
-                depths.append(d)
-    # every reveal ends at the outer face: together they show it best
-    pooled = outer_face(np.concatenate(depths), min_reveal_points, reveal_cluster, window=noise) if depths else None
-
     # shared lines first: their thicknesses give the paper's exterior thickness if nothing else does
     shared_t: list[float] = []
     fitted: dict[int, tuple[float, list[float], list[dict]]] = {}
+    chosen: dict[int, str] = {}
     order = sorted(by_line, key=lambda k: all(plan.walls[i]["exterior"] for i in by_line[k]))
-    source = "params" if exterior_thickness is not None else ("reveals" if measured else "smallest_shared")
     for line_index in order:
         walls = by_line[line_index]
-        default = _model_exterior_thickness(exterior_thickness, pooled, shared_t)
-        if default is None:  # no shared wall fitted yet: the plan's own estimate
-            default = float(np.median([plan.walls[i]["thickness"] for i in walls]))
-        per_wall = [measured.get(i, default) if (exterior_per_wall and exterior_thickness is None) else default
-                    for i in walls]
+        per_wall = []
+        for i in walls:
+            if p.exterior_thickness is not None:
+                t, how = p.exterior_thickness, "params"
+            elif p.exterior_per_wall and i in evidence:
+                t, how = evidence[i]["thickness"], evidence[i]["source"]
+            elif building_median is not None:
+                t, how = building_median, "building_median"
+            elif p.assumed_exterior_thickness is not None:
+                t, how = p.assumed_exterior_thickness, "assumed"
+            elif shared_t:
+                t, how = min(shared_t), "smallest_shared"
+            else:  # no shared wall fitted yet: the plan's own estimate
+                t, how = float(plan.walls[i]["thickness"]), "plan"
+            per_wall.append(t)
+            chosen[i] = how
         coord, thickness, report = fit_line(
             [faces[i] for i in walls],
             plan.lines[line_index]["coord"],
             [plan.walls[i]["thickness"] for i in walls],
             per_wall,
-            method,
-            xtol,
-            ftol,
-            max_iter,
-            min_face_points,
-            min_thickness=min_thickness,
-            face_window=face_window,
-            noise=noise,
+            p.method,
+            p.xtol,
+            p.ftol,
+            p.max_iter,
+            p.min_face_points,
+            min_thickness=p.min_thickness,
+            face_window=p.face_window,
+            noise=p.noise,
         )
         fitted[line_index] = (coord, thickness, report)
-        shared_t += [t for t, r in zip(thickness, report) if len(r["faces"]) == 2]
+        shared_t += [t for t, r in zip(thickness, report) if r["how"] == "shared"]
 
-    t_exterior = _model_exterior_thickness(exterior_thickness, pooled, shared_t)
     lines = [dict(line) for line in plan.lines]
     walls = [dict(w) for w in plan.walls]
     for line_index, (coord, thickness, report) in fitted.items():
         lines[line_index]["coord"] = coord
         for i, t, r in zip(by_line[line_index], thickness, report):
-            if len(r["faces"]) == 2:
-                how = "faces"
-            elif len(r["faces"]) == 1:
-                how = "reveals" if (i in measured and exterior_thickness is None and exterior_per_wall) else source
-            else:
-                how = "plan"
+            how = chosen[i] if r["how"] == "exterior" else r["how"]
             walls[i].update(thickness=float(t), thickness_source=how, n_points=r["n_points"], residual=r["residual"],
                             faces=r["faces"])
-    return {"lines": lines, "walls": walls, "exterior_thickness": t_exterior, "exterior_source": source,
-            "n_reveal_walls": len(measured)}
+    sources = [e["source"] for e in evidence.values()]
+    return {"lines": lines, "walls": walls, "building_median": building_median,
+            "n_reveal_walls": sources.count("reveals"), "n_facade_walls": sources.count("facade")}
 
 
 def _wall_box(a: np.ndarray, b: np.ndarray, thickness: float):
@@ -563,14 +703,24 @@ def fit_model(
 
     ``storeys`` is the storey table of separate_levels (world z); ``z0`` is the local frame's
     origin height, subtracted so that everything here is local. ``settings`` is the stage's
-    :class:`FitModel`.
+    :class:`FitModel`. The evidence of every storey's exterior walls is gathered first, so that
+    a wall without any takes the median of the whole building's measured walls.
+
+    The report has, per storey and in total, ``thickness_sources``: how many walls took their
+    thickness from each source (see :func:`fit_plan`).
     """
     walls, spaces, slabs, report = [], [], [], {"storeys": {}}
     table = {int(s["id"]): s for s in storeys}
+    selections, prepared = [], []
     for plan in plans:
         sel = storey == plan.storey
         pts = pd.DataFrame({"z": local_xyz[sel, 2], "class": cls[sel], "space": space[sel]})
-        fit = fit_plan(plan, local_xyz[sel, :2], pts, settings=settings)
+        selections.append((sel, pts))
+        prepared.append(prepare_plan(plan, local_xyz[sel, :2], pts, settings=settings))
+    median = measured_median(prepared)
+    totals: dict[str, int] = {}
+    for plan, (sel, pts), prep in zip(plans, selections, prepared):
+        fit = fit_plan(plan, local_xyz[sel, :2], pts, settings=settings, prepared=prep, building_median=median)
         elevations = space_elevations(pts)
         info = table.get(plan.storey, {})
         floor = float(info.get("floor", np.nanmedian(local_xyz[sel, 2]) + z0)) - z0
@@ -584,13 +734,20 @@ def fit_model(
         walls += w
         spaces += s
         slabs += sl
+        counts: dict[str, int] = {}
+        for x in w:
+            counts[x["thickness_source"]] = counts.get(x["thickness_source"], 0) + 1
+            totals[x["thickness_source"]] = totals.get(x["thickness_source"], 0) + 1
         report["storeys"][int(plan.storey)] = {
             "walls": len(w),
-            "exterior_thickness": fit["exterior_thickness"],
-            "exterior_source": fit["exterior_source"],
+            "thickness_sources": dict(sorted(counts.items())),
             "walls_with_reveals": fit["n_reveal_walls"],
+            "walls_with_facade": fit["n_facade_walls"],
             "mean_residual": float(np.nanmean([x["residual"] for x in w if x.get("residual") is not None])) if w else None,
             "unsupported_walls": sum(1 for x in w if not x.get("n_points")),
         }
-        log.info("storey %d: %d walls fitted (%s)", plan.storey, len(w), settings.method)
+        log.info("storey %d: %d walls fitted (%s); thickness from %s", plan.storey, len(w), settings.method,
+                 ", ".join(f"{k} {n}" for k, n in sorted(counts.items())))
+    report["thickness_sources"] = dict(sorted(totals.items()))
+    report["exterior_measured_median"] = median
     return walls, spaces, slabs, report
