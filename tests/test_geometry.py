@@ -404,3 +404,29 @@ def test_a_long_shallow_notch_beside_a_doorway_bump_is_kept_where_walls_bound_it
     corner = box(0, 0, 6, 3).difference(box(5.8, 2.8, 6, 3))
     filled, n = fill_unsupported_notches(corner, walls, band=0.19, min_support=0.5, min_depth=0.25)
     assert n == 1 and filled.area == pytest.approx(18.0)
+
+
+def _outside(x, y, z):
+    """Wall points that no room's ceiling claims (space -1), as beyond an exterior wall."""
+    return pd.DataFrame({"x": x, "y": y, "z": z, "gt_class": np.int8(PointClass.WALL), "gt_space": np.int32(-1),
+                         "class": np.int8(PointClass.WALL), "space": np.int32(-1), "storey": np.int16(0)})
+
+
+def test_an_outer_face_seen_through_another_opening_locates_its_wall():
+    """Room 0's outer wall (face y = 0) is 0.36 m thick: its outer face seen over 2 x 1.5 m from outside."""
+    rng = np.random.default_rng(9)
+    n = 1500
+    facade = _outside(rng.uniform(1.0, 3.0, n), -0.36 + rng.normal(0, 0.004, n), rng.uniform(0.5, 2.0, n))
+    _, walls, _, _, report = _build(pd.concat([_scene(), facade], ignore_index=True), Frame(0.0, (0.0, 0.0, 0.0)))
+    outer = [w for w in walls if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
+    assert outer["thickness_source"] == "facade" and outer["thickness"] == pytest.approx(0.36, abs=0.01)
+    assert outer["start"][1] == pytest.approx(-0.18, abs=0.01)
+    assert report["storeys"][0]["walls_with_facade"] == 2  # room 1's piece of the same outer wall too
+    # a window's jambs and sill, spread in depth, outside any room: no plane, so no façade
+    jamb = rng.random(n) < 0.7
+    depth = rng.uniform(0.0, 0.36, n)
+    reveal = _outside(np.where(jamb, np.where(rng.random(n) < 0.5, 1.0, 2.2), rng.uniform(1.0, 2.2, n)), -depth,
+                      np.where(jamb, rng.uniform(0.9, 2.1, n), 0.9))
+    _, walls, _, _, _ = _build(pd.concat([_scene(), reveal], ignore_index=True), Frame(0.0, (0.0, 0.0, 0.0)))
+    outer = [w for w in walls if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
+    assert outer["thickness_source"] == "assumed"

@@ -48,8 +48,9 @@ def two_room_model():
         "crs": None,
         "storeys": [{"id": 0, "elevation": 0.0, "height": 3.4}],
         "walls": [
-            _wall("w0-0", (0, 0), (4, 0), [1, -1], face_heights=[2.8, 3.1], residual=0.004, n_points=1234),
-            _wall("w0-1", (4, 0), (7, 0), [2, -1]),
+            _wall("w0-0", (0, 0), (4, 0), [1, -1], face_heights=[2.8, 3.1], residual=0.004, n_points=1234,
+                  thickness_source="reveals"),
+            _wall("w0-1", (4, 0), (7, 0), [2, -1], thickness_source="assumed"),
             _wall("w0-2", (7, 0), (7, 5), [2, -1]),
             _wall("w0-3", (7, 5), (4, 5), [2, -1]),
             _wall("w0-4", (4, 5), (0, 5), [1, -1]),
@@ -270,6 +271,12 @@ def test_psets_hold_the_fitted_values(written, two_room_model):
     assert shared["Orthobim_Fit"]["Thickness"] == pytest.approx(0.15)
     # a wall without residual and n_points simply has no such properties
     assert "Residual" not in ifcopenshell.util.element.get_psets(walls["w0-1"])["Orthobim_Fit"]
+    # how each thickness was found: measured at the window reveals, assumed, or not recorded
+    provenance = {name: ifcopenshell.util.element.get_psets(walls[name]).get("Orthobim_Provenance")
+                  for name in ("w0-0", "w0-1", "w0-2")}
+    assert provenance["w0-0"] == {"ThicknessSource": "reveals", "ThicknessMeasured": True, "id": provenance["w0-0"]["id"]}
+    assert provenance["w0-1"]["ThicknessSource"] == "assumed" and provenance["w0-1"]["ThicknessMeasured"] is False
+    assert provenance["w0-2"] is None
 
     corridor = ifcopenshell.util.element.get_psets(_by_name(f, "IfcSpace")["2"])
     assert corridor["Qto_SpaceBaseQuantities"]["NetFloorArea"] == pytest.approx(15.0)

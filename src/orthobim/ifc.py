@@ -39,7 +39,11 @@ What is written, and why
   and FM tools use the surfaces and not only the logical link.
 * **Property sets.** Pset_WallCommon.IsExternal (LoadBearing is unknown from a scan, so it is
   left out rather than guessed); ``Orthobim_Fit`` per wall with the fitted Length, Thickness,
-  Height, Base, FaceHeightA/B, Residual and SupportPoints; ``Orthobim_Space`` and
+  Height, Base, FaceHeightA/B, Residual and SupportPoints; ``Orthobim_Provenance`` per wall
+  whose model records it, with ThicknessSource (how the fit found the thickness: ``shared``,
+  ``reveals``, ``facade``, ``building_median``, ``assumed``, ...; see
+  :data:`orthobim.model.THICKNESS_SOURCES`) and ThicknessMeasured (whether the wall's own points
+  showed it, or it was assumed or taken from other walls); ``Orthobim_Space`` and
   ``Orthobim_Storey`` with scan-frame heights; and the standard base quantities
   (Qto_WallBaseQuantities, Qto_SpaceBaseQuantities, Qto_SlabBaseQuantities,
   Qto_CoveringBaseQuantities, Qto_BuildingStoreyBaseQuantities) that take-off tools read.
@@ -657,6 +661,11 @@ class _Writer:
             "FaceHeightB": _optional(f, "IfcLengthMeasure", faces[1]),
             "Residual": _optional(f, "IfcLengthMeasure", w.residual),
             "SupportPoints": w.n_points,
+        })
+        # a reader must be able to tell a measured thickness from an assumed one; the custom
+        # set is named like the others (the Pset_ prefix is buildingSMART's own)
+        _add_pset(f, wall, "Orthobim_Provenance", {
+            "ThicknessSource": w.thickness_source, "ThicknessMeasured": w.thickness_measured,
         })
         self.walls[w.id] = (wall, start, direction, length, w)
         return wall

@@ -307,6 +307,19 @@ class Storey:
         return {**out, **self.extra}
 
 
+#: How a wall's thickness was found (``Wall.thickness_source``, written by
+#: :func:`orthobim.fitting.fit_plan`) and whether that measured the wall itself: both its
+#: faces seen (``shared``), or its outer face found behind its own openings' reveals
+#: (``reveals``) or seen through another opening (``facade``). The others are taken from
+#: elsewhere: one face seen on a line a shared wall fixed (``collinear``, the centre-line
+#: assumed shared), the median of the building's measured walls, the stated assumption, the
+#: smallest shared wall (the paper's rule), a value given in params, or the plan's.
+THICKNESS_SOURCES = {
+    "shared": True, "reveals": True, "facade": True, "collinear": False, "building_median": False,
+    "assumed": False, "smallest_shared": False, "params": False, "plan": False,
+}
+
+
 @dataclass(frozen=True)
 class Wall:
     """A wall: a box of ``thickness`` around its centre-line ``start`` to ``end``, ``height`` up from ``base``.
@@ -373,6 +386,11 @@ class Wall:
             "start_line": self.start_line, "end_line": self.end_line,
         }
         return {**out, **self.extra}
+
+    @property
+    def thickness_measured(self) -> bool | None:
+        """Whether the wall's own points measured its thickness (None: its source is not recorded)."""
+        return None if self.thickness_source is None else THICKNESS_SOURCES.get(self.thickness_source, False)
 
 
 @dataclass(frozen=True)
