@@ -185,8 +185,8 @@ def outer_face(depths: np.ndarray, min_points: int, cluster: int, *, window: flo
     benchmark's buildings). The deepest depth with ``cluster`` others within ``window`` before
     it does not, and a stray mixed pixel beyond has none; but it lies in the tail that the
     range noise spreads beyond the face, farther out the noisier the scan and the more points
-    there are (+5 mm at 4 mm noise, +18 mm at 10 mm on the simulator). So the end is then
-    taken from the depths in the last ``span`` before it: spread evenly over ``[a, t]``, their
+    there are (+6.5 mm at 4 mm noise, +20 mm at 10 mm on ten simulated buildings). So the end
+    is then taken from the depths in the last ``span`` before it: spread evenly over ``[a, t]``, their
     mean is ``(a + t) / 2`` whatever the noise, which blurs both ends alike; hence
     ``t = 2 * mean - a``, iterated with ``a = t - span``. Never beyond the first estimate: a
     plane at the end (a window frame, a façade) would pull the mean out. None with fewer than
@@ -244,13 +244,13 @@ def facade_depth(depths: np.ndarray, along: np.ndarray, z: np.ndarray, *, min_po
         return None
     order = np.argsort(depths, kind="stable")
     r = depths[order]
-    n_in = np.searchsorted(r, r + 2.0 * window, side="right") - np.arange(len(r))
+    width = 2.0 * window
+    n_in = np.searchsorted(r, r + width, side="right") - np.arange(len(r))
     i = int(np.argmax(n_in))
-    lo, hi = r[i], r[i] + 2.0 * window
-    count = lambda a, b: int(np.searchsorted(r, b, side="right") - np.searchsorted(r, a, side="left"))  # noqa: E731
-    inside = count(lo, hi)
-    flanks = count(lo - 2.0 * window, lo - 1e-12) + count(hi + 1e-12, hi + 2.0 * window)
-    if inside < min_points or inside <= flanks:
+    inside, lo, hi = int(n_in[i]), r[i], r[i] + width
+    below = np.searchsorted(r, lo, side="left") - np.searchsorted(r, lo - width, side="left")
+    above = np.searchsorted(r, hi + width, side="right") - np.searchsorted(r, hi, side="right")
+    if inside < min_points or inside <= below + above:
         return None
     sel = order[i:i + inside]
     spread = lambda v: float(np.quantile(v, 0.9) - np.quantile(v, 0.1))  # noqa: E731
@@ -403,10 +403,6 @@ def space_elevations(points: pd.DataFrame) -> dict[int, dict]:
             "n_ceiling": int(ceiling["size"]) if ceiling is not None else 0,
         }
     return out
-
-
-#: Sources of a wall's thickness that measured that wall itself (the IFC's ThicknessMeasured).
-MEASURED_SOURCES = ("shared", "collinear", "reveals", "facade")
 
 
 def prepare_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, settings: FitModel) -> dict:
