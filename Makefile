@@ -27,6 +27,7 @@ bench: setup
 	# the classifier of this working tree, in the DVC cache the benchmarks' scratch projects share
 	$(VENV)/bin/dvc repro train_classifier
 	$(VENV)/bin/python benchmarks/bench_buildings.py
+	$(VENV)/bin/python benchmarks/bench_matrix.py
 	$(VENV)/bin/python benchmarks/bench_real.py
 
 # re-resolve the pinned dependency set (requirements.lock) from pyproject.toml's ranges

@@ -28,7 +28,7 @@ from bench_buildings import _get, summarise as summarise_building
 from scratch import ROOT, add_building, dataset_targets, repro, run_in_scratch
 
 #: The base building: one storey of the demo's kind, at a seed given on the command line.
-BASE = {"storeys": 1, "rooms": 8, "size": [24.0, 14.0], "rotation": 17.0, "offset": [0.0, 0.0, 0.0]}
+BASE = {"storeys": 1, "rooms": 6, "size": [20.0, 12.0], "rotation": 17.0, "offset": [0.0, 0.0, 0.0]}
 
 #: One condition per cell, as overrides of the base building's entry (see
 #: orthobim.synth.params.BuildingParams for what each key does).

@@ -430,3 +430,24 @@ def test_an_outer_face_seen_through_another_opening_locates_its_wall():
     _, walls, _, _, _ = _build(pd.concat([_scene(), reveal], ignore_index=True), Frame(0.0, (0.0, 0.0, 0.0)))
     outer = [w for w in walls if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
     assert outer["thickness_source"] == "assumed"
+
+
+def test_a_cropped_ceiling_is_not_made_of_floor_points_called_ceiling():
+    import pandas as pd
+
+    from orthobim.fitting import space_elevations
+    from orthobim.schema import PointClass
+
+    rng = np.random.default_rng(3)
+    floor = np.c_[rng.normal(0.0, 0.003, 2000), np.full(2000, PointClass.FLOOR)]
+    # the room's ceiling was cropped away; 40 floor points were called ceiling, and its walls reach 2.7 m
+    wrong = np.c_[rng.normal(0.0, 0.003, 40), np.full(40, PointClass.CEILING)]
+    walls = np.c_[rng.uniform(0.05, 2.7, 500), np.full(500, PointClass.WALL)]
+    rows = np.r_[floor, wrong, walls]
+    points = pd.DataFrame({"z": rows[:, 0], "class": rows[:, 1].astype(np.int8), "space": np.zeros(len(rows), int)})
+    naive = space_elevations(points)[0]
+    assert naive["ceiling"] == pytest.approx(0.0, abs=0.01)  # what the fit did before it knew the storey
+    room = space_elevations(points, mid=1.4)[0]
+    assert room["ceiling_source"] == "walls"
+    assert room["ceiling"] == pytest.approx(2.7, abs=0.01)
+    assert room["floor"] == pytest.approx(0.0, abs=0.01)

@@ -232,3 +232,28 @@ def test_the_four_stages_chain_through_files(tmp_path, monkeypatch):
     # all floor normals point up (near the walls they lean, their neighbourhood holds wall points)
     assert (out["normal_z"][floor] > 0).all()
     assert out["normal_z"][floor].median() > 0.99
+
+
+def test_a_run_too_low_for_a_storey_joins_the_storey_below_as_ceilings():
+    # what a mobile scan with cropped ceilings gave: a lower room's ceiling at 2.95 m voted a
+    # floor (a taller room's walls beside it, its own walls' tops unscanned), with ceilings 2 and
+    # 10 cm above it: a "storey" 0.1 m high
+    from orthobim.levels import _group_storeys, _merge_low_storeys
+
+    def seg(i, kind, z, n=6000):
+        return {"id": i, "kind": kind, "z": z, "z_low": z - 0.02, "z_high": z + 0.02, "n_points": n,
+                "decided_by": "walls"}
+
+    segments = [seg(0, "floor", 0.0), seg(1, "ceiling", 2.63), seg(2, "floor", 2.95), seg(3, "ceiling", 2.97),
+                seg(4, "ceiling", 3.05)]
+    z = np.linspace(0.0, 3.05, 100)
+    warnings = []
+    groups = _merge_low_storeys(_group_storeys(segments), z, 2.0, warnings)
+    assert len(groups) == 1
+    assert [s["id"] for s in groups[0]["ceilings"]] == [1, 2, 3, 4]
+    assert segments[2]["kind"] == "ceiling" and segments[2]["decided_by"] == "storey_height"
+    assert len(warnings) == 1 and "min_storey_height" in warnings[0]
+    # a real storey above a slab stays one, with or without its ceiling seen
+    real = [seg(0, "floor", 0.0), seg(1, "ceiling", 2.8), seg(2, "floor", 3.1)]
+    assert len(_merge_low_storeys(_group_storeys(real), np.r_[z, 3.1, 5.7], 2.0, [])) == 2
+    assert len(_merge_low_storeys(_group_storeys(real), np.r_[z, 3.1, 4.0], 2.0, [])) == 1

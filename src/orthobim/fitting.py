@@ -386,14 +386,21 @@ def _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter, del
     return float(res.x[0]), t
 
 
-def space_elevations(points: pd.DataFrame) -> dict[int, dict]:
+def space_elevations(points: pd.DataFrame, mid: float | None = None) -> dict[int, dict]:
     """Each space's floor and ceiling elevation: the median z of its floor and ceiling points.
+
+    With ``mid`` (the storey's mid-height), only floor points below it and ceiling points above
+    it count: where a room's ceiling was cropped away, a few of its floor points called ceiling
+    would otherwise make a ceiling at floor level.
 
     A space with no ceiling points (a scan without the ceiling, a cropped export) takes the top
     of its own walls as its ceiling (``ceiling_source`` "walls"), as separate_levels takes a
     storey's highest point; with no wall points either, None (the storey's ceiling).
     """
     labelled = points[(points["space"] >= 0) & points["class"].isin((PointClass.FLOOR, PointClass.CEILING))]
+    if mid is not None:
+        above = labelled["z"] > mid
+        labelled = labelled[(above & (labelled["class"] == PointClass.CEILING)) | (~above & (labelled["class"] == PointClass.FLOOR))]
     stats = labelled.groupby(["space", "class"])["z"].agg(["median", "size"])
     walls = points[(points["space"] >= 0) & (points["class"] == PointClass.WALL)]
     wall_top = walls.groupby("space")["z"].max()
@@ -726,10 +733,10 @@ def fit_model(
     totals: dict[str, int] = {}
     for plan, (sel, pts), prep in zip(plans, selections, prepared):
         fit = fit_plan(plan, local_xyz[sel, :2], pts, settings=settings, prepared=prep, building_median=median)
-        elevations = space_elevations(pts)
         info = table.get(plan.storey, {})
         floor = float(info.get("floor", np.nanmedian(local_xyz[sel, 2]) + z0)) - z0
         ceiling = float(info.get("ceiling", np.nanmax(local_xyz[sel, 2]) + z0)) - z0
+        elevations = space_elevations(pts, 0.5 * (floor + ceiling))
         w, s, sl = assemble_storey(plan, fit, elevations, floor, ceiling, settings.min_wall_length)
         for slab in sl:
             if slab["kind"] == "floor":

@@ -25,7 +25,12 @@ The paper's method, step by step:
 5. storeys are consecutive runs of floors followed by ceilings along z (a storey may have
    several floor segments, e.g. a raised area, and several ceiling segments, e.g. rooms of
    different heights); each storey's floor and ceiling elevations are those of its dominant
-   (largest) floor and ceiling segments, so a small raised area does not move them;
+   (largest) floor and ceiling segments, so a small raised area does not move them. A run
+   that reaches less than ``min_storey_height`` above its floor (its highest ceiling, or its
+   highest point where it has none) is no storey a person stands in: its segments join the
+   storey below as ceilings. The votes of step 4 can call a ceiling a floor where a taller
+   room's walls rise beside a lower ceiling and few walls below it were seen (a cropped or
+   mobile scan); the storey it would open is then a few centimetres high;
 6. every point gets the storey whose z range (lowest floor segment to highest ceiling
    segment) holds it; points between storeys (in a slab, or above a ceiling in a plenum)
    go to the nearer of the two.
@@ -71,6 +76,9 @@ class SeparateLevels(Settings):
         at most ``segment_distance``.
     min_segment_points : int, points
         Smallest major horizontal segment (the paper: 5,000 points).
+    min_storey_height : float, metres
+        Lowest storey, floor to highest ceiling: a run of segments less high above its floor
+        joins the storey below.
     """
 
     GROUP = "separate_levels"
@@ -80,6 +88,7 @@ class SeparateLevels(Settings):
     segment_distance: float = number(low=0, low_open=True, unit="m")
     segment_step: float = number(low=0, low_open=True, unit="m")
     min_segment_points: int = integer(low=1, unit="points")
+    min_storey_height: float = number(low=0, unit="m")
 
     def validate(self, fail):
         if self.segment_step > self.segment_distance:
@@ -113,7 +122,7 @@ def separate_levels(points: pd.DataFrame, *, settings: SeparateLevels) -> tuple[
         (segment ids). ``segments``: every major horizontal segment with ``id``, ``kind``
         (``"floor"`` or ``"ceiling"``), ``z`` (median, metres), ``z_low`` / ``z_high`` (1st
         and 99th percentiles), ``n_points``, ``above`` / ``below`` (the wall-point votes),
-        ``decided_by`` (``"walls"`` or ``"centre"``) and ``storey``. ``warnings``: list of
+        ``decided_by`` (``"walls"``, ``"centre"`` or ``"storey_height"``) and ``storey``. ``warnings``: list of
         str. Also ``n_points`` and ``n_candidates``.
 
     Raises
@@ -149,7 +158,7 @@ def separate_levels(points: pd.DataFrame, *, settings: SeparateLevels) -> tuple[
     _classify(segments, seg_of, rel, candidates, np.flatnonzero(structure), segment_distance, z_centre)
 
     warnings: list[str] = []
-    groups = _group_storeys(segments)
+    groups = _merge_low_storeys(_group_storeys(segments), z, settings.min_storey_height, warnings)
     storey, table = _assign(groups, segments, rel, centre, warnings)
 
     out = points.copy()
@@ -255,6 +264,28 @@ def _group_storeys(segments) -> list[dict]:
     if not groups:
         groups.append({"floors": [], "ceilings": []})
     return groups
+
+
+def _merge_low_storeys(groups: list[dict], z: np.ndarray, min_height: float, warnings: list[str]) -> list[dict]:
+    """Join each run less than ``min_height`` high above its floor to the run below, as ceilings."""
+    merged: list[dict] = []
+    for i, g in enumerate(groups):
+        if merged and g["floors"]:
+            floor = max(g["floors"], key=lambda s: s["n_points"])["z"]
+            upper = min(s["z"] for s in groups[i + 1]["floors"]) if i + 1 < len(groups) else np.inf
+            reach = max(s["z"] for s in g["ceilings"]) if g["ceilings"] else float(z[(z >= floor) & (z < upper)].max())
+            if reach - floor < min_height:
+                for s in g["floors"]:
+                    s["kind"], s["decided_by"] = "ceiling", "storey_height"
+                merged[-1]["ceilings"].extend(sorted(g["floors"] + g["ceilings"], key=lambda s: s["z"]))
+                warnings.append(
+                    f"a storey reaching {reach - floor:.2f} m above its floor is lower than "
+                    f"separate_levels.min_storey_height ({min_height} m): its segments are taken as ceilings "
+                    "of the storey below"
+                )
+                continue
+        merged.append(g)
+    return merged
 
 
 def _assign(groups, segments, rel, centre, warnings) -> tuple[np.ndarray, list[dict]]:
