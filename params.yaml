@@ -10,6 +10,7 @@ seed: 20241212
 # `orthobim add PATH --name NAME` adds an entry here and puts the scan in data/raw/NAME/.
 #   unit_scale: multiply coordinates by this to get metres (0.001 for mm, 0.3048 for ft)
 #   labels: none | s3dis (read S3DIS class ids from a `class`/label field into gt_class)
+#           | navvis (object instances in that field: 0 structure, above 0 clutter)
 datasets:
   demo: {unit_scale: 1.0, labels: none}
   train_1: {unit_scale: 1.0, labels: none}

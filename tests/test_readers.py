@@ -35,6 +35,7 @@ from orthobim.readers import (
     ingest,
     read_scan,
     read_scan_dir,
+    navvis_to_class,
     s3dis_to_class,
     scan_files,
 )
@@ -81,6 +82,22 @@ def test_unknown_s3dis_ids_in_a_file(tmp_path):
         read_scan(write_ply(tmp_path / "a.ply", fields), labels="s3dis")
 
 
+def test_navvis_instances_are_clutter_and_the_background_structure(tmp_path):
+    fields = {"x": GEO[:, 0], "y": GEO[:, 1], "z": GEO[:, 2], "label": (np.arange(N) % 3).astype(np.uint32)}
+    points = read_scan(write_ply(tmp_path / "a.ply", fields), labels="navvis")
+    expected = np.where(np.arange(N) % 3 == 0, int(PointClass.STRUCTURE), int(PointClass.CLUTTER))
+    np.testing.assert_array_equal(points["gt_class"], expected)
+    assert points["gt_class"].dtype == np.int8 and "label" in points.columns  # the instances stay beside it
+    with pytest.raises(SchemaError, match="labels is navvis but b.ply has no class, label"):
+        read_scan(write_ply(tmp_path / "b.ply", {k: fields[k] for k in "xyz"}), labels="navvis")
+
+
+@pytest.mark.parametrize("ids", [[0, -1], [0.0, 1.5], [0.0, np.nan]])
+def test_navvis_ids_that_are_no_instances_are_refused(ids):
+    with pytest.raises(SchemaError, match="room.pcd field label has 1 values that are not whole numbers >= 0"):
+        navvis_to_class(np.array(ids), "room.pcd field label")
+
+
 @pytest.mark.parametrize("scale", [0.001, 0.3048, 2])
 def test_unit_scale_multiplies_coordinates(tmp_path, scale):
     path = write_text(tmp_path / "mm.xyz", ROWS_XYZ)
@@ -95,7 +112,7 @@ def test_invalid_unit_scale(tmp_path, scale):
 
 
 def test_invalid_labels(tmp_path):
-    with pytest.raises(ParamsError, match="labels must be one of none, s3dis"):
+    with pytest.raises(ParamsError, match="labels must be one of none, s3dis, navvis"):
         read_scan(write_text(tmp_path / "a.xyz", ROWS_XYZ), labels="scannet")
 
 
@@ -363,6 +380,17 @@ def test_real_s3dis_room():
     assert {"instance", "src_class"} <= set(points.columns)
     size = xyz(points).max(axis=0) - xyz(points).min(axis=0)
     np.testing.assert_allclose(size, [6.1, 6.4, 3.2], atol=0.1)
+
+
+@pytest.mark.real
+@real
+def test_real_navvis_room():
+    points = read_scan(REAL / "navvis_office_room.pcd", labels="navvis")
+    assert len(points) == 123_692
+    assert points["gt_class"].value_counts().to_dict() == {int(PointClass.CLUTTER): 64_369, int(PointClass.STRUCTURE): 59_323}
+    # 13 object instances, ids 1..16 with gaps; the background is 0
+    assert np.unique(points.loc[points["gt_class"] == PointClass.CLUTTER, "label"]).tolist() == [1, 2, 4, 5, 6, 8, 9, 10, 11, 12, 13, 14, 16]
+    assert set(points.loc[points["gt_class"] == PointClass.STRUCTURE, "label"]) == {0}
 
 
 @pytest.mark.real

@@ -13,6 +13,9 @@ from pathlib import Path
 from orthobim import __version__
 from orthobim.errors import OrthobimError
 from orthobim.pipeline import setup_logging
+from orthobim.readers.labels import LABEL_SCHEMES
+
+LABELS_HELP = "ground truth in the scan: s3dis class ids, or navvis object instances (0 structure, above 0 clutter)"
 
 
 def _cmd_add(args: argparse.Namespace) -> None:
@@ -101,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("path", help="scan file (.ply .pcd .las .laz .e57 .xyz .txt .csv .pts .parquet) or folder")
     p.add_argument("--name", required=True, help="dataset name: lower case, digits, '_' and '-'")
-    p.add_argument("--labels", default="none", choices=("none", "s3dis"), help="read S3DIS class ids as ground truth")
+    p.add_argument("--labels", default="none", choices=LABEL_SCHEMES, help=LABELS_HELP)
     p.add_argument("--unit-scale", type=float, default=1.0, help="factor to metres (0.001 for mm, 0.3048 for ft)")
     p.add_argument("--force", action="store_true", help="replace an existing dataset of the same name")
     p.add_argument("--project", default=".", help="project folder (default: the current one)")
@@ -132,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("scan", help="scan file or folder")
     p.add_argument("out", help="output .parquet")
-    p.add_argument("--labels", default="none", choices=("none", "s3dis"), help="read S3DIS class ids as ground truth")
+    p.add_argument("--labels", default="none", choices=LABEL_SCHEMES, help=LABELS_HELP)
     p.add_argument("--unit-scale", type=float, default=1.0, help="factor to metres")
     p.set_defaults(func=_cmd_ingest)
 

@@ -39,8 +39,9 @@ class Ingest(Settings):
     ----------
     unit_scale : float
         Multiplies coordinates to give metres (0.001 for mm, 0.3048 for ft).
-    labels : {"none", "s3dis"}
-        ``"s3dis"``: read S3DIS class ids from a ``class``/label field into ``gt_class``.
+    labels : {"none", "s3dis", "navvis"}
+        ``"s3dis"``: read S3DIS class ids from a ``class``/label field into ``gt_class``;
+        ``"navvis"``: object instances from it (0 structure, above 0 clutter).
     """
 
     GROUP = "datasets.{name}"
@@ -195,7 +196,7 @@ def add_dataset(
         The dataset name; its products land in ``data/NAME/`` after ``dvc repro``.
     root : path-like
         The project folder (holding dvc.yaml and params.yaml).
-    labels : {"none", "s3dis"}
+    labels : {"none", "s3dis", "navvis"}
         Read S3DIS class ids into ``gt_class`` when ingesting.
     unit_scale : float
         Multiply coordinates by this to get metres.

@@ -29,6 +29,7 @@ class PointClass(IntEnum):
     WALL = 2
     CLUTTER = 3
     OUTLIER = 4  # ground truth only: the classifier never predicts it
+    STRUCTURE = 5  # ground truth only: ceiling, floor or wall, not known which (instance labels)
 
 
 #: The four classes the method classifies, in code order.

@@ -18,7 +18,8 @@ What every reader does the same way:
   :data:`MAX_EXTENT`) are refused (:mod:`~orthobim.readers.coordinates`).
 * ``labels="s3dis"`` maps the S3DIS class ids of a ``class`` (or ``label``, ``classification``,
   and for LAS the point classification) field into ``gt_class`` with :data:`S3DIS_TO_CLASS`;
-  the raw ids stay as ``src_class`` (:mod:`~orthobim.readers.labels`).
+  the raw ids stay as ``src_class`` (:mod:`~orthobim.readers.labels`); ``labels="navvis"`` reads
+  object instances from it, 0 as structure (wall, ceiling or floor) and the objects as clutter.
 * Every failure is an :class:`~orthobim.errors.OrthobimError` whose one-line message names the
   file, what is wrong and what to do; third-party exceptions are wrapped, never passed on.
 
@@ -30,7 +31,7 @@ Modules: :mod:`~orthobim.readers.scans` (the functions above),
 
 from orthobim.readers.coordinates import MAX_COORDINATE, MAX_EXTENT
 from orthobim.readers.formats import SCAN_SUFFIXES, TEXT_SUFFIXES
-from orthobim.readers.labels import LABEL_FIELDS, LABEL_SCHEMES, S3DIS_CLASSES, S3DIS_TO_CLASS, s3dis_to_class
+from orthobim.readers.labels import LABEL_FIELDS, LABEL_SCHEMES, S3DIS_CLASSES, S3DIS_TO_CLASS, navvis_to_class, s3dis_to_class
 from orthobim.readers.scans import ingest, read_scan, read_scan_dir, scan_files
 
 __all__ = [
@@ -43,6 +44,7 @@ __all__ = [
     "SCAN_SUFFIXES",
     "TEXT_SUFFIXES",
     "ingest",
+    "navvis_to_class",
     "read_scan",
     "read_scan_dir",
     "s3dis_to_class",

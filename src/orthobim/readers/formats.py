@@ -43,7 +43,7 @@ def read_file(path: Path, labels: str) -> pd.DataFrame:
     ----------
     path : Path
         A scan file.
-    labels : {"none", "s3dis"}
+    labels : {"none", "s3dis", "navvis"}
         A checked label scheme (:func:`~orthobim.readers.labels.check_labels`).
 
     Raises

@@ -1,8 +1,14 @@
-"""Ground-truth labels in scan files: the S3DIS classes and their mapping to the method's classes.
+"""Ground-truth labels in scan files, mapped to the method's classes.
 
 With ``labels="s3dis"`` the S3DIS class ids of a ``class`` field (or ``label``,
 ``classification``, and for LAS the point classification) become ``gt_class``; the raw ids
 stay beside it as ``src_class``.
+
+With ``labels="navvis"`` the field holds object instances, as in the NavVis/TUM office
+scans: 0 is the unlabelled background (walls and the rest of the structure) and every id
+above 0 an object, i.e. clutter. Such labels tell clutter from structure and nothing more, so
+label 0 becomes :attr:`~orthobim.schema.PointClass.STRUCTURE` ("ceiling, floor or wall, not
+known which"), which the classification is scored on as structure against clutter only.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ from orthobim.schema import COLOUR, XYZ, PointClass
 log = logging.getLogger(__name__)
 
 #: Values of ``labels`` (``params.yaml: datasets.NAME.labels``).
-LABEL_SCHEMES: tuple[str, ...] = ("none", "s3dis")
+LABEL_SCHEMES: tuple[str, ...] = ("none", "s3dis", "navvis")
 
 #: The 13 S3DIS classes, indexed by their id.
 S3DIS_CLASSES: tuple[str, ...] = (
@@ -46,7 +52,7 @@ S3DIS_TO_CLASS: dict[int, PointClass] = {
 }
 _S3DIS_LUT = np.array([int(S3DIS_TO_CLASS[i]) for i in range(len(S3DIS_CLASSES))], dtype=np.int8)
 
-#: Fields read as S3DIS class ids with ``labels="s3dis"``, first match wins.
+#: Fields read as class ids (``labels="s3dis"``) or instance ids (``labels="navvis"``), first match wins.
 LABEL_FIELDS: tuple[str, ...] = ("class", "label", "classification", "las_class")
 
 
@@ -98,6 +104,47 @@ def s3dis_to_class(ids: Sequence[int] | np.ndarray, what: str = "labels") -> np.
     return _S3DIS_LUT[as_int]
 
 
+def navvis_to_class(ids: Sequence[int] | np.ndarray, what: str = "labels") -> np.ndarray:
+    """Map object-instance ids (0 background, 1.. objects) to structure or clutter.
+
+    Parameters
+    ----------
+    ids : array-like of shape (n,)
+        Instance ids, whole numbers >= 0 (integers or integer-valued floats).
+    what : str
+        What to call the ids in error messages, e.g. ``"room.pcd field label"``.
+
+    Returns
+    -------
+    ndarray of shape (n,), int8
+        :attr:`~orthobim.schema.PointClass.STRUCTURE` (5) for 0, ``CLUTTER`` (3) for the rest.
+
+    Raises
+    ------
+    SchemaError
+        If an id is negative or not a whole number.
+
+    >>> navvis_to_class([0, 1, 14, 0]).tolist()
+    [5, 3, 3, 5]
+    """
+    values = np.asarray(ids)
+    if values.dtype.kind not in "biuf":
+        raise SchemaError(f"{what} holds {values.dtype} values, not instance ids (whole numbers >= 0)")
+    bad = values < 0
+    if values.dtype.kind == "f":
+        bad = bad | ~np.isfinite(values) | (values != np.round(values))
+    if bad.any():
+        raise SchemaError(
+            f"{what} has {int(bad.sum()):,} values that are not whole numbers >= 0 (e.g. {values[bad][0]}): "
+            "navvis labels are object instances, 0 for the background; is this field really such labels?"
+        )
+    return np.where(values == 0, int(PointClass.STRUCTURE), int(PointClass.CLUTTER)).astype(np.int8)
+
+
+#: Label scheme -> the function mapping its field's ids to ``gt_class`` codes.
+_TO_CLASS = {"s3dis": s3dis_to_class, "navvis": navvis_to_class}
+
+
 def check_labels(value) -> str:
     """The label scheme, lower-cased; None means ``"none"``.
 
@@ -110,13 +157,14 @@ def check_labels(value) -> str:
     if not isinstance(scheme, str) or scheme.lower() not in LABEL_SCHEMES:
         raise ParamsError(
             f"labels must be one of {', '.join(LABEL_SCHEMES)}, got {value!r}: "
-            "s3dis reads S3DIS class ids from a class/label field, none reads no labels"
+            "s3dis reads S3DIS class ids from a class/label field, navvis object instances "
+            "(0 structure, above 0 clutter), none reads no labels"
         )
     return scheme.lower()
 
 
 def apply_labels(table: pd.DataFrame, labels: str, name: str) -> pd.DataFrame:
-    """Add ``gt_class`` from the file's S3DIS label field, after the canonical columns.
+    """Add ``gt_class`` from the file's label field, after the canonical columns.
 
     ``labels`` is a checked scheme (:func:`check_labels`); with ``"none"`` the table is
     returned as it is. A ``gt_class`` the file already has is replaced, with a warning.
@@ -126,13 +174,13 @@ def apply_labels(table: pd.DataFrame, labels: str, name: str) -> pd.DataFrame:
     field = next((c for c in LABEL_FIELDS if c in table.columns), None)
     if field is None:
         raise SchemaError(
-            f"labels is s3dis but {name} has no class, label or classification field "
+            f"labels is {labels} but {name} has no class, label or classification field "
             f"(it has: {', '.join(map(str, table.columns))}): set labels: none for this dataset "
             "in params.yaml, or use the labelled export of the scan"
         )
     if "gt_class" in table.columns:
-        log.warning("%s: gt_class replaced by the S3DIS classes of field %s", name, field)
-    gt_class = s3dis_to_class(table[field].to_numpy(), f"{name} field {field}")
+        log.warning("%s: gt_class replaced by the %s labels of field %s", name, labels, field)
+    gt_class = _TO_CLASS[labels](table[field].to_numpy(), f"{name} field {field}")
     table = table.drop(columns=["gt_class"], errors="ignore")
     at = sum(c in table.columns for c in (*XYZ, "intensity", *COLOUR))
     table.insert(at, "gt_class", gt_class)

@@ -35,8 +35,9 @@ def read_scan(path: str | os.PathLike, unit_scale: float = 1.0, labels: str = "n
     unit_scale : float
         Multiplies coordinates to give metres: 1.0 for metres, 0.001 for millimetres,
         0.3048 for feet. Finite and above 0.
-    labels : {"none", "s3dis"}
-        ``"s3dis"`` reads S3DIS class ids into ``gt_class`` (see :data:`S3DIS_TO_CLASS`).
+    labels : {"none", "s3dis", "navvis"}
+        ``"s3dis"`` reads S3DIS class ids into ``gt_class`` (see :data:`S3DIS_TO_CLASS`);
+        ``"navvis"`` object instances (0 structure, above 0 clutter; see :func:`navvis_to_class`).
 
     Returns
     -------
@@ -127,8 +128,8 @@ def ingest(directory: str | os.PathLike, unit_scale: float = 1.0, labels: str = 
         The dataset folder, ``data/raw/NAME/``.
     unit_scale : float
         Multiplies coordinates to give metres (0.001 for mm, 0.3048 for ft).
-    labels : {"none", "s3dis"}
-        ``"s3dis"``: read S3DIS class ids into ``gt_class``.
+    labels : {"none", "s3dis", "navvis"}
+        ``"s3dis"``: read S3DIS class ids into ``gt_class``; ``"navvis"``: structure or clutter.
 
     Returns
     -------
