@@ -2,9 +2,11 @@
 
     python benchmarks/bench_real.py [--keep DIR] [--out metrics/bench/real.json]
 
-The four scans are real and messy (see their README): one labelled S3DIS room, scored against
-its labels, and three building floors with far outliers and rotations and no ground truth,
-where the check is that every stage runs to a valid IFC and a plausible plan. Each scan is
+The five scans are real and messy (see their README): one labelled S3DIS room, scored against
+its labels; three building floors with far outliers and rotations and no ground truth, where
+the check is that every stage runs to a valid IFC and a plausible plan; and a NavVis office
+room whose object instances are its labels, scored as structure against clutter (its floor
+and ceiling are cropped away, so space parsing may stop there: it is reported as failed). Each scan is
 added with `orthobim add` to a scratch copy of this working tree that shares the project's
 DVC cache and takes the trained classifier from it (see scratch.py), and `dvc repro` builds it
 there. --keep DIR keeps the scratch project, with every picture, for a person to look at;
@@ -29,6 +31,8 @@ SCANS = {
     "sample1": ("sample1.ply", "none"),
     "sample2": ("sample2.ply", "none"),
     "registration_1": ("registration_1.ply", "none"),
+    # mobile scanner, floor and ceiling cropped away: scored as structure against clutter only
+    "navvis_office_room": ("navvis_office_room.pcd", "navvis"),
 }
 
 
@@ -54,10 +58,17 @@ def summarise(work: Path, name: str) -> dict:
         "ifc_problems": len(validate_ifc(ifc)) if ifc.is_file() else None,
     }
     if cls and cls.get("has_ground_truth"):
-        out["classification"] = {
-            "overall_accuracy": cls["overall_accuracy"],
-            "f1": {k: v.get("f1") for k, v in cls["per_class"].items()},
-        }
+        out["classification"] = {}
+        if "per_class" in cls:  # ground truth of the four classes
+            out["classification"].update(overall_accuracy=cls["overall_accuracy"],
+                                         f1={k: v.get("f1") for k, v in cls["per_class"].items()})
+        binary = cls.get("structure_vs_clutter")
+        if binary:
+            clutter = binary["per_class"]["clutter"]
+            out["classification"]["structure_vs_clutter"] = {
+                "accuracy": binary["accuracy"],
+                "clutter": {k: clutter[k] for k in ("precision", "recall", "f1", "support")},
+            }
     return out
 
 

@@ -15,8 +15,14 @@ from dataclasses import dataclass
 
 from pathlib import Path
 
+from orthobim.evaluate.classification import (
+    STRUCTURE_CLUTTER,
+    classification_metrics,
+    has_ground_truth,
+    knows_classes,
+    structure_clutter_metrics,
+)
 from orthobim.evaluate.settings import Evaluate
-from orthobim.evaluate.classification import classification_metrics, has_ground_truth
 from orthobim.evaluate.model import evaluate_model
 from orthobim.evaluate.spaces import space_metrics
 from orthobim.io import read_points, write_metrics
@@ -57,17 +63,31 @@ def run_classification(args, context):
     if context.trained_on:
         result["warning"] = "the classifier was trained on a sample of this dataset: these scores are optimistic"
         log.warning("%s: %s", context.name, result["warning"])
-    metrics = classification_metrics(points["gt_class"].to_numpy(), points["class"].to_numpy())
-    result.update(metrics)
+    gt, pred = points["gt_class"].to_numpy(), points["class"].to_numpy()
+    binary = structure_clutter_metrics(gt, pred)
+    suffix = " (trained on)" if context.trained_on else ""
+    if not knows_classes(points):
+        # instance labels: clutter or not, and nothing about walls against ceilings
+        result.update(scored="structure_vs_clutter", structure_vs_clutter=binary)
+        write_metrics(args.classification_json, result)
+        clutter = binary["per_class"]["clutter"]
+        log.info(
+            "%s: %d points scored as structure or clutter: accuracy %.3f, clutter precision %.3f, recall %.3f, F1 %.3f",
+            context.name, binary["n_scored"], binary["accuracy"], clutter["precision"] or 0.0,
+            clutter["recall"] or 0.0, clutter["f1"] or 0.0,
+        )
+        plot_confusion(binary["confusion"]["matrix"], STRUCTURE_CLUTTER, args.confusion_png,
+                       title=f"{context.name}: structure or clutter, accuracy {binary['accuracy']:.2f}{suffix}")
+        return
+    metrics = classification_metrics(gt, pred)
+    result.update(scored="four_classes", **metrics, structure_vs_clutter=binary)
     write_metrics(args.classification_json, result)
     log.info(
         "%s: %d points scored, %d ignored (%d outliers): overall accuracy %.3f, macro F1 %.3f",
         context.name, metrics["n_scored"], metrics["n_ignored"], metrics["n_outliers"],
         metrics["overall_accuracy"], metrics["macro_f1"],
     )
-    title = f"{context.name}: classification, OA {metrics['overall_accuracy']:.2f}"
-    if context.trained_on:
-        title += " (trained on)"
+    title = f"{context.name}: classification, OA {metrics['overall_accuracy']:.2f}{suffix}"
     plot_confusion(metrics["confusion"]["matrix"], CLASSES, args.confusion_png, title=title)
 
 

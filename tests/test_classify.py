@@ -35,7 +35,7 @@ from orthobim.classify import (
     training_features,
 )
 from orthobim.errors import EmptyInputError, ParamsError, ScanReadError, SchemaError
-from orthobim.evaluate.classification import classification_metrics, has_ground_truth
+from orthobim.evaluate.classification import classification_metrics, has_ground_truth, structure_clutter_metrics
 from orthobim.io import read_json, read_points, write_points
 from orthobim.plots import plot_confusion
 from orthobim.schema import CLASSES, PointClass
@@ -189,6 +189,21 @@ def _bundle(model, features=FEATURES):
 #   ceiling [2 1 0 0], floor [0 2 0 0], wall [0 0 2 1], clutter [0 0 0 1]
 GT = [0, 0, 0, 1, 1, 2, 2, 2, 3, 4, 4, -1]
 PRED = [0, 0, 1, 1, 1, 2, 3, 2, 3, 2, 0, 1]
+
+
+def test_structure_against_clutter_matches_hand_computed_values():
+    # truth: 4 structure (5, 5, 0, 2), 3 clutter; an outlier and an unlabelled point not scored
+    gt = [5, 5, 0, 2, 3, 3, 3, 4, -1]
+    pred = [2, 3, 1, 0, 3, 3, 2, 3, 3]
+    m = structure_clutter_metrics(np.array(gt, dtype=np.int8), np.array(pred, dtype=np.int8))
+    assert m["confusion"]["classes"] == ["structure", "clutter"] and m["confusion"]["matrix"] == [[3, 1], [1, 2]]
+    assert (m["n_scored"], m["accuracy"]) == (7, pytest.approx(5 / 7))
+    clutter, structure = m["per_class"]["clutter"], m["per_class"]["structure"]
+    assert (clutter["precision"], clutter["recall"], clutter["f1"], clutter["support"]) == (2 / 3, 2 / 3, pytest.approx(2 / 3), 3)
+    assert (structure["precision"], structure["recall"], structure["support"]) == (0.75, 0.75, 4)
+    # a floor called a ceiling is right here; the four-class score sees it, and ignores STRUCTURE
+    four = classification_metrics(np.array(gt, dtype=np.int8), np.array(pred, dtype=np.int8))
+    assert (four["n_scored"], four["n_structure"], four["n_ignored"]) == (5, 2, 4)
 
 
 def test_classification_metrics_match_hand_computed_values():
@@ -507,8 +522,13 @@ def pipeline(tmp_path_factory, room):
         runs[f"classify_{name}"] = run_stage(work, "classify_points", f"{name}.parquet", "model/tree.joblib", f"classified/{name}.parquet")
     # a scan without ground truth: the classified unseen room without its gt_class (saves a run)
     if runs["classify_unseen"].returncode == 0:
-        write_points(work / "classified" / "bare.parquet", read_points(work / "classified" / "unseen.parquet").drop(columns="gt_class"))
-    for name in ("room_a", "unseen", "bare"):
+        classified = read_points(work / "classified" / "unseen.parquet")
+        write_points(work / "classified" / "bare.parquet", classified.drop(columns="gt_class"))
+        # instance labels, as labels: navvis reads them: clutter, or structure of no known class
+        gt = classified["gt_class"].to_numpy()
+        classified["gt_class"] = np.where(gt == PointClass.CLUTTER, gt, PointClass.STRUCTURE).astype(np.int8)
+        write_points(work / "classified" / "instances.parquet", classified)
+    for name in ("room_a", "unseen", "bare", "instances"):
         runs[f"evaluate_{name}"] = run_stage(
             work, "evaluate", "--name", name, f"classified/{name}.parquet", f"metrics/{name}.json", f"plots/{name}.png"
         )
@@ -554,6 +574,20 @@ def test_evaluate_without_ground_truth_writes_that_and_a_picture(pipeline):
     work, _ = pipeline
     assert read_json(work / "metrics" / "bare.json") == {"dataset": "bare", "has_ground_truth": False, "trained_on": False}
     assert (work / "plots" / "bare.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_evaluate_scores_instance_labels_as_structure_against_clutter_only(pipeline):
+    work, runs = pipeline
+    result = read_json(work / "metrics" / "instances.json")
+    unseen = read_json(work / "metrics" / "unseen.json")
+    assert result["has_ground_truth"] and result["scored"] == "structure_vs_clutter"
+    assert "overall_accuracy" not in result and "per_class" not in result  # no wall against ceiling
+    # the same points and predictions as the fully labelled room: the same binary score
+    assert result["structure_vs_clutter"] == unseen["structure_vs_clutter"] and unseen["scored"] == "four_classes"
+    assert result["structure_vs_clutter"]["n_scored"] == unseen["n_scored"]
+    assert result["structure_vs_clutter"]["per_class"]["clutter"]["f1"] > 0.8
+    assert "clutter precision" in runs["evaluate_instances"].stderr
+    assert (work / "plots" / "instances.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_sample_training_stage_refuses_a_dataset_without_ground_truth(pipeline):

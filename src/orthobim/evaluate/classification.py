@@ -1,5 +1,10 @@
 """Classification scores (section 4.3, Tables 1, 4 and 5): per-point precision, recall, F1
 and overall accuracy of the four classes, and whether a table has ground truth to score.
+
+Ground truth that tells only clutter from the rest (object-instance labels, where the
+background is ``STRUCTURE``: ceiling, floor or wall, not known which) is scored by
+:func:`structure_clutter_metrics`, structure against clutter, and by nothing that would need
+to know a wall from a ceiling.
 """
 
 from __future__ import annotations
@@ -17,20 +22,38 @@ from orthobim.schema import CLASSES, PointClass
 #: The class codes that are scored: the four the classifier predicts, ``0..3``.
 SCORED_CODES: tuple[int, ...] = tuple(range(len(CLASSES)))
 
+#: The two sides of the structure-against-clutter score.
+STRUCTURE_CLUTTER: tuple[str, str] = ("structure", "clutter")
+
 
 def has_ground_truth(points: pd.DataFrame) -> bool:
-    """Whether ``points`` has a ``gt_class`` column with at least one point of the four classes.
+    """Whether ``points`` has a ``gt_class`` column with at least one point of the four classes
+    or of ``STRUCTURE``.
 
     A table whose ``gt_class`` is all ``UNLABELLED`` (or ``OUTLIER``) has nothing to score: a
     reader that fills the column with -1 for an unlabelled scan gives such a table.
 
     >>> has_ground_truth(pd.DataFrame({"gt_class": [-1, 4]}))
     False
+    >>> has_ground_truth(pd.DataFrame({"gt_class": [-1, 5]}))
+    True
     """
     if "gt_class" not in points.columns:
         return False
     gt = points["gt_class"].to_numpy()
-    return bool(np.isin(gt, SCORED_CODES).any())
+    return bool(np.isin(gt, (*SCORED_CODES, int(PointClass.STRUCTURE))).any())
+
+
+def knows_classes(points: pd.DataFrame) -> bool:
+    """Whether the ground truth names the four classes, so that they can be scored one by one.
+
+    Not so where any point is ``STRUCTURE`` (instance labels know clutter from the rest, not a
+    wall from a ceiling): scoring the four classes there would score the clutter points alone.
+
+    >>> knows_classes(pd.DataFrame({"gt_class": [0, 2, 3]})), knows_classes(pd.DataFrame({"gt_class": [3, 5]}))
+    (True, False)
+    """
+    return has_ground_truth(points) and not bool((points["gt_class"].to_numpy() == int(PointClass.STRUCTURE)).any())
 
 
 # ---------------------------------------------------------------------------------------------
@@ -63,7 +86,8 @@ def classification_metrics(gt_class, pred_class) -> dict:
     -------
     dict
         ``n_points``; ``n_scored``; ``n_ignored`` (ground truth outside the four classes, of
-        which ``n_outliers`` and ``n_unlabelled``); ``outliers_predicted_as`` (class name to
+        which ``n_outliers``, ``n_unlabelled`` and ``n_structure``, see
+        :func:`structure_clutter_metrics`); ``outliers_predicted_as`` (class name to
         count); ``overall_accuracy`` (correct / scored); ``macro_f1`` (mean F1 over the classes
         whose F1 is defined); ``per_class`` (class name to ``precision``, ``recall``, ``f1``,
         ``support``); ``confusion`` (``classes``, ``matrix`` of counts with rows the true class
@@ -133,6 +157,7 @@ def classification_metrics(gt_class, pred_class) -> dict:
         "n_ignored": int(gt.size - n_scored),
         "n_outliers": int(outlier.sum()),
         "n_unlabelled": int((gt == int(PointClass.UNLABELLED)).sum()),
+        "n_structure": int((gt == int(PointClass.STRUCTURE)).sum()),
         "outliers_predicted_as": {name: int(predicted_for_outliers[c]) for c, name in enumerate(CLASSES)},
         "overall_accuracy": _ratio(int(tp.sum()), n_scored),
         "macro_f1": float(np.mean(f1_defined)) if f1_defined else None,
@@ -143,4 +168,57 @@ def classification_metrics(gt_class, pred_class) -> dict:
             "classes": list(CLASSES),
             "matrix": confusion.tolist(),
         },
+    }
+
+
+def structure_clutter_metrics(gt_class, pred_class) -> dict:
+    """Structure against clutter: what ground truth that knows only clutter can score.
+
+    The truth is clutter where ``gt_class`` is ``CLUTTER`` and structure where it is
+    ``CEILING``, ``FLOOR``, ``WALL`` or ``STRUCTURE``; a prediction is clutter or one of the
+    other three. Other codes (outliers, unlabelled) are not scored. A structure point called a
+    wall where it is a ceiling counts as right here: this score cannot see that.
+
+    Parameters
+    ----------
+    gt_class, pred_class : array-like of int, shape (n,)
+        As for :func:`classification_metrics`; ``gt_class`` may hold ``STRUCTURE`` (5).
+
+    Returns
+    -------
+    dict
+        ``n_scored``; ``accuracy`` (points whose side is right / scored); ``per_class``
+        (``structure`` and ``clutter`` to ``precision``, ``recall``, ``f1``, ``support``);
+        ``confusion`` (``classes`` structure, clutter; ``matrix`` of counts, rows true).
+        A score whose denominator is zero is ``None``.
+
+    >>> m = structure_clutter_metrics([5, 5, 5, 3, 3, 0, 4], [2, 0, 3, 3, 2, 0, 3])
+    >>> m["n_scored"], round(m["accuracy"], 3), m["per_class"]["clutter"]["precision"], m["per_class"]["clutter"]["recall"]
+    (6, 0.667, 0.5, 0.5)
+    """
+    gt = np.asarray(gt_class).astype(np.int64, copy=False).ravel()
+    pred = np.asarray(pred_class).astype(np.int64, copy=False).ravel()
+    if gt.shape != pred.shape:
+        raise ValueError(f"gt_class has {gt.size} values but pred_class {pred.size}: pass one of each per point")
+    scored = np.isin(gt, (*SCORED_CODES, int(PointClass.STRUCTURE)))
+    truth = (gt[scored] == int(PointClass.CLUTTER)).astype(np.int64)
+    guess = (pred[scored] == int(PointClass.CLUTTER)).astype(np.int64)
+    confusion = np.bincount(truth * 2 + guess, minlength=4).reshape(2, 2)
+    per_class = {}
+    for c, name in enumerate(STRUCTURE_CLUTTER):
+        tp = int(confusion[c, c])
+        fp, fn = int(confusion[:, c].sum()) - tp, int(confusion[c].sum()) - tp
+        per_class[name] = {
+            "precision": _ratio(tp, tp + fp),
+            "recall": _ratio(tp, tp + fn),
+            "f1": _ratio(2 * tp, 2 * tp + fp + fn),
+            "support": int(confusion[c].sum()),
+        }
+    n_scored = int(scored.sum())
+    return {
+        "n_scored": n_scored,
+        "accuracy": _ratio(int(np.trace(confusion)), n_scored),
+        "per_class": per_class,
+        "confusion": {"rows": "true", "columns": "predicted", "classes": list(STRUCTURE_CLUTTER),
+                      "matrix": confusion.tolist()},
     }
