@@ -430,3 +430,63 @@ def test_an_outer_face_seen_through_another_opening_locates_its_wall():
     _, walls, _, _, _ = _build(pd.concat([_scene(), reveal], ignore_index=True), Frame(0.0, (0.0, 0.0, 0.0)))
     outer = [w for w in walls if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
     assert outer["thickness_source"] == "assumed"
+
+
+def _l_space_without_notch_walls(rng, corner):
+    """An L-shaped space, 8 x 6 m less the ``corner`` x ``corner`` m square at its top right, that
+    nobody scanned: floor and ceiling points over the L, walls only on the four sides of the
+    bounding box that the L reaches, none around the notch (as where a hall opens onto a yard)."""
+    x, y = np.mgrid[0:8:0.05, 0:6:0.05].reshape(2, -1)
+    inside = ~((x > 8 - corner) & (y > 6 - corner))
+    x = x[inside] + rng.uniform(0, 0.05, inside.sum())
+    y = y[inside] + rng.uniform(0, 0.05, inside.sum())
+    n = len(x)
+    parts = [np.column_stack([x, y, np.zeros(n)]), np.column_stack([x, y, np.full(n, 3.0)])]
+    cls = [np.full(n, PointClass.FLOOR), np.full(n, PointClass.CEILING)]
+    z = np.repeat(np.arange(0, 3, 0.05), 160)
+    along = np.tile(np.arange(0, 8, 0.05), 60)[: len(z)]
+    for wall in (np.column_stack([along, np.zeros_like(z), z]), np.column_stack([np.zeros_like(z), along * 0.75, z])):
+        parts.append(wall)
+        cls.append(np.full(len(wall), PointClass.WALL))
+    xyz = np.vstack(parts)
+    return xyz, np.concatenate(cls).astype(np.int8)
+
+
+def test_a_footprint_never_claims_ground_nobody_scanned():
+    """The notch has no points and no walls: filling it as an unsupported notch claimed 9 m^2 of
+    ground the scan never saw; cut off, the footprint is the L the points show."""
+    xyz, cls = _l_space_without_notch_walls(np.random.default_rng(21), corner=3.0)
+    zeros = np.zeros(len(xyz), dtype=np.int32)
+    fp = extract_footprints(xyz[:, :2], xyz[:, 2], cls, zeros, zeros, settings=settings(ExtractFootprints))[0].polygon
+    l_shape = box(0, 0, 8, 6).difference(box(5, 3, 8, 6))
+    # was 9 m^2, the whole bounding box; now at most the strip of cells the points reach into
+    assert fp.difference(l_shape).area < 0.25 * 6 + 0.1
+    assert l_shape.difference(fp).area < 0.5
+    assert len(rectilinear_edges(fp)) == 6
+    # the paper's footprint (no notch filling, no face snapping) is the L too: the cut only takes back
+    paper = extract_footprints(xyz[:, :2], xyz[:, 2], cls, zeros, zeros,
+                               settings=settings(ExtractFootprints, notch_support=0, max_clip=0, max_extend=0))[0].polygon
+    assert paper.symmetric_difference(fp).area < 0.5
+
+
+def test_an_unscanned_corner_narrower_than_a_room_stays_the_room():
+    """A 1 m corner nobody saw (behind a cabinet, say) cannot hold a room: filled as before."""
+    xyz, cls = _l_space_without_notch_walls(np.random.default_rng(22), corner=1.0)
+    zeros = np.zeros(len(xyz), dtype=np.int32)
+    fp = extract_footprints(xyz[:, :2], xyz[:, 2], cls, zeros, zeros, settings=settings(ExtractFootprints))[0].polygon
+    assert fp.area == pytest.approx(48.0, abs=0.5) and len(rectilinear_edges(fp)) == 4
+
+
+def test_unscanned_cells_are_those_reached_from_outside_through_empty_cells():
+    from orthobim.footprints import unscanned_cells
+
+    ring = np.array([[x, y] for x in np.arange(0.1, 3, 0.25) for y in np.arange(0.1, 3, 0.25)
+                     if min(x, y) < 0.25 or max(x, y) > 2.75])  # a 3 m square's edge: its inside enclosed
+    assert len(unscanned_cells(ring, np.zeros(2), 0.25)) == 14 * 14 - 12 * 12
+    open_ring = ring[~((ring[:, 0] > 1.0) & (ring[:, 0] < 2.0) & (ring[:, 1] < 0.25))]  # a 1 m gap in one side
+    centres = unscanned_cells(open_ring, np.zeros(2), 0.25)
+    assert len(centres) == 14 * 14 - (12 * 12 - 10 * 10) + 4  # the inside is reached through the gap
+    assert [1.375, 1.375] in centres.tolist()
+    # a gap up to close_gap wide is closed: 0.75 m is, with close_gap 0.75
+    narrow = ring[~((ring[:, 0] > 1.0) & (ring[:, 0] < 1.6) & (ring[:, 1] < 0.25))]
+    assert [1.375, 1.375] not in unscanned_cells(narrow, np.zeros(2), 0.25, close_gap=0.75).tolist()

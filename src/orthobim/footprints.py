@@ -3,7 +3,9 @@
 In the Manhattan frame each space's points are boxed; a grid of ``grid_size`` cells is laid
 on the box and the cells holding no points are subtracted, so an L-shaped or notched room
 keeps its shape while a rectangular room keeps the exact extent of its points. The result is
-a rectilinear polygon per space, in local coordinates.
+a rectilinear polygon per space, in local coordinates. Whatever moves a footprint beyond its
+cells afterwards (unsupported notches filled, edges moved onto wall faces) never claims
+ground the scan did not see (:func:`unscanned_cells`, :func:`clip_to_scanned`).
 """
 
 from __future__ import annotations
@@ -155,6 +157,88 @@ def grid_footprint(
     if shape_poly.geom_type != "Polygon":  # cells touching only at a corner
         shape_poly = max(shape_poly.geoms, key=lambda g: g.area)
     return Polygon(shapely.simplify(shape_poly, 1e-9).exterior)
+
+
+def _close(occupied: np.ndarray, close_gap: float, grid_size: float) -> np.ndarray:
+    """``occupied`` closed over gaps up to about ``close_gap`` wide (metres), as :func:`grid_footprint` does."""
+    k = _odd_cells(close_gap, grid_size) if close_gap > 0 else 1
+    if k <= 1:
+        return occupied
+    padded = ndimage.binary_closing(np.pad(occupied, k), np.ones((k, k), dtype=bool))
+    return padded[k:-k, k:-k]
+
+
+def unscanned_cells(xy: np.ndarray, origin: np.ndarray, grid_size: float, close_gap: float = 0.0) -> np.ndarray:
+    """The cells of a space's grid that its scan never saw: the cells reached from outside the
+    space through cells holding none of its points (after closing gaps up to ``close_gap`` wide).
+
+    An empty cell enclosed by the space's points is inside the room (under a desk, a patch the
+    scanner did not see) and is not returned; an empty cell reached from outside through
+    empty cells only is ground no footprint may claim.
+
+    Parameters
+    ----------
+    xy : ndarray of shape (n, 2), metres
+        All the space's points (clutter too: a desk is evidence of the room around it), in
+        the Manhattan frame.
+    origin : ndarray of shape (2,), metres
+        A corner of the grid, so that its cells are those of the footprint's grid.
+    grid_size, close_gap : float, metres
+        As for :func:`grid_footprint`.
+
+    Returns
+    -------
+    ndarray of shape (m, 2), metres
+        The centres of those cells within the box of ``xy`` and one cell around it.
+
+    >>> import numpy as np
+    >>> ring = np.array([[x, y] for x in np.arange(0.1, 3, 0.25) for y in np.arange(0.1, 3, 0.25)
+    ...                  if min(x, y) < 0.25 or max(x, y) > 2.75])  # a 3 m square's edge only
+    >>> len(unscanned_cells(ring, np.zeros(2), 0.25))  # inside enclosed: the ring of 14 x 14 around it only
+    52
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    idx = np.floor((xy - origin) / grid_size).astype(np.int64)
+    base = idx.min(axis=0) - 1  # a ring of empty cells around the space: its outside
+    idx -= base
+    occupied = np.zeros(tuple(idx.max(axis=0) + 2), dtype=bool)
+    occupied[idx[:, 0], idx[:, 1]] = True
+    k = _odd_cells(close_gap, grid_size) if close_gap > 0 else 1
+    if k > 1:
+        occupied = ndimage.binary_closing(np.pad(occupied, k), np.ones((k, k), dtype=bool))[k:-k, k:-k]
+    ii, jj = np.nonzero(~ndimage.binary_fill_holes(occupied))
+    return origin + (np.column_stack([ii, jj]) + base + 0.5) * grid_size
+
+
+def clip_to_scanned(polygon: Polygon, unscanned: np.ndarray, grid_size: float, min_width: float) -> Polygon:
+    """``polygon`` without the unscanned ground (cells centred at ``unscanned``, see
+    :func:`unscanned_cells`) it claims.
+
+    Filling a notch or moving an edge out onto a wall's face may reach into ground the scan
+    never saw. A cell is claimed if the polygon covers its centre (an edge moved a few
+    centimetres into a cell, onto a face, claims nothing). Of the claimed cells, the parts
+    at least ``min_width`` wide either way are cut off: ground that could hold a room, or a
+    street. Narrower ones are left to the room: a corner hidden behind a cabinet, a strip
+    along a wall seen from the next room only. The largest piece stays, without holes. A
+    polygon that claims no such part is returned as it is.
+    """
+    if len(unscanned) == 0:
+        return polygon
+    claimed = unscanned[shapely.contains_xy(polygon, unscanned[:, 0], unscanned[:, 1])]
+    if len(claimed) == 0:
+        return polygon
+    h = 0.5 * grid_size
+    cells = shapely.union_all(shapely.box(claimed[:, 0] - h, claimed[:, 1] - h, claimed[:, 0] + h, claimed[:, 1] + h))
+    # an opening by a min_width square: what remains could hold one
+    r = 0.5 * min_width * (1.0 - 1e-9)
+    wide = cells.buffer(-r, join_style="mitre").buffer(r, join_style="mitre") if min_width > 0 else cells
+    if wide.is_empty or wide.area <= 0:
+        return polygon
+    cut = polygon.difference(wide)
+    pieces = [g for g in getattr(cut, "geoms", [cut]) if g.geom_type == "Polygon" and g.area > 0]
+    if not pieces:
+        return polygon
+    return Polygon(shapely.simplify(max(pieces, key=lambda g: g.area), 1e-9).exterior)
 
 
 def fill_unsupported_notches(
@@ -536,12 +620,13 @@ def extract_footprints(
         if mine.sum() < 3:
             continue
         if (mine & ~is_wall).any():
-            polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, close_gap, min_width)
+            gap = close_gap
+            polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, gap, min_width)
         else:
             # no floor or ceiling (a scan cropped to a band of the walls): the walls' ring, its
             # doorways (narrower than a room) closed, is the outline of the room
-            polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, max(close_gap, min_width), min_width,
-                                     fill_first=True)
+            gap = max(close_gap, min_width)
+            polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, gap, min_width, fill_first=True)
         own_walls = (space == s) & is_wall
         ceiling_z = z[(space == s) & (cls == PointClass.CEILING)]
         high = own_walls & (z >= (np.median(ceiling_z) if len(ceiling_z) else z[mine].max()) - wall_band)
@@ -552,6 +637,13 @@ def extract_footprints(
                                          step_length=min_width)
         polygon, _ = fill_unsupported_notches(polygon, local_xy[high], 0.75 * grid_size, notch_support,
                                              min_depth=grid_size)
+        # neither a filled notch nor an edge moved out onto a face may claim ground never scanned
+        # (its gaps closed as the footprint's were)
+        unseen = unscanned_cells(local_xy[space == s], local_xy[mine].min(axis=0), grid_size, gap)
+        clipped = clip_to_scanned(polygon, unseen, grid_size, min_width)
+        if clipped is not polygon:  # the cut follows the scan's rim cell by cell: its steps are no walls
+            clipped = _flatten_steps(clipped, [], max_clip, min_width)
+        polygon = clipped
         pinned = (pinned_axes(polygon, local_xy[high], face_cover, bin_size=face_bin, cover_step=face_step)
                   if max_clip > 0 or max_extend > 0 else [False, False])
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
