@@ -52,6 +52,11 @@ def add_classification_arguments(parser):
     parser.add_argument("confusion_png", help="confusion matrix to write (PNG)")
 
 
+def _score(value) -> str:
+    """A score for the log: three decimals, or "undefined" (nothing to divide by)."""
+    return "undefined" if value is None else f"{value:.3f}"
+
+
 def run_classification(args, context):
     points = read_points(args.classified, required=("x", "y", "z", "class"))
     result = {"dataset": context.name, "has_ground_truth": has_ground_truth(points), "trained_on": context.trained_on}
@@ -72,9 +77,9 @@ def run_classification(args, context):
         write_metrics(args.classification_json, result)
         clutter = binary["per_class"]["clutter"]
         log.info(
-            "%s: %d points scored as structure or clutter: accuracy %.3f, clutter precision %.3f, recall %.3f, F1 %.3f",
-            context.name, binary["n_scored"], binary["accuracy"], clutter["precision"] or 0.0,
-            clutter["recall"] or 0.0, clutter["f1"] or 0.0,
+            "%s: %d points scored as structure or clutter: accuracy %s, clutter precision %s, recall %s, F1 %s",
+            context.name, binary["n_scored"], *(_score(v) for v in (binary["accuracy"], clutter["precision"],
+                                                                    clutter["recall"], clutter["f1"])),
         )
         plot_confusion(binary["confusion"]["matrix"], STRUCTURE_CLUTTER, args.confusion_png,
                        title=f"{context.name}: structure or clutter, accuracy {binary['accuracy']:.2f}{suffix}")
