@@ -1,0 +1,208 @@
+"""What the pipeline gets right today on the real scans beside the checkout (../shared/data/real).
+
+Each scan runs once per module through the library's stage functions, in-process and with the
+project's params.yaml and trained classifier (no dvc), up to the footprints (or, for the NavVis
+room, whose floor and ceiling are cropped away, up to the classification). The values pinned
+here were read off the plan pictures and the numbers of benchmarks/bench_real.py; each range is
+what a person looking at the plan would still accept, so a change that breaks a scan fails here.
+
+Skipped where the folder of real scans or the trained classifier (``data/classifier/tree.joblib``,
+or its entry in the project's DVC cache) is absent.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+import yaml
+
+from conftest import REAL_DATA, settings
+from orthobim.classify import classify, load_classifier
+from orthobim.evaluate.classification import classification_metrics, structure_clutter_metrics
+from orthobim.features import ComputeFeatures, compute_features
+from orthobim.fitting import FitModel, fit_model
+from orthobim.floorplan import PlaceFloorplan, place_floorplan
+from orthobim.footprints import ExtractFootprints, extract_footprints
+from orthobim.frame import manhattan_frame
+from orthobim.levels import SeparateLevels, separate_levels
+from orthobim.preprocess import RemoveNoise, Subsample, remove_noise, subsample
+from orthobim.readers import read_scan
+from orthobim.schema import PointClass
+from orthobim.spaces import ParseSpaces, parse_spaces
+
+pytestmark = [pytest.mark.real, pytest.mark.slow]
+
+ROOT = Path(__file__).resolve().parents[1]
+MODEL = "data/classifier/tree.joblib"
+
+
+def _classifier() -> Path | None:
+    """The project's trained tree: in the working tree, else in the DVC cache under dvc.lock's md5."""
+    if (ROOT / MODEL).is_file():
+        return ROOT / MODEL
+    lock = yaml.safe_load((ROOT / "dvc.lock").read_text()) if (ROOT / "dvc.lock").is_file() else {}
+    outs = (lock.get("stages", {}).get("train_classifier") or {}).get("outs", [])
+    md5 = next((o.get("md5") for o in outs if o.get("path") == MODEL), None)
+    if not md5:
+        return None
+    try:
+        dvc = Path(sys.executable).with_name("dvc")  # the environment's, as make puts it on PATH
+        cache = subprocess.run([str(dvc) if dvc.is_file() else "dvc", "cache", "dir"], cwd=ROOT, capture_output=True, text=True, timeout=60).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    path = Path(cache) / "files" / "md5" / md5[:2] / md5[2:]
+    return path if cache and path.is_file() else None
+
+
+@pytest.fixture(scope="module")
+def model():
+    path = _classifier()
+    if path is None:
+        pytest.skip(f"no trained classifier: run `dvc repro train_classifier` (or `dvc pull`) to make {MODEL}")
+    return load_classifier(path)
+
+
+def _scan(name: str) -> Path:
+    path = REAL_DATA / name
+    if not path.is_file():
+        pytest.skip(f"real scan not found: {path}")
+    return path
+
+
+def _classified(path: Path, labels: str, model) -> tuple:
+    """Read, subsample (first: the rest runs on a twentieth of the points), denoise, storeys, features, classes."""
+    points = subsample(read_scan(path, labels=labels), settings=settings(Subsample))
+    points, _ = remove_noise(points, settings=settings(RemoveNoise))
+    points, storeys = separate_levels(points, settings=settings(SeparateLevels))
+    points = compute_features(points, settings=settings(ComputeFeatures), storeys=storeys["storeys"])
+    return classify(points, model), storeys
+
+
+def _run(path: Path, labels: str, model, fit: bool = False) -> dict:
+    """The pipeline up to the footprints (and with ``fit``, the fitted walls) of one scan."""
+    points, storeys = _classified(path, labels, model)
+    points, graph = parse_spaces(points, settings=settings(ParseSpaces))
+    xyz = points[["x", "y", "z"]].to_numpy()
+    cls, space, storey = points["class"].to_numpy(), points["space"].to_numpy(), points["storey"].to_numpy()
+    frame = manhattan_frame(xyz, points.loc[cls == PointClass.WALL, ["nx", "ny"]].to_numpy())
+    local = frame.to_local(xyz)
+    footprints = extract_footprints(local[:, :2], xyz[:, 2], cls, space, storey, settings=settings(ExtractFootprints),
+                                    nz=points["nz"].to_numpy())
+    run = {"points": points, "local": local, "frame": frame, "graph": graph, "footprints": footprints}
+    if fit:
+        place = settings(PlaceFloorplan)
+        plans, _ = place_floorplan(local[:, :2], cls, space, footprints, [(int(a), int(b)) for a, b in graph.edges],
+                                   np.random.default_rng(place.seed), settings=place)
+        walls, _, _, _ = fit_model(plans, local, cls, space, storey, storeys["storeys"], frame.origin[2],
+                                   settings=settings(FitModel))
+        run["walls"] = walls
+    return run
+
+
+def scanned_fraction(polygon, local_xy: np.ndarray, cell: float) -> float:
+    """The fraction of ``polygon``'s area on grid cells of ``cell`` metres holding a point of ``local_xy``.
+
+    >>> round(scanned_fraction(shapely.box(0, 0, 2, 1), np.array([[0.1, 0.1], [1.2, 0.7]]), 1.0), 3)
+    1.0
+    >>> round(scanned_fraction(shapely.box(0, 0, 4, 1), np.array([[0.1, 0.1]]), 1.0), 3)
+    0.25
+    """
+    x0, y0, x1, y1 = polygon.bounds
+    near = (local_xy[:, 0] >= x0 - cell) & (local_xy[:, 0] <= x1 + cell) & (local_xy[:, 1] >= y0 - cell) & (local_xy[:, 1] <= y1 + cell)
+    idx = np.unique(np.floor(local_xy[near] / cell).astype(np.int64), axis=0)
+    cells = shapely.box(idx[:, 0] * cell, idx[:, 1] * cell, (idx[:, 0] + 1) * cell, (idx[:, 1] + 1) * cell)
+    # the cells are disjoint: the sum of their overlaps is the overlap of their union
+    return float(shapely.area(shapely.intersection(cells, polygon)).sum() / polygon.area)
+
+
+def _footprints_on_the_scan(run: dict) -> list[float]:
+    cell = settings(ExtractFootprints).grid_size
+    return [scanned_fraction(fp.polygon, run["local"][:, :2], cell) for fp in run["footprints"].values()]
+
+
+# --- the S3DIS room: labelled, one room ------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def s3dis(model):
+    return _run(_scan("s3dis_room_labelled.ply"), "s3dis", model, fit=True)
+
+
+def test_s3dis_room_classification(s3dis):
+    points = s3dis["points"]
+    m = classification_metrics(points["gt_class"].to_numpy(), points["class"].to_numpy())
+    assert m["overall_accuracy"] >= 0.87  # 0.886 today
+    f1 = {k: v["f1"] for k, v in m["per_class"].items()}
+    assert f1["ceiling"] >= 0.96 and f1["floor"] >= 0.91 and f1["wall"] >= 0.83 and f1["clutter"] >= 0.84
+
+
+def test_s3dis_room_is_one_space_with_four_walls(s3dis):
+    assert len(s3dis["footprints"]) == 1
+    assert len(s3dis["walls"]) == 4
+    (fp,) = s3dis["footprints"].values()
+    x0, y0, x1, y1 = fp.polygon.bounds
+    assert sorted([x1 - x0, y1 - y0]) == pytest.approx([6.0, 6.3], abs=0.35)  # the room is about 6.1 x 6.4 m
+    assert min(_footprints_on_the_scan(s3dis)) >= 0.95  # 0.977
+
+
+# --- the NavVis room: instance labels, no floor or ceiling --------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def navvis(model):
+    points, _ = _classified(_scan("navvis_office_room.pcd"), "navvis", model)
+    return points
+
+
+def test_navvis_room_structure_against_clutter(navvis):
+    """Today: accuracy 0.447, clutter precision 0.903, recall 0.426 (F1 0.579), on the 5,619 points
+    noise removal keeps of 13,217 subsampled: without floor and ceiling the room falls apart into
+    components, and the largest (mostly furniture) is kept alone. Pinned so that either shows."""
+    assert set(np.unique(navvis["gt_class"])) == {int(PointClass.CLUTTER), int(PointClass.STRUCTURE)}
+    assert 5000 <= len(navvis) <= 13_217
+    m = structure_clutter_metrics(navvis["gt_class"].to_numpy(), navvis["class"].to_numpy())
+    clutter = m["per_class"]["clutter"]
+    assert m["n_scored"] == len(navvis) and m["accuracy"] >= 0.42
+    assert clutter["precision"] >= 0.87 and clutter["recall"] >= 0.39 and clutter["f1"] >= 0.54
+
+
+# --- the floor scans: no ground truth; the plan must be plausible ---------------------------------
+
+
+@pytest.fixture(scope="module")
+def sample1(model):
+    return _run(_scan("sample1.ply"), "none", model)
+
+
+@pytest.fixture(scope="module")
+def sample2(model):
+    return _run(_scan("sample2.ply"), "none", model)
+
+
+@pytest.fixture(scope="module")
+def registration_1(model):
+    return _run(_scan("registration_1.ply"), "none", model)
+
+
+# Today: sample1 2 (a room, and a hall merged with the room beside it), sample2 8,
+# registration_1 1 (its corridor and rooms; no ceiling segment is found). One space more or
+# less is a better or worse parse; everything in one space, or a space per scanner streak, is not.
+@pytest.mark.parametrize("scan, spaces", [("sample1", (2, 8)), ("sample2", (6, 14)), ("registration_1", (1, 8))])
+def test_floor_scans_parse_into_a_plausible_number_of_spaces(request, scan, spaces):
+    run = request.getfixturevalue(scan)
+    assert spaces[0] <= len(run["footprints"]) <= spaces[1]
+
+
+# Today the least scanned footprint is 0.945 of sample1, 0.997 of sample2 and 0.866 of
+# registration_1 (its corridor's unscanned patches and the strips, narrower than a room, along
+# its scanned rim). Before, sample1's hall and registration_1's corridor claimed their bounding
+# boxes, about half of it ground nobody scanned.
+@pytest.mark.parametrize("scan, least", [("sample1", 0.92), ("sample2", 0.97), ("registration_1", 0.85)])
+def test_floor_scan_footprints_lie_on_the_scanned_area(request, scan, least):
+    fractions = _footprints_on_the_scan(request.getfixturevalue(scan))
+    assert min(fractions) >= least, [round(f, 3) for f in fractions]
