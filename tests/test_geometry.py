@@ -490,3 +490,19 @@ def test_unscanned_cells_are_those_reached_from_outside_through_empty_cells():
     # a gap up to close_gap wide is closed: 0.75 m is, with close_gap 0.75
     narrow = ring[~((ring[:, 0] > 1.0) & (ring[:, 0] < 1.6) & (ring[:, 1] < 0.25))]
     assert [1.375, 1.375] not in unscanned_cells(narrow, np.zeros(2), 0.25, close_gap=0.75).tolist()
+
+
+def test_a_space_nowhere_a_room_wide_gets_no_footprint_and_the_others_keep_theirs(caplog):
+    """A 0.6 m strip between two walls (a space the parser cut off) is no room: no footprint,
+    a warning; before, it stopped the stage with 'fill no grid cell'."""
+    rng = np.random.default_rng(23)
+    room = sample_room(rng, 0.0, 0.0, 4.0, 3.0, 2.8, space=0)
+    strip = sample_room(rng, 0.0, 3.2, 4.0, 3.8, 2.8, space=1)
+    df = pd.concat([room, strip], ignore_index=True)
+    xyz = df[["x", "y", "z"]].to_numpy()
+    zeros = np.zeros(len(df), dtype=np.int16)
+    with caplog.at_level("WARNING", logger="orthobim.footprints"):
+        fps = extract_footprints(xyz[:, :2], xyz[:, 2], df["gt_class"].to_numpy(), df["gt_space"].to_numpy(), zeros,
+                                 settings=settings(ExtractFootprints))
+    assert list(fps) == [0] and fps[0].polygon.area == pytest.approx(12.0, abs=0.3)
+    assert "space 1: a space's" in caplog.text and "nowhere 1.2 m wide" in caplog.text

@@ -190,7 +190,8 @@ def registration_1(model):
 
 
 # Today: sample1 2 (a room, and a hall merged with the room beside it), sample2 8,
-# registration_1 1 (its corridor and rooms; no ceiling segment is found). One space more or
+# registration_1 3 (its corridor with most rooms, found from free space: no ceiling segment is
+# found; a fourth space, a strip nowhere a room wide, gets no footprint). One space more or
 # less is a better or worse parse; everything in one space, or a space per scanner streak, is not.
 @pytest.mark.parametrize("scan, spaces", [("sample1", (2, 8)), ("sample2", (6, 14)), ("registration_1", (1, 8))])
 def test_floor_scans_parse_into_a_plausible_number_of_spaces(request, scan, spaces):
@@ -198,7 +199,7 @@ def test_floor_scans_parse_into_a_plausible_number_of_spaces(request, scan, spac
     assert spaces[0] <= len(run["footprints"]) <= spaces[1]
 
 
-# Today the least scanned footprint is 0.945 of sample1, 0.997 of sample2 and 0.866 of
+# Today the least scanned footprint is 0.945 of sample1, 0.997 of sample2 and 0.884 of
 # registration_1 (its corridor's unscanned patches and the strips, narrower than a room, along
 # its scanned rim). Before, sample1's hall and registration_1's corridor claimed their bounding
 # boxes, about half of it ground nobody scanned.

@@ -10,6 +10,7 @@ ground the scan did not see (:func:`unscanned_cells`, :func:`clip_to_scanned`).
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +21,8 @@ from shapely.geometry import Polygon, box
 from orthobim.errors import EmptyInputError
 from orthobim.model import Footprint
 from orthobim.settings import Settings, integer, number
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -71,6 +74,10 @@ class ExtractFootprints(Settings):
     face_verticality: float = number(low=0, high=1)
     face_bin: float = number(low=0, low_open=True, unit="m")
     face_step: float = number(low=0, low_open=True, unit="m")
+
+
+class NarrowSpaceError(EmptyInputError):
+    """A space narrower than ``min_width`` everywhere: a strip between walls, no room."""
 
 
 def _odd_cells(length: float, grid_size: float) -> int:
@@ -131,6 +138,7 @@ def grid_footprint(
     k_open = _odd_cells(min_width, grid_size) if min_width > 0 else 1
     if k_open * grid_size > 2.0 * min_width:
         k_open = 1
+    filled_cells = bool(occupied.any())
     if k_close > 1 or k_open > 1:
         pad = max(k_close, k_open)  # operations near the border must not be clipped by the array's edge
         padded = np.pad(occupied, pad)
@@ -143,6 +151,8 @@ def grid_footprint(
         occupied = padded[pad:-pad, pad:-pad]
     occupied = ndimage.binary_fill_holes(occupied)
     labels, n = ndimage.label(occupied)
+    if n == 0 and filled_cells:
+        raise NarrowSpaceError(f"a space's {len(xy)} points are nowhere {min_width} m wide (min_width): no room")
     if n == 0:
         raise EmptyInputError(f"a space's {len(xy)} points fill no grid cell of {grid_size} m: lower min_cell_points")
     if n > 1:
@@ -619,14 +629,15 @@ def extract_footprints(
         mine = (space == s) & structural
         if mine.sum() < 3:
             continue
-        if (mine & ~is_wall).any():
-            gap = close_gap
-            polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, gap, min_width)
-        else:
-            # no floor or ceiling (a scan cropped to a band of the walls): the walls' ring, its
-            # doorways (narrower than a room) closed, is the outline of the room
-            gap = max(close_gap, min_width)
-            polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, gap, min_width, fill_first=True)
+        # no floor or ceiling (a scan cropped to a band of the walls): the walls' ring, its
+        # doorways (narrower than a room) closed, is the outline of the room
+        ring = not (mine & ~is_wall).any()
+        gap = max(close_gap, min_width) if ring else close_gap
+        try:
+            polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, gap, min_width, fill_first=ring)
+        except NarrowSpaceError as exc:  # a strip the parser cut off between walls: no footprint, no room
+            log.warning("space %d: %s; it gets no footprint", int(s), exc)
+            continue
         own_walls = (space == s) & is_wall
         ceiling_z = z[(space == s) & (cls == PointClass.CEILING)]
         high = own_walls & (z >= (np.median(ceiling_z) if len(ceiling_z) else z[mine].max()) - wall_band)
