@@ -494,6 +494,8 @@ evaluate:
   merge_angle_deg: 1.0
   merge_offset_fraction: 0.25
   merge_gap: 0.02
+  room_iou: 0.5
+  face_tolerance: 0.025
 """
 
 
