@@ -15,8 +15,14 @@ from dataclasses import dataclass
 
 from pathlib import Path
 
+from orthobim.evaluate.classification import (
+    STRUCTURE_CLUTTER,
+    classification_metrics,
+    has_ground_truth,
+    knows_classes,
+    structure_clutter_metrics,
+)
 from orthobim.evaluate.settings import Evaluate
-from orthobim.evaluate.classification import classification_metrics, has_ground_truth
 from orthobim.evaluate.model import evaluate_model
 from orthobim.evaluate.spaces import space_metrics
 from orthobim.io import read_points, write_metrics
@@ -46,6 +52,11 @@ def add_classification_arguments(parser):
     parser.add_argument("confusion_png", help="confusion matrix to write (PNG)")
 
 
+def _score(value) -> str:
+    """A score for the log: three decimals, or "undefined" (nothing to divide by)."""
+    return "undefined" if value is None else f"{value:.3f}"
+
+
 def run_classification(args, context):
     points = read_points(args.classified, required=("x", "y", "z", "class"))
     result = {"dataset": context.name, "has_ground_truth": has_ground_truth(points), "trained_on": context.trained_on}
@@ -57,17 +68,31 @@ def run_classification(args, context):
     if context.trained_on:
         result["warning"] = "the classifier was trained on a sample of this dataset: these scores are optimistic"
         log.warning("%s: %s", context.name, result["warning"])
-    metrics = classification_metrics(points["gt_class"].to_numpy(), points["class"].to_numpy())
-    result.update(metrics)
+    gt, pred = points["gt_class"].to_numpy(), points["class"].to_numpy()
+    binary = structure_clutter_metrics(gt, pred)
+    suffix = " (trained on)" if context.trained_on else ""
+    if not knows_classes(points):
+        # instance labels: clutter or not, and nothing about walls against ceilings
+        result.update(scored="structure_vs_clutter", structure_vs_clutter=binary)
+        write_metrics(args.classification_json, result)
+        clutter = binary["per_class"]["clutter"]
+        log.info(
+            "%s: %d points scored as structure or clutter: accuracy %s, clutter precision %s, recall %s, F1 %s",
+            context.name, binary["n_scored"], *(_score(v) for v in (binary["accuracy"], clutter["precision"],
+                                                                    clutter["recall"], clutter["f1"])),
+        )
+        plot_confusion(binary["confusion"]["matrix"], STRUCTURE_CLUTTER, args.confusion_png,
+                       title=f"{context.name}: structure or clutter, accuracy {binary['accuracy']:.2f}{suffix}")
+        return
+    metrics = classification_metrics(gt, pred)
+    result.update(scored="four_classes", **metrics, structure_vs_clutter=binary)
     write_metrics(args.classification_json, result)
     log.info(
         "%s: %d points scored, %d ignored (%d outliers): overall accuracy %.3f, macro F1 %.3f",
         context.name, metrics["n_scored"], metrics["n_ignored"], metrics["n_outliers"],
         metrics["overall_accuracy"], metrics["macro_f1"],
     )
-    title = f"{context.name}: classification, OA {metrics['overall_accuracy']:.2f}"
-    if context.trained_on:
-        title += " (trained on)"
+    title = f"{context.name}: classification, OA {metrics['overall_accuracy']:.2f}{suffix}"
     plot_confusion(metrics["confusion"]["matrix"], CLASSES, args.confusion_png, title=title)
 
 
