@@ -326,6 +326,7 @@ stages:
       cmd: >-
         PYTHONPATH=src python stages/fit_model.py --name ${key} data/${key}/spaces.parquet data/${key}/floorplan.geojson
         data/${key}/storeys.json data/${key}/model.json data/${key}/model.geojson --picture data/${key}/plan.png
+        --metrics metrics/${key}/fit_model.json
       deps:
         - stages/fit_model.py
         - src/orthobim/__init__.py
@@ -347,6 +348,9 @@ stages:
       outs:
         - data/${key}/model.json
         - data/${key}/model.geojson
+      metrics:
+        - metrics/${key}/fit_model.json:
+            cache: false
       plots:
         - data/${key}/plan.png
 

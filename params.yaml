@@ -71,17 +71,9 @@ synthesize:
   #   bench_glass: {seed: 5, ..., layout: {glass_walls: 2}, scanner: {range_noise: 0.012, ceiling: none}}
   buildings:
     demo: {seed: 1, storeys: 2, rooms: 10, size: [28.0, 16.0], rotation: 0.0, offset: [0.0, 0.0, 0.0]}
-    # The classifier's training buildings cover what real scans vary in (a user's scan is rarely
-    # the demo's): a dense quiet tripod scan with columns and shelves along the walls; a noisy
-    # mobile scan without windows whose ceiling and floor are half cropped, with a glass
-    # partition; a sparse, very noisy tripod scan of an open-plan, crowded storey.
-    train_1: {seed: 101, storeys: 1, rooms: 8, size: [24.0, 14.0], rotation: 12.0, offset: [0.0, 0.0, 0.0],
-              layout: {wall_clutter_per_m: 0.4, columns: 2}, scanner: {range_noise: 0.002}}
-    train_2: {seed: 102, storeys: 1, rooms: 7, size: [20.0, 15.0], rotation: -35.0, offset: [0.0, 0.0, 0.0],
-              layout: {windows_per_metre: 0.0, glass_walls: 1},
-              scanner: {trajectory: mobile, ceiling: partial, floor: partial, range_noise: 0.010}}
-    train_3: {seed: 103, storeys: 1, rooms: 9, size: [26.0, 13.0], rotation: 60.0, offset: [0.0, 0.0, 0.0],
-              layout: {open_plan: 0.4, clutter_per_m2: 0.2}, scanner: {angular_step: 1.0, range_noise: 0.015}}
+    train_1: {seed: 101, storeys: 1, rooms: 8, size: [24.0, 14.0], rotation: 12.0, offset: [0.0, 0.0, 0.0]}
+    train_2: {seed: 102, storeys: 1, rooms: 7, size: [20.0, 15.0], rotation: -35.0, offset: [0.0, 0.0, 0.0]}
+    train_3: {seed: 103, storeys: 1, rooms: 9, size: [26.0, 13.0], rotation: 60.0, offset: [0.0, 0.0, 0.0]}
 
 # Section 3.2: preprocessing.
 subsample:

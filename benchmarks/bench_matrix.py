@@ -105,7 +105,7 @@ def summarise(work: Path, name: str) -> dict:
     # what each stage chose on the evidence the scan had
     out["choices"] = {
         "spaces": (_read(metrics / "parse_spaces.json") or {}).get("storeys"),
-        "exterior_thickness": (_read(metrics / "fit_model.json") or {}).get("thickness_sources"),
+        "thickness": (_read(metrics / "fit_model.json") or {}).get("thickness_sources"),
     }
     return out
 

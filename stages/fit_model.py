@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from orthobim.fitting import FitModel, fit_model
-from orthobim.io import read_json, read_points
+from orthobim.io import read_json, read_points, write_metrics
 from orthobim.model import assemble_model, read_floorplan, write_model, write_model_geojson
 from orthobim.pipeline import run_stage
 from orthobim.plots import plot_plan
@@ -21,6 +21,8 @@ def parse_args(argv):
     parser.add_argument("out_model", help="the model with every parameter and its fit (JSON)")
     parser.add_argument("out_geojson", help="the model's walls and spaces (GeoJSON)")
     parser.add_argument("--picture", required=True, help="top-down picture of the model over the points (PNG)")
+    parser.add_argument("--metrics", required=True,
+                        help="what the fit chose on the scan's evidence: walls' thickness sources per storey (JSON)")
     return parser.parse_args(argv)
 
 
@@ -44,6 +46,7 @@ def main(argv=None):
     model = assemble_model(args.name, frame, storeys, walls, spaces, slabs, report)
     write_model(args.out_model, model)
     write_model_geojson(args.out_geojson, model)
+    write_metrics(args.metrics, report)
     plot_plan(points, model.to_dict(), args.picture)
 
 

@@ -47,6 +47,11 @@ def test_dvc_repro_builds_a_tiny_building_to_a_valid_ifc(tmp_path):
     assert spaces["n_spaces"] == spaces["n_spaces_truth"]
     model = json.loads((metrics / "model.json").read_text())
     assert model["has_reference"] and model["walls"][1]["matching"] >= 0.5
+    # what the stages chose on the scan's evidence: a full ceiling, walls measured or stated
+    choices = json.loads((metrics / "parse_spaces.json").read_text())
+    assert {s["space_source"] for s in choices["storeys"].values()} == {"ceiling"}
+    fit = json.loads((metrics / "fit_model.json").read_text())
+    assert sum(fit["thickness_sources"].values()) == sum(s["walls"] for s in fit["storeys"].values()) > 0
     from orthobim.ifc import validate_ifc
 
     assert validate_ifc(proj / "data/tiny/model.ifc", express_rules=False) == []

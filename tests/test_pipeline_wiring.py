@@ -17,6 +17,8 @@ import pytest
 import yaml
 
 from orthobim.settings import settings_class
+from orthobim.synth import OVERRIDES
+from orthobim.synth.params import BuildingParams
 
 ROOT = Path(__file__).resolve().parents[1]
 DVC = yaml.safe_load((ROOT / "dvc.yaml").read_text())
@@ -79,8 +81,13 @@ def test_stage_settings_class_declares_exactly_the_params_dvc_tracks(stage):
     assert sorted(_normalise(p) for p in cls.dvc_params()) == declared
     for name in _items(stage):
         for group, reader in _group_fields(cls, name):
-            keys = _lookup(group)
+            keys = dict(_lookup(group))
             assert isinstance(keys, dict), f"{group} is not a group"
+            if reader is BuildingParams:
+                # a building may override some keys of the shared simulator groups for itself
+                for key, shared in OVERRIDES.items():
+                    own = keys.pop(key, {})
+                    assert set(own) <= set(shared.group_keys()), f"{group}.{key}: {sorted(set(own) - set(shared.group_keys()))}"
             assert sorted(keys) == sorted(reader.group_keys()), f"{group}: params.yaml keys != {reader.__name__} fields"
         cls.from_params(ROOT / "params.yaml", name=name)  # and the project's values pass its checks
 
