@@ -104,8 +104,16 @@ def real_data():
 #: Test files that run the whole pipeline; they start first, so that on two workers
 #: (`make test` runs pytest-xdist) the rest of the suite runs beside them instead of after.
 LONG_FIRST = ("test_reproduce.py",)
+#: Then two files of a few seconds: xdist's --dist loadfile hands each worker a second file
+#: up front (its #277), and the one queued behind the pipeline-long file runs after it, at
+#: the end of the suite, while the other worker has nothing left to do.
+SHORT_NEXT = ("test_model.py", "test_readers_coordinates.py")
 
 
 def pytest_collection_modifyitems(config, items):
-    items.sort(key=lambda item: item.path.name not in LONG_FIRST)  # stable: the rest keep their order
+    def rank(item):
+        name = item.path.name
+        return 0 if name in LONG_FIRST else (1 + SHORT_NEXT.index(name) if name in SHORT_NEXT else 9)
+
+    items.sort(key=rank)  # stable: the rest keep their order
 
