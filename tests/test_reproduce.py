@@ -1,9 +1,12 @@
 """A fresh clone reproduces what is committed: `dvc repro` leaves git and dvc clean.
 
 The committed dvc.lock and metrics are the project's claims; a user who clones it and runs the
-pipeline must get the same files, or `dvc metrics diff` shows changes nobody made. This runs the
-whole default pipeline (the demo building and the classifier's training buildings) in a clone of
-the last commit, so it takes a few minutes: it is the one test that does.
+pipeline must get the same files, or `dvc metrics diff` shows changes nobody made. This runs
+the default building's whole pipeline in a clone of the last commit: the demo building from
+its scan to its IFC and scores, and everything it depends on (the classifier, trained from
+scratch on the training buildings' features). The training buildings' own reconstruction
+(their spaces, models and IFC, the same code the demo runs) is left to `make run`: with it the
+test took 15.5 minutes of the suite's 15 on two cores. It is the one test that takes minutes.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The default building's last stages: `dvc repro` of these runs all it depends on.
+TARGETS = ["export_ifc@demo", "evaluate@demo"]
 
 
 def _run(cmd, cwd, env, timeout=1800):
@@ -33,8 +38,9 @@ def test_a_fresh_clone_reproduces_the_committed_lock_and_metrics(tmp_path):
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
     env.pop("PYTHONPATH", None)
     _run(["git", "clone", "-q", str(ROOT), str(clone)], tmp_path, env)
-    _run(["dvc", "repro", "-q"], clone, env)
+    _run(["dvc", "repro", "-q", *TARGETS], clone, env)
     changed = _run(["git", "status", "--porcelain"], clone, env)
     diff = _run(["git", "diff", "--", "metrics"], clone, env)
     assert changed == "", f"the pipeline does not reproduce the commit:\n{changed}\n{diff[-4000:]}"
-    assert _run(["dvc", "status", "--json"], clone, env).strip() == "{}"
+    # every stage the demo's model and scores depend on matches dvc.lock, classifier included
+    assert _run(["dvc", "status", "--json", "--with-deps", *TARGETS], clone, env).strip() == "{}"
