@@ -37,6 +37,16 @@ def _project_params():
     return load_params(PARAMS_FILE)  # read once; from_dict never changes it
 
 
+def wall_points(rng, x0, y0, x1, y1, z0, z1, space, spacing=0.05):
+    """Wall points of ``space`` on the vertical strip from (x0, y0) to (x1, y1), z0..z1, about ``spacing`` apart."""
+    n_along = max(int(np.hypot(x1 - x0, y1 - y0) / spacing), 1)
+    n_up = max(int((z1 - z0) / spacing), 1)
+    t = rng.uniform(0, 1, n_along * n_up)
+    z = rng.uniform(z0, z1, n_along * n_up)
+    return pd.DataFrame({"x": x0 + t * (x1 - x0), "y": y0 + t * (y1 - y0), "z": z,
+                         "gt_class": np.int8(PointClass.WALL), "gt_space": np.int32(space)})
+
+
 def sample_room(rng, x0, y0, x1, y1, height, space, spacing=0.05, walls=True, ceiling=True, floor=True):
     """Points on the floor, ceiling and four walls of the box [x0,x1] x [y0,y1] x [0,height].
 

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 from sklearn.metrics import rand_score
 
-from conftest import sample_room, settings
+from conftest import sample_room, wall_points as _wall, settings
 from orthobim.errors import EmptyInputError
 from orthobim.schema import PointClass
 from orthobim.spaces import ParseSpaces, graph_from_json, graph_to_json, parse_spaces
@@ -99,15 +99,6 @@ def test_spaces_are_numbered_across_storeys(two_rooms):
     assert sorted(graph.nodes) == [0, 1, 2, 3]
     assert {graph.nodes[n]["storey"] for n in (2, 3)} == {1}
     assert not graph.has_edge(0, 2)
-
-
-def _wall(rng, x0, y0, x1, y1, z0, z1, space, spacing=0.05):
-    n_along = max(int(np.hypot(x1 - x0, y1 - y0) / spacing), 1)
-    n_up = max(int((z1 - z0) / spacing), 1)
-    t = rng.uniform(0, 1, n_along * n_up)
-    z = rng.uniform(z0, z1, n_along * n_up)
-    return pd.DataFrame({"x": x0 + t * (x1 - x0), "y": y0 + t * (y1 - y0), "z": z,
-                         "gt_class": np.int8(PointClass.WALL), "gt_space": np.int32(space)})
 
 
 def test_a_room_with_an_open_door_is_not_merged_into_the_corridor(rng):

@@ -7,19 +7,10 @@ import pandas as pd
 import pytest
 from sklearn.metrics import rand_score
 
-from conftest import sample_room, settings
+from conftest import sample_room, wall_points as _wall, settings
 from orthobim.errors import EmptyInputError
 from orthobim.schema import PointClass
 from orthobim.spaces import ParseSpaces, ceiling_cover, free_space_seeds, parse_spaces
-
-
-def _wall(rng, x0, y0, x1, y1, z0, z1, space, spacing=0.05):
-    n_along = max(int(np.hypot(x1 - x0, y1 - y0) / spacing), 1)
-    n_up = max(int((z1 - z0) / spacing), 1)
-    t = rng.uniform(0, 1, n_along * n_up)
-    z = rng.uniform(z0, z1, n_along * n_up)
-    return pd.DataFrame({"x": x0 + t * (x1 - x0), "y": y0 + t * (y1 - y0), "z": z,
-                         "gt_class": np.int8(PointClass.WALL), "gt_space": np.int32(space)})
 
 
 def _labelled(df):
