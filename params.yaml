@@ -82,6 +82,7 @@ subsample:
 remove_noise:
   distance: 0.25              # Table 14 (2): connected-component distance
   min_points: 20000           # components at least this large are kept besides the largest
+  min_fraction: 0.1           # and those at least this share of the largest (a room without floor and ceiling: its walls)
 
 separate_levels:
   radius: 0.25                # Table 14 (3): neighbourhood for normals and verticality

@@ -151,6 +151,28 @@ class TestRemoveNoise:
         assert len(kept) == len(a) + len(b)
         assert report["kept_sizes"] == [30_000, 25_000]
 
+    def test_walls_of_a_room_without_floor_and_ceiling_are_kept(self):
+        # a mobile scan cropped to 1.5-3.4 m: four walls and a desk, nothing links them
+        rng = np.random.default_rng(7)
+
+        def slab(lo, hi, n):
+            return rng.uniform(lo, hi, (n, 3))
+
+        walls = [
+            slab([0.0, 0.3, 1.5], [0.02, 3.5, 3.4], 3000),
+            slab([6.0, 0.3, 1.5], [6.02, 3.5, 3.4], 2500),
+            slab([0.3, 0.0, 1.5], [5.7, 0.02, 3.4], 4000),
+            slab([0.3, 3.8, 1.5], [5.7, 3.82, 3.4], 3500),
+        ]
+        desk = slab([2.0, 1.5, 1.5], [4.0, 2.5, 1.55], 5000)
+        stray = slab([3.0, 2.0, 3.0], [3.05, 2.05, 3.05], 40)
+        xyz = np.vstack([desk, *walls, stray])
+        kept, report = remove_noise(table(xyz), settings=stage_settings(RemoveNoise))
+        assert sorted(report["kept_sizes"]) == [2500, 3000, 3500, 4000, 5000]
+        assert report["n_dropped"] == 40
+        only_largest, _ = remove_noise(table(xyz), settings=stage_settings(RemoveNoise, min_fraction=1.0))
+        assert len(only_largest) == 5000
+
     def test_georeferenced_input(self):
         xyz = np.r_[dense_room(n=30_000), [[60.0, 0, 0]]] + [690000.0, 5_300_000.0, 500.0]
         kept, report = remove_noise(table(xyz), settings=stage_settings(RemoveNoise))

@@ -65,12 +65,17 @@ class RemoveNoise(Settings):
     min_points : int, points
         Components at least this large are kept besides the largest (a second wing reached
         through a gap wider than ``distance``).
+    min_fraction : float, in [0, 1]
+        And so are components at least this fraction of the largest: a room scanned without
+        its floor and ceiling falls apart into its walls and furniture, each far smaller than
+        ``min_points`` but comparable in size (1: the largest alone, as the paper).
     """
 
     GROUP = "remove_noise"
 
     distance: float = number(low=0, low_open=True, unit="m")
     min_points: int = integer(low=1, unit="points")
+    min_fraction: float = number(low=0, high=1)
 
 
 def _columns(points: pd.DataFrame, what: str) -> list[np.ndarray]:
@@ -416,8 +421,9 @@ def remove_noise(points: pd.DataFrame, *, settings: RemoveNoise) -> tuple[pd.Dat
     points : DataFrame with float64 columns x, y, z (metres) and any others
         A (usually subsampled) scan.
     settings : RemoveNoise
-        ``distance``, the linking distance (metres), and ``min_points``, the size from which a
-        component other than the largest is kept.
+        ``distance``, the linking distance (metres); ``min_points`` and ``min_fraction``, the
+        size (points, or share of the largest) from which a component other than the largest is
+        kept.
 
     Returns
     -------
@@ -433,14 +439,14 @@ def remove_noise(points: pd.DataFrame, *, settings: RemoveNoise) -> tuple[pd.Dat
     EmptyInputError
         If ``points`` is empty.
     """
-    distance, min_points = settings.distance, settings.min_points
+    distance, min_points, min_fraction = settings.distance, settings.min_points, settings.min_fraction
     if len(points) == 0:
         raise EmptyInputError(
             "remove_noise: the point table has no points; check the subsample stage's input scan"
         )
     labels = connected_components(np.column_stack(_columns(points, "remove_noise")), distance)
     sizes = np.bincount(labels)
-    keep_comp = sizes >= min_points
+    keep_comp = (sizes >= min_points) | (sizes >= min_fraction * sizes[0])
     keep_comp[0] = True  # the largest (labels are ordered by size)
     keep = keep_comp[labels]
     kept = points.loc[keep].reset_index(drop=True)
@@ -455,5 +461,6 @@ def remove_noise(points: pd.DataFrame, *, settings: RemoveNoise) -> tuple[pd.Dat
         "largest_dropped": int(dropped_sizes.max()) if len(dropped_sizes) else 0,
         "distance": distance,
         "min_points": min_points,
+        "min_fraction": min_fraction,
     }
     return kept, report
