@@ -112,6 +112,9 @@ compute_features:
   column_floor_span_cells: 4
   column_ceiling_span_cells: 0
   column_cover_span_cells: 2  # column_cover: the column's top against the highest point within this many cells
+  # A column whose highest point faces up (floor or desk, nothing seen above: a cropped ceiling)
+  # takes the highest ceiling or wall top within this many cells (3 m) as its ceiling (0: its own top).
+  column_open_span_cells: 24
   # plane_top: column_top along the point's own vertical surface, this far each way (metres). A
   # wall's face under a window stops at the sill, as a cabinet's front does, but beside the
   # window (up to 2 m wide) it runs on to the ceiling.
@@ -199,6 +202,8 @@ fit_model:
   min_reveal_points: 150      # reveal points a line of exterior wall needs to be measured (fewer: a short piece whose points beyond are not reveals)
   reveal_cluster: 10          # the outer face is first the deepest reveal point with this many others within `noise` before it
   reveal_span: 0.08           # then the end of the reveals' last reveal_span before it (2 x their mean - its start: the range noise does not push it out)
+  # a reveal's points: jambs are walls, but a window's head (seen from below) is often called ceiling, a sill's edge clutter
+  reveal_classes: [wall, ceiling, clutter]
   facade_extent: 0.3          # façade points locate an outer face if they span this along the wall and in height
   noise: 0.02                 # the scan's range noise: reveals lie beyond it; the paper's Nelder-Mead loss is quadratic within it
   face_window: 0.05           # a face's own returns lie within this of it (its position is their median)

@@ -356,3 +356,36 @@ def test_plane_top_tells_the_wall_under_a_window_from_a_cabinet(angle, offset):
     assert np.allclose(out.loc[top, "plane_top"], out.loc[top, "column_top"])
     with pytest.raises(ParamsError, match="plane_reach"):
         compute_features(pts, settings=only(["plane_top"], plane_reach=-1.0), storeys=storeys)
+
+
+def test_without_a_ceiling_furniture_still_stops_short_of_the_walls():
+    """The bookshelf scene scanned without its ceiling (a cropped export): the walls' tops stand in
+    for the ceiling, so the shelf's face reaches 1.8 / 3.0 of its column, the floor 0, and the
+    floor's column counts as covered, as under a ceiling."""
+    rng = np.random.default_rng(4)
+    from conftest import sample_room
+
+    room = sample_room(rng, 0.0, 0.0, 4.0, 3.0, 3.0, space=0)
+    room = room[room["gt_class"] != 0].copy()  # no ceiling
+    floor_rows = room["gt_class"] == 1
+    room.loc[floor_rows, "z"] = rng.normal(0.0, 0.003, int(floor_rows.sum()))  # a scanner's range noise
+    u, v = np.meshgrid(np.arange(1.0, 2.0, 0.03), np.arange(0.0, 1.8, 0.03))
+    shelf = pd.DataFrame({"x": u.ravel(), "y": np.full(u.size, 2.6), "z": v.ravel(), "gt_class": 3, "gt_space": 0})
+    pts = pd.concat([room, shelf], ignore_index=True)
+    pts["storey"] = np.int16(0)
+    storeys = [{"id": 0, "floor": 0.0, "ceiling": 3.0, "viewpoint": [2.0, 1.5, 1.5]}]
+    names = ["column_top", "column_cover"]
+    out = compute_features(pts, settings=only(names), storeys=storeys)
+    wall = (out["gt_class"] == 2) & (out["y"] == 3.0) & out["z"].between(0.5, 2.5) & out["x"].between(1.2, 1.8)
+    face = (out["gt_class"] == 3) & out["z"].between(0.5, 1.5) & out["x"].between(1.2, 1.8)
+    floor = (out["gt_class"] == 1) & out["x"].between(0.5, 3.5) & out["y"].between(0.5, 2.0)
+    assert out.loc[wall, "column_top"].median() > 0.9
+    assert out.loc[face, "column_top"].median() == pytest.approx(1.8 / 3.0, abs=0.05)
+    assert out.loc[floor, "column_top"].abs().max() < 0.02
+    assert (out.loc[floor, "column_cover"] == 1.0).all()
+    # measured against their own tops, as first written, the shelf reaches its ceiling like a
+    # wall, and the floor's height is the noise of its points over a millimetre
+    old = compute_features(pts, settings=only(names, column_open_span_cells=0), storeys=storeys)
+    assert old.loc[face, "column_top"].median() > 0.9
+    assert old.loc[floor, "column_top"].abs().max() > 0.5
+    assert old.loc[floor, "column_cover"].median() < 0.9  # its noise against the noise around

@@ -210,6 +210,32 @@ def test_an_edge_short_of_a_far_end_wall_moves_out_onto_it():
     assert poly.bounds[2] == pytest.approx(10.0)
 
 
+def test_a_reveal_counts_whatever_room_and_class_its_outer_points_were_given():
+    """As the demo's north wall: the outer half of a 0.35 m window's jambs lies beyond the wall's
+    cells, where the next room's label had spread, and its head was called ceiling."""
+    from orthobim.schema import PointClass
+
+    rng = np.random.default_rng(7)
+    n = 3000
+    depth = rng.uniform(0.0, 0.35, n)
+    head = rng.random(n) < 0.3
+    x = np.where(head, rng.uniform(1.0, 2.2, n), np.where(rng.random(n) < 0.5, 1.0, 2.2))
+    z = np.where(head, 2.1, rng.uniform(0.9, 2.1, n))
+    outer_half = depth > 0.17
+    window = pd.DataFrame({"x": x, "y": -depth, "z": z, "gt_class": np.int8(PointClass.WALL), "gt_space": np.int32(0)})
+    window["class"] = np.where(head, np.int8(PointClass.CEILING), np.int8(PointClass.WALL)).astype(np.int8)
+    window["space"] = np.where(outer_half, 1, 0).astype(np.int32)
+    window["storey"] = np.int16(0)
+    scene = pd.concat([_scene(), window], ignore_index=True)
+    _, walls, _, _, _ = _build(scene, Frame(0.0, (0.0, 0.0, 0.0)))
+    outer = [w for w in walls if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
+    assert outer["thickness_source"] == "reveals" and outer["thickness"] == pytest.approx(0.35, abs=0.01)
+    # the jambs' own room's wall points alone end halfway: a wall half as thick
+    _, walls, _, _, _ = _build(scene[~((scene["space"] == 1) & (scene["y"] < -0.05))], Frame(0.0, (0.0, 0.0, 0.0)))
+    outer = [w for w in walls if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
+    assert outer["thickness"] == pytest.approx(0.17, abs=0.02)
+
+
 def test_a_window_reveal_beyond_the_face_pulls_the_edge_back_in():
     from orthobim.footprints import snap_edges_to_faces
 

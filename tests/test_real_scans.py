@@ -136,7 +136,7 @@ def s3dis(model):
 def test_s3dis_room_classification(s3dis):
     points = s3dis["points"]
     m = classification_metrics(points["gt_class"].to_numpy(), points["class"].to_numpy())
-    assert m["overall_accuracy"] >= 0.87  # 0.886 today
+    assert m["overall_accuracy"] >= 0.87  # 0.887 today
     f1 = {k: v["f1"] for k, v in m["per_class"].items()}
     assert f1["ceiling"] >= 0.96 and f1["floor"] >= 0.91 and f1["wall"] >= 0.83 and f1["clutter"] >= 0.84
 
@@ -160,15 +160,17 @@ def navvis(model):
 
 
 def test_navvis_room_structure_against_clutter(navvis):
-    """Today: accuracy 0.447, clutter precision 0.903, recall 0.426 (F1 0.579), on the 5,619 points
-    noise removal keeps of 13,217 subsampled: without floor and ceiling the room falls apart into
-    components, and the largest (mostly furniture) is kept alone. Pinned so that either shows."""
+    """Today: accuracy 0.763, clutter precision 0.864, recall 0.666 (F1 0.752), on 13,078 of the
+    13,217 subsampled points. Without floor and ceiling the room falls apart into components (its
+    furniture, each wall): noise removal keeps those of a tenth of the largest or more. Measured
+    against the walls' tops, where no ceiling was seen, furniture no longer reaches its column's
+    ceiling as a wall does (recall was 0.43 before). Pinned so that either shows."""
     assert set(np.unique(navvis["gt_class"])) == {int(PointClass.CLUTTER), int(PointClass.STRUCTURE)}
-    assert 5000 <= len(navvis) <= 13_217
+    assert 12_500 <= len(navvis) <= 13_217
     m = structure_clutter_metrics(navvis["gt_class"].to_numpy(), navvis["class"].to_numpy())
     clutter = m["per_class"]["clutter"]
-    assert m["n_scored"] == len(navvis) and m["accuracy"] >= 0.42
-    assert clutter["precision"] >= 0.87 and clutter["recall"] >= 0.39 and clutter["f1"] >= 0.54
+    assert m["n_scored"] == len(navvis) and m["accuracy"] >= 0.74
+    assert clutter["precision"] >= 0.84 and clutter["recall"] >= 0.63 and clutter["f1"] >= 0.72
 
 
 # --- the floor scans: no ground truth; the plan must be plausible ---------------------------------

@@ -125,6 +125,12 @@ class ComputeFeatures(Settings):
         own cell; across a thin wall the next room's ceiling may be higher).
     column_cover_span_cells : int, cells
         ``column_cover`` compares the column's top with the highest point within this many cells.
+    column_open_span_cells : int, cells
+        A column whose highest point faces up (a floor or a table top with nothing seen above
+        it: the ceiling cropped away, or a gap between its rings) takes as its ceiling the
+        highest ceiling or wall top within this many cells on each side, and a ``column_cover``
+        of 1 (0: its own top, as first written). Faces up: ``n_z`` above
+        ``column_min_verticality``, as a vertical point's ``1 - |n_z|`` is.
     plane_reach : float, metres
         ``plane_top`` looks this far each way along the point's own vertical surface.
     """
@@ -139,6 +145,7 @@ class ComputeFeatures(Settings):
     column_floor_span_cells: int = integer(low=0, unit="cells")
     column_ceiling_span_cells: int = integer(low=0, unit="cells")
     column_cover_span_cells: int = integer(low=0, unit="cells")
+    column_open_span_cells: int = integer(low=0, unit="cells")
     plane_reach: float = number(low=0, unit="m")
 
     @property
@@ -415,7 +422,8 @@ def compute_features(
             if columns is None:  # the column features come from one pass
                 columns = _columns(points, xyz, normals, settings.column_cell, settings.column_min_verticality,
                                    settings.column_floor_span_cells, settings.column_ceiling_span_cells,
-                                   settings.column_cover_span_cells, settings.plane_reach)
+                                   settings.column_cover_span_cells, settings.plane_reach,
+                                   settings.column_open_span_cells)
             column = columns[COLUMN_FEATURES.index(name)].astype(np.float32)
         else:  # pragma: no cover - _feature_names already refused it
             raise ParamsError(f"unknown feature {name}")
@@ -424,7 +432,8 @@ def compute_features(
     return out
 
 
-def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_span, cover_span, plane_reach):
+def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_span, cover_span, plane_reach,
+             open_span=0):
     """Highest and lowest vertical-surface point in each point's XY column, and the column's top.
 
     Heights are measured from the column's floor (its lowest point within ``floor_span``
@@ -433,6 +442,14 @@ def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_sp
     own ceiling height. Measuring from the storey's floor and ceiling instead taught the tree
     the training buildings' ceiling heights, and it called a room's lower ceiling a wall.
     The column's own highest point is measured against the highest within ``cover_span``.
+
+    Where nothing was seen above a column's highest point, which faces up (a floor or a desk
+    under a cropped ceiling), that point is no ceiling: measured against it, a desk would
+    reach its column's ceiling as a wall does, and the floor would have no height at all. Nor
+    is the top of a vertical surface where no ceiling was seen within ``open_span`` cells (a
+    cabinet's top, in a room scanned without its ceiling). Such an open column takes as its
+    ceiling the highest ceiling or top of a vertical surface within ``open_span`` cells (the
+    walls reach the ceiling), and a cover of 1, as under an open ceiling.
 
     Returns four arrays of shape (n,): top, bottom, cover and plane top.
     """
@@ -456,6 +473,24 @@ def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_sp
         np.minimum.at(low, (i, j), zs)
         own_top = high[i, j]
         around = ndimage.maximum_filter(high, size=2 * cover_span + 1, mode="constant", cval=-np.inf)[i, j]
+        is_open = np.zeros(shape, dtype=bool)
+        if open_span > 0:
+            # the normal of each column's highest point: facing down, it is a ceiling; facing
+            # up (a floor, a desk), nothing was seen above it
+            flat = i * shape[1] + j
+            order = np.lexsort((zs, flat))
+            last = order[np.r_[flat[order][1:] != flat[order][:-1], True]]
+            top_nz = np.zeros(shape)
+            top_nz.flat[flat[last]] = normals[m][last, 2]
+            up, down = top_nz > min_verticality, top_nz < -min_verticality
+            size = 2 * open_span + 1
+            # a column topped by a vertical surface is a wall's or furniture's: under a ceiling
+            # its own top is the ceiling, but with no ceiling anywhere near, a cabinet's top
+            # would be taken for one
+            ceiled_near = ndimage.maximum_filter(down, size=size, mode="constant", cval=False)
+            is_open = np.isfinite(high) & (up | ~ceiled_near)
+            reach = ndimage.maximum_filter(np.where(up, -np.inf, high), size=size, mode="constant", cval=-np.inf)
+            high = np.where(is_open & np.isfinite(reach), np.maximum(high, reach), high)
         if ceiling_span > 0:
             high = ndimage.maximum_filter(high, size=2 * ceiling_span + 1, mode="constant", cval=-np.inf)
         if floor_span > 0:
@@ -470,7 +505,7 @@ def _columns(points, xyz, normals, cell, min_verticality, floor_span, ceiling_sp
         b = np.minimum(np.where(np.isfinite(v_low[i, j]), v_low[i, j], zs), zs)
         top[m] = (t - base) / height
         bottom[m] = (b - base) / height
-        cover[m] = (own_top - base) / np.maximum(around - base, 1e-3)
+        cover[m] = np.where(is_open[i, j], 1.0, (own_top - base) / np.maximum(around - base, 1e-3))
         p = _plane_tops(xyz[m, :2], zs, normals[m], vs, cell, plane_reach)
         plane[m] = np.where(vs, (p - base) / height, top[m])
     return top, bottom, cover, plane

@@ -29,7 +29,7 @@ from scipy.optimize import minimize
 
 from orthobim.model import Plan
 from orthobim.schema import PointClass
-from orthobim.settings import Settings, choice, flag, integer, number
+from orthobim.settings import Settings, choice, flag, integer, names, number
 
 log = logging.getLogger("orthobim.fit_model")
 
@@ -68,6 +68,10 @@ class FitModel(Settings):
     reveal_span : float, metres
         Then at the end of the reveal depths in the last ``reveal_span`` before it (twice their
         mean less the span's start), which the range noise does not push outward.
+    reveal_classes : tuple of str
+        The classes a reveal's points may have: the jambs are walls, but a window's head is a
+        horizontal face seen from below, often called ceiling, and a deep sill's edge clutter
+        (``[wall]``: wall points only, as first written).
     facade_extent : float, metres
         Façade points (an outer face seen through another opening) locate a wall's outer face
         if they span this much along the wall and in height (10th to 90th percentile).
@@ -103,6 +107,7 @@ class FitModel(Settings):
     exterior_per_wall: bool = flag()
     reveal_cluster: int = integer(low=1, unit="points")
     reveal_span: float = number(low=0, low_open=True, unit="m")
+    reveal_classes: tuple = names(choices=("ceiling", "floor", "wall", "clutter"))
     facade_extent: float = number(low=0, low_open=True, unit="m")
     noise: float = number(low=0, low_open=True, unit="m")
     face_window: float = number(low=0, low_open=True, unit="m")
@@ -450,6 +455,12 @@ def prepare_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, sett
     # only: the fit stays linear in the number of walls
     across = {axis: np.argsort(wall_xy[:, 1 - axis], kind="stable") for axis in (0, 1)}
     across_u = {axis: wall_xy[order, 1 - axis] for axis, order in across.items()}
+    # the other points a reveal may be made of (a window head called ceiling), sorted likewise
+    codes = [int(PointClass[c.upper()]) for c in p.reveal_classes if c != "wall"]
+    other = np.isin(points["class"].to_numpy(), codes)
+    other_xy, other_space = local_xy[other], points["space"].to_numpy()[other]
+    other_across = {axis: np.argsort(other_xy[:, 1 - axis], kind="stable") for axis in (0, 1)}
+    other_u = {axis: other_xy[order, 1 - axis] for axis, order in other_across.items()}
     faces, groups = {}, {}
     for line_index, walls in by_line.items():
         axis = plan.lines[line_index]["axis"]
@@ -473,7 +484,18 @@ def prepare_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, sett
             keep = (depth > p.noise) & (depth <= p.max_thickness)
             g = groups.setdefault((line_index, side), {"walls": [], "reveals": [], "depth": [], "along": [], "z": []})
             g["walls"].append(i)
-            g["reveals"].append(reveal_depths(u_face, face, -side, p.max_thickness, noise=p.noise))
+            # a reveal lies inside the wall, whatever room its points were given: the outer half
+            # of a jamb lies beyond the wall's cells, where any room's label may have spread (points
+            # no room claims are the outside's, a façade's)
+            along = (space >= 0) & (s >= a + p.end_margin) & (s <= b - p.end_margin)
+            g["reveals"].append(reveal_depths(u[along], face, -side, p.max_thickness, noise=p.noise))
+            if codes:
+                o_lo, o_hi = np.searchsorted(other_u[axis], [coord - p.search, coord + p.search], side="left")
+                o_band = other_across[axis][o_lo:o_hi]
+                o_s = other_xy[o_band, axis]
+                o_along = (other_space[o_band] >= 0) & (o_s >= a + p.end_margin) & (o_s <= b - p.end_margin)
+                g["reveals"].append(reveal_depths(other_xy[o_band, 1 - axis][o_along], face, -side, p.max_thickness,
+                                                  noise=p.noise))
             g["depth"].append(depth[keep])
             g["along"].append(s[beyond][keep])
             g["z"].append(z[beyond][keep])
@@ -521,7 +543,7 @@ def fit_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, settings
             building's median for all of them.
         assumed_exterior_thickness : float or None
             Where no wall of the building has evidence; None: the smallest fitted shared wall.
-        max_thickness, min_reveal_points, reveal_cluster, reveal_span, facade_extent
+        max_thickness, min_reveal_points, reveal_cluster, reveal_span, reveal_classes, facade_extent
             See :func:`prepare_plan`, :func:`outer_face` and :func:`facade_depth`.
         face_window, noise : float
             See :func:`fit_line`; a point is a reveal's beyond ``noise`` of the face, and the outer
