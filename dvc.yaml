@@ -415,3 +415,65 @@ stages:
             cache: false
       plots:
         - data/${key}/confusion.png
+
+  # Section 5.1, Table 12: the comparison method of [32] (RANSAC planes, DBSCAN faces, Manhattan
+  # boxes) on the same classified wall points, scored as evaluate scores ours:
+  # `dvc metrics diff` shows metrics/NAME/baseline.json beside metrics/NAME/model.json.
+  baseline:
+    foreach: ${datasets}
+    do:
+      cmd: >-
+        PYTHONPATH=src python stages/baseline.py --name ${key} data/${key}/classified.parquet data/${key}/storeys.json
+        data/${key}/baseline_model.json --picture data/${key}/baseline_plan.png --metrics metrics/${key}/baseline_fit.json
+      deps:
+        - stages/baseline.py
+        - src/orthobim/__init__.py
+        - src/orthobim/baseline.py
+        - src/orthobim/errors.py
+        - src/orthobim/frame.py
+        - src/orthobim/io.py
+        - src/orthobim/model.py
+        - src/orthobim/pipeline.py
+        - src/orthobim/plots.py
+        - src/orthobim/schema.py
+        - src/orthobim/settings.py
+        - data/${key}/classified.parquet
+        - data/${key}/storeys.json
+      params:
+        - seed
+        - baseline
+      outs:
+        - data/${key}/baseline_model.json
+      metrics:
+        - metrics/${key}/baseline_fit.json:
+            cache: false
+      plots:
+        - data/${key}/baseline_plan.png
+
+  evaluate_baseline:
+    foreach: ${datasets}
+    do:
+      cmd: >-
+        PYTHONPATH=src python stages/evaluate_baseline.py --name ${key}
+        data/${key}/baseline_model.json data/raw/${key} metrics/${key}/baseline.json
+      deps:
+        - stages/evaluate_baseline.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
+        - src/orthobim/evaluate/__init__.py
+        - src/orthobim/evaluate/model.py
+        - src/orthobim/evaluate/settings.py
+        - src/orthobim/frame.py
+        - src/orthobim/io.py
+        - src/orthobim/model.py
+        - src/orthobim/pipeline.py
+        - src/orthobim/schema.py
+        - src/orthobim/settings.py
+        - data/${key}/baseline_model.json
+        - data/raw/${key}
+      params:
+        - sample_training.datasets
+        - evaluate
+      metrics:
+        - metrics/${key}/baseline.json:
+            cache: false

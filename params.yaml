@@ -210,6 +210,28 @@ fit_model:
 
 export_ifc: {}
 
+# Section 5.1, Table 12: the comparison method of Wu et al. [32], run on our classifier's wall
+# points and scored by `evaluate`'s rules (metrics/NAME/baseline.json beside metrics/NAME/model.json).
+# Not the paper's values (it gives none for [32]): ours, for a 0.05 m subsampled scan.
+baseline:
+  distance_threshold: 0.02    # RANSAC: a point this close to a plane is its inlier
+  ransac_n: 3                 # points per RANSAC hypothesis
+  iterations: 500             # hypotheses per plane
+  ransac_sample: 20000        # each plane is searched on a random sample of this many remaining points (a full storey: 10 s a plane)
+  min_inliers: 150            # planes are taken out until one has fewer inliers than this
+  max_planes: 300             # or this many per storey
+  max_normal_z: 0.1           # a vertical plane (wall face): |n_z| of its unit normal at most this
+  snap_angle_deg: 10.0        # and its normal within this of a building axis, onto which it is snapped
+  normal_angle_deg: 45.0      # a plane's inliers with their own normal farther off than this are a crossing wall's, left out of its faces
+  dbscan_eps: 0.35            # DBSCAN along the plane (position along it, height) splits it into faces
+  dbscan_min_samples: 10
+  min_instance_points: 150    # a face has at least this many points
+  min_length: 0.3             # and is at least this long
+  min_pair_distance: 0.05     # two parallel faces at least this far apart across (the thinnest wall)
+  max_pair_distance: 0.6      # and at most this far (the thickest wall) are one wall's two sides
+  min_overlap: 0.5            # if they overlap along the wall by this fraction of the shorter one
+  default_thickness: 0.3      # a wall seen on one face only (fit_model's assumed_exterior_thickness)
+
 # Section 4: evaluation against ground truth, where a dataset has it.
 evaluate:
   buffers: [0.05, 0.10, 0.20] # wall matching buffers around the reference centre-lines

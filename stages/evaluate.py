@@ -23,7 +23,7 @@ from orthobim.evaluate.classification import (
     structure_clutter_metrics,
 )
 from orthobim.evaluate.settings import Evaluate
-from orthobim.evaluate.model import evaluate_model
+from orthobim.evaluate.model import model_scores
 from orthobim.evaluate.spaces import space_metrics
 from orthobim.io import read_points, write_metrics
 from orthobim.model import read_model
@@ -131,24 +131,9 @@ def add_model_arguments(parser):
 def run_model(args, context):
     if not args.model_json:
         return
-    model = read_model(args.model)
-    result = {"dataset": context.name, "n_walls": len(model.walls), "n_spaces": len(model.spaces)}
-    reference_file = Path(args.raw) / "reference.json" if args.raw else None
-    result["has_reference"] = bool(reference_file and reference_file.is_file())
-    if result["has_reference"]:
-        scores = evaluate_model(read_model(reference_file), model, settings=context.settings)
-        result.update(scores)
-        for row in scores["walls"]:
-            log.info(
-                "%s: %2.0f cm buffer: matching %.3f (%d of %d), displacement %s, length %s, thickness %s, height %s",
-                context.name, 100 * row["buffer"], row["matching"], row["n_matched"], row["n_reference"],
-                *(_cm(row[k]) for k in ("displacement", "length", "thickness", "height")),
-            )
+    reference = Path(args.raw) / "reference.json" if args.raw else None
+    result = model_scores(read_model(args.model), reference, name=context.name, settings=context.settings)
     write_metrics(args.model_json, result)
-
-
-def _cm(value):
-    return "n/a" if value is None else f"{100 * value:.1f} cm"
 
 
 SECTIONS = (

@@ -62,6 +62,8 @@ STAGES = {
     "fit_model": "orthobim.fitting:FitModel",
     "export_ifc": "orthobim.ifc:ExportIfc",
     "evaluate": "orthobim.evaluate.settings:Evaluate",
+    "baseline": "orthobim.baseline:Baseline",
+    "evaluate_baseline": "orthobim.evaluate.settings:EvaluateBaseline",
 }
 
 __all__ = ["Settings", "STAGES", "settings_class", "number", "integer", "choice", "flag", "numbers", "names", "group"]

@@ -37,6 +37,7 @@ import copy
 import logging
 import math
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 import shapely
@@ -46,7 +47,7 @@ from scipy.sparse.csgraph import connected_components
 
 from orthobim.errors import ParamsError
 from orthobim.frame import rotate_xy
-from orthobim.model import BuildingModel, as_model
+from orthobim.model import BuildingModel, as_model, read_model
 
 log = logging.getLogger("orthobim.evaluate")
 
@@ -1007,3 +1008,46 @@ def evaluate_model(
         "storeys": {"only_in_reference": only_ref, "only_in_result": only_res},
         "tolerances": tolerances,
     }
+
+
+def model_scores(model: BuildingModel, reference_file: str | Path | None, *, name: str, settings) -> dict:
+    """A model's metrics file: its counts and, where the dataset has a reference, :func:`evaluate_model`'s scores.
+
+    What the evaluate stage writes as metrics/NAME/model.json for the fitted model, and the
+    evaluate_baseline stage as metrics/NAME/baseline.json for the baseline's: one function, so
+    both are scored alike.
+
+    Parameters
+    ----------
+    model : BuildingModel
+        The model to score.
+    reference_file : path-like or None
+        The dataset's reference model (the simulator's ``reference.json``); a scan without
+        one (None, or no such file) gets its counts only.
+    name : str
+        The dataset's name.
+    settings : orthobim.evaluate.settings.Evaluate
+        The matching tolerances (see :func:`evaluate_model`).
+
+    Returns
+    -------
+    dict
+        ``dataset``, ``n_walls``, ``n_spaces``, ``has_reference`` and, with a reference,
+        every key of :func:`evaluate_model`'s result.
+    """
+    result = {"dataset": name, "n_walls": len(model.walls), "n_spaces": len(model.spaces)}
+    result["has_reference"] = bool(reference_file is not None and Path(reference_file).is_file())
+    if result["has_reference"]:
+        scores = evaluate_model(read_model(reference_file), model, settings=settings)
+        result.update(scores)
+        for row in scores["walls"]:
+            log.info(
+                "%s: %2.0f cm buffer: matching %.3f (%d of %d), displacement %s, length %s, thickness %s, height %s",
+                name, 100 * row["buffer"], row["matching"], row["n_matched"], row["n_reference"],
+                *(_cm(row[k]) for k in ("displacement", "length", "thickness", "height")),
+            )
+    return result
+
+
+def _cm(value) -> str:
+    return "n/a" if value is None else f"{100 * value:.1f} cm"

@@ -50,4 +50,18 @@ class Evaluate(Settings):
             raise fail("buffers", "must list at least one buffer (metres)")
 
 
-__all__ = ["Evaluate"]
+@dataclass(frozen=True)
+class EvaluateBaseline(Evaluate):
+    """Settings of the ``evaluate_baseline`` stage: ``evaluate``'s own (params group ``evaluate``).
+
+    The baseline's model (section 5.1, :mod:`orthobim.baseline`) is scored with exactly the
+    tolerances ours is, so Table 12's two rows compare the methods and nothing else; its
+    metrics say ``trained_on`` as the classification's do, since the baseline works on the
+    classifier's wall points.
+    """
+
+
+# the same fields, documented once, in Evaluate
+EvaluateBaseline.__doc__ += "\n" + Evaluate.__doc__[Evaluate.__doc__.index("    Parameters"):]
+
+__all__ = ["Evaluate", "EvaluateBaseline"]
