@@ -182,25 +182,24 @@ def detect_planes(xyz: np.ndarray, *, settings: Baseline, rng: np.random.Generat
     return planes, int(len(remaining))
 
 
-def snap_plane(normal: np.ndarray, *, settings: Baseline) -> int | None:
+def snap_plane(normal: np.ndarray, max_normal_z: float, snap_angle_deg: float) -> int | None:
     """The plan axis a plane's wall runs along (0: along x, 1: along y), or None if it is not a Manhattan wall face.
 
-    ``normal`` is a unit normal in the local Manhattan frame. A wall along x has its normal
-    along y.
+    ``normal`` is a unit normal in the local Manhattan frame (a wall along x has its normal
+    along y); the plane is vertical if ``|n_z| <= max_normal_z``, and snapped onto the axis its
+    normal is within ``snap_angle_deg`` (degrees) of.
 
-    >>> s = Baseline.from_dict({"seed": 0, "baseline": dict(distance_threshold=0.02, ransac_n=3,
-    ...     iterations=10, ransac_sample=10, min_inliers=3, max_planes=1, max_normal_z=0.1, snap_angle_deg=10.0, normal_angle_deg=30.0,
-    ...     dbscan_eps=0.2, dbscan_min_samples=5, min_instance_points=5, min_length=0.0, min_pair_distance=0.05,
-    ...     max_pair_distance=0.6, min_overlap=0.5, default_thickness=0.2)})
-    >>> snap_plane(np.array([0.05, -0.998, 0.03]), settings=s), snap_plane(np.array([0.7, 0.7, 0.14]), settings=s)
+    >>> snap_plane(np.array([0.05, -0.998, 0.03]), 0.1, 10.0), snap_plane(np.array([0.7, 0.7, 0.14]), 0.1, 10.0)
     (0, None)
+    >>> snap_plane(np.array([0.64, 0.77, 0.0]), 0.1, 10.0) is None  # 50 degrees off x: not a Manhattan face
+    True
     """
-    if abs(normal[2]) > settings.max_normal_z:
+    if abs(normal[2]) > max_normal_z:
         return None
     angle = math.degrees(math.atan2(abs(normal[1]), abs(normal[0])))  # 0: normal along x, 90: along y
-    if angle <= settings.snap_angle_deg:
+    if angle <= snap_angle_deg:
         return 1
-    if angle >= 90.0 - settings.snap_angle_deg:
+    if angle >= 90.0 - snap_angle_deg:
         return 0
     return None
 
@@ -261,8 +260,18 @@ def face_instances(xyz: np.ndarray, normals: np.ndarray, axis: int, *, settings:
     return faces
 
 
-def pair_faces(faces: list[dict], *, settings: Baseline) -> list[list[int]]:
+def pair_faces(faces: list[dict], min_distance: float, max_distance: float, min_overlap: float) -> list[list[int]]:
     """Groups of faces that are one wall: each face linked to its nearest overlapping parallel face.
+
+    Parameters
+    ----------
+    faces : list of dict
+        ``axis``, ``coord`` (across, metres), ``s0``, ``s1`` (extent along, metres), as
+        :func:`face_instances` makes them.
+    min_distance, max_distance : float, metres
+        A partner lies this far across at least and at most.
+    min_overlap : float, fraction
+        And overlaps the face along the wall by this fraction of the shorter of the two.
 
     Returns
     -------
@@ -270,14 +279,11 @@ def pair_faces(faces: list[dict], *, settings: Baseline) -> list[list[int]]:
         Indices into ``faces``, one list per wall, in order of their first face; a face
         linked to none is a wall of its own.
 
-    >>> s = Baseline.from_dict({"seed": 0, "baseline": dict(distance_threshold=0.02, ransac_n=3,
-    ...     iterations=10, ransac_sample=10, min_inliers=3, max_planes=1, max_normal_z=0.1, snap_angle_deg=10.0, normal_angle_deg=30.0,
-    ...     dbscan_eps=0.2, dbscan_min_samples=5, min_instance_points=5, min_length=0.0, min_pair_distance=0.05,
-    ...     max_pair_distance=0.6, min_overlap=0.5, default_thickness=0.2)})
     >>> f = [dict(axis=0, coord=0.0, s0=0.0, s1=4.0), dict(axis=0, coord=0.2, s0=0.1, s1=3.9),
-    ...      dict(axis=0, coord=3.0, s0=0.0, s1=4.0), dict(axis=1, coord=0.1, s0=0.0, s1=4.0)]
-    >>> pair_faces(f, settings=s)
-    [[0, 1], [2], [3]]
+    ...      dict(axis=0, coord=3.0, s0=0.0, s1=4.0), dict(axis=1, coord=0.1, s0=0.0, s1=4.0),
+    ...      dict(axis=0, coord=0.21, s0=5.0, s1=9.0)]
+    >>> pair_faces(f, 0.05, 0.6, 0.5)  # the last face is in line with the second, not beside the first
+    [[0, 1], [2], [3], [4]]
     """
     n = len(faces)
     rows, cols = [], []
@@ -287,11 +293,11 @@ def pair_faces(faces: list[dict], *, settings: Baseline) -> list[list[int]]:
             if j == i or g["axis"] != f["axis"]:
                 continue
             gap = abs(g["coord"] - f["coord"])
-            if not settings.min_pair_distance <= gap <= settings.max_pair_distance:
+            if not min_distance <= gap <= max_distance:
                 continue
             overlap = min(f["s1"], g["s1"]) - max(f["s0"], g["s0"])
             shorter = min(f["s1"] - f["s0"], g["s1"] - g["s0"])
-            if overlap < settings.min_overlap * shorter or overlap <= 0:
+            if overlap <= 0 or overlap < min_overlap * shorter:
                 continue
             key = (gap, -overlap, j)
             if best is None or key < best[0]:
@@ -378,13 +384,14 @@ def storey_walls(xyz: np.ndarray, normals: np.ndarray, storey, *, settings: Base
     faces = []
     n_wall_planes = 0
     for plane in planes:
-        axis = snap_plane(plane["normal"], settings=settings)
+        axis = snap_plane(plane["normal"], settings.max_normal_z, settings.snap_angle_deg)
         if axis is None:
             continue
         n_wall_planes += 1
         idx = plane["inliers"]
         faces += face_instances(xyz[idx], normals[idx], axis, settings=settings)
-    walls = [wall_box([faces[i] for i in group], settings=settings) for group in pair_faces(faces, settings=settings)]
+    groups = pair_faces(faces, settings.min_pair_distance, settings.max_pair_distance, settings.min_overlap)
+    walls = [wall_box([faces[i] for i in group], settings=settings) for group in groups]
     # by direction, then across, then along: ids that read like a plan, whatever order RANSAC found them in
     walls.sort(key=lambda w: (w["axis"], w["start"][1 - w["axis"]], w["start"][w["axis"]]))
     for k, w in enumerate(walls):
