@@ -37,8 +37,10 @@ not know), and say how their thickness was found: ``shared`` (both faces seen) o
 
 Determinism: open3d's RANSAC draws from its global generator, which is seeded
 (``open3d.utility.random.seed``) before every search with a number drawn from the one
-``numpy.random.default_rng(seed)``; since open3d 0.18 the search gives the same plane on every
-run and thread count when seeded (checked by tests/test_baseline.py).
+``numpy.random.default_rng(seed)``. Seeded so, open3d's search gives the same plane on every run
+and with any number of threads (its PR #6580, in 0.19; the project pins 0.20): the demo's
+baseline_model.json came out byte-identical with OMP_NUM_THREADS=1 and with two threads, and
+tests/test_baseline.py checks two runs in one process.
 """
 
 from __future__ import annotations
@@ -128,6 +130,8 @@ class Baseline(Settings):
     default_thickness: float = number(low=0, low_open=True, unit="m")
 
     def validate(self, fail):
+        if self.ransac_n > min(self.min_inliers, self.ransac_sample):
+            raise fail("ransac_n", f"must be at most min_inliers ({self.min_inliers}) and ransac_sample ({self.ransac_sample})")
         if self.min_pair_distance >= self.max_pair_distance:
             raise fail("min_pair_distance", f"must be below max_pair_distance ({self.max_pair_distance} m)")
 
