@@ -133,3 +133,37 @@ def test_no_wall_points_says_so():
 def test_the_examples_hold():
     result = doctest.testmod(orthobim.baseline)
     assert result.attempted >= 3 and result.failed == 0
+
+
+def test_the_baseline_is_scored_as_evaluate_scores_ours(tmp_path, monkeypatch):
+    """evaluate_baseline writes model_scores' result, the one evaluate writes for our model, plus its flags."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    from orthobim.evaluate.model import model_scores
+    from orthobim.evaluate.settings import Evaluate
+    from orthobim.io import dumps_json, round_floats, write_json
+    from orthobim.model import read_model
+
+    root = Path(__file__).resolve().parents[1]
+    wall = {"storey": 0, "thickness": 0.2, "height": 3.0, "base": 0.0}
+    write_json(tmp_path / "raw" / "reference.json", {"storeys": [{"id": 0, "elevation": 0.0}], "walls": [
+        {"id": "r", "start": [0.0, 0.0], "end": [5.0, 0.0], "exterior": False, **wall}]})
+    write_json(tmp_path / "baseline_model.json", {"storeys": [{"id": 0, "floor": 0.0}], "walls": [
+        {"id": "b0-0", "start": [0.0, 0.03], "end": [4.8, 0.03], "thickness_source": "shared", **wall}]})
+    spec = importlib.util.spec_from_file_location("stage_evaluate_baseline", root / "stages" / "evaluate_baseline.py")
+    stage = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(stage)
+    monkeypatch.chdir(root)  # the stage reads params.yaml where dvc runs it
+    out = tmp_path / "baseline.json"
+    stage.main(["--name", "two_rooms", str(tmp_path / "baseline_model.json"), str(tmp_path / "raw"), str(out)])
+    scores = json.loads(out.read_text())
+    assert scores["method"] == "baseline [32]" and scores["trained_on"] is False and scores["has_reference"]
+    rows = {round(r["buffer"], 2): r for r in scores["walls"]}
+    assert rows[0.05]["matching"] == 1.0
+    assert rows[0.05]["length"] == pytest.approx(0.2)
+    assert rows[0.05]["displacement"] == pytest.approx(np.mean([0.03, np.hypot(0.2, 0.03)]), abs=1e-6)
+    ours = model_scores(read_model(tmp_path / "baseline_model.json"), tmp_path / "raw" / "reference.json",
+                        name="two_rooms", settings=settings(Evaluate))
+    assert scores["walls"] == json.loads(dumps_json(round_floats(ours["walls"])))  # as write_metrics writes them
