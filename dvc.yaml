@@ -71,7 +71,6 @@ stages:
         - datasets.${key}
       outs:
         - data/${key}/points.parquet
-      metrics:
         - metrics/${key}/ingest.json:
             cache: false
 
@@ -93,7 +92,6 @@ stages:
         - subsample
       outs:
         - data/${key}/subsampled.parquet
-      metrics:
         - metrics/${key}/subsample.json:
             cache: false
 
@@ -115,7 +113,6 @@ stages:
         - remove_noise
       outs:
         - data/${key}/denoised.parquet
-      metrics:
         - metrics/${key}/remove_noise.json:
             cache: false
 
@@ -210,7 +207,6 @@ stages:
       - sample_training.datasets
     outs:
       - data/classifier/tree.joblib
-    metrics:
       - metrics/train/classifier.json:
           cache: false
     plots:
@@ -261,7 +257,6 @@ stages:
       outs:
         - data/${key}/spaces.parquet
         - data/${key}/adjacency.json
-      metrics:
         - metrics/${key}/parse_spaces.json:
             cache: false
       plots:
@@ -316,7 +311,6 @@ stages:
         - place_floorplan
       outs:
         - data/${key}/floorplan.geojson
-      metrics:
         - metrics/${key}/floorplan.json:
             cache: false
 
@@ -348,7 +342,6 @@ stages:
       outs:
         - data/${key}/model.json
         - data/${key}/model.geojson
-      metrics:
         - metrics/${key}/fit_model.json:
             cache: false
       plots:
@@ -384,12 +377,14 @@ stages:
         data/${key}/spaces.parquet metrics/${key}/classification.json data/${key}/confusion.png
         --spaces-json metrics/${key}/spaces.json
         --model data/${key}/model.json --raw data/raw/${key} --model-json metrics/${key}/model.json
+        --headline metrics/${key}/headline.json --ingest-json metrics/${key}/ingest.json --storeys data/${key}/storeys.json
       deps:
         - stages/evaluate.py
         - src/orthobim/__init__.py
         - src/orthobim/errors.py
         - src/orthobim/evaluate/__init__.py
         - src/orthobim/evaluate/classification.py
+        - src/orthobim/evaluate/headline.py
         - src/orthobim/evaluate/model.py
         - src/orthobim/evaluate/settings.py
         - src/orthobim/evaluate/spaces.py
@@ -403,15 +398,22 @@ stages:
         - data/${key}/spaces.parquet
         - data/${key}/model.json
         - data/raw/${key}
+        - metrics/${key}/ingest.json
+        - data/${key}/storeys.json
       params:
         - sample_training.datasets
         - evaluate
-      metrics:
+      # The detail behind the headline: outs, not metrics, so that `dvc exp show` and
+      # `dvc metrics diff` list the handful of numbers a user compares, not hundreds.
+      outs:
         - metrics/${key}/classification.json:
             cache: false
         - metrics/${key}/spaces.json:
             cache: false
         - metrics/${key}/model.json:
+            cache: false
+      metrics:
+        - metrics/${key}/headline.json:
             cache: false
       plots:
         - data/${key}/confusion.png

@@ -22,10 +22,12 @@ from orthobim.evaluate.classification import (
     knows_classes,
     structure_clutter_metrics,
 )
+from orthobim.errors import ParamsError
 from orthobim.evaluate.settings import Evaluate
+from orthobim.evaluate.headline import headline
 from orthobim.evaluate.model import evaluate_model
 from orthobim.evaluate.spaces import space_metrics
-from orthobim.io import read_points, write_metrics
+from orthobim.io import read_json, read_points, write_metrics
 from orthobim.model import read_model
 from orthobim.pipeline import run_stage
 from orthobim.plots import plot_confusion
@@ -151,10 +153,39 @@ def _cm(value):
     return "n/a" if value is None else f"{100 * value:.1f} cm"
 
 
+# --- the headline: the handful of numbers `dvc exp show` compares ----------------------------
+
+
+def add_headline_arguments(parser):
+    parser.add_argument("--headline", help="headline metrics to write (JSON); needs the three sections above")
+    parser.add_argument("--ingest-json", help="the ingest stage's metrics (JSON): points read")
+    parser.add_argument("--storeys", help="the storey table (JSON from separate_levels)")
+
+
+def run_headline(args, context):
+    if not args.headline:
+        return
+    missing = [flag for flag, value in (("--spaces-json", args.spaces_json), ("--model-json", args.model_json),
+                                        ("--ingest-json", args.ingest_json), ("--storeys", args.storeys)) if not value]
+    if missing:
+        raise ParamsError(f"evaluate --headline needs {', '.join(missing)} too (see dvc.yaml)")
+    result = headline(
+        context.name,
+        ingest=read_json(args.ingest_json),
+        storeys=read_json(args.storeys),
+        classification=read_json(args.classification_json),
+        spaces=read_json(args.spaces_json),
+        model=read_json(args.model_json),
+        buffers=context.settings.buffers,
+    )
+    write_metrics(args.headline, result)
+
+
 SECTIONS = (
     (add_classification_arguments, run_classification),
     (add_spaces_arguments, run_spaces),
     (add_model_arguments, run_model),
+    (add_headline_arguments, run_headline),
 )
 
 

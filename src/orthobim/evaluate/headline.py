@@ -1,0 +1,99 @@
+"""The headline of one dataset's run: the handful of numbers a user compares between runs.
+
+``dvc exp show`` and ``dvc metrics diff`` list every number of every file declared as a metric;
+the stages' own files (every space's objective, every storey's class counts) would give
+hundreds of columns. So those are plain outputs, and each dataset has one small metrics file,
+``metrics/NAME/headline.json``, built here from them: what went in, what came out and, where
+ground truth exists, how good it is.
+
+Every key is always there, so runs line up column by column; a score that cannot be had (no
+ground truth, a scan scored as structure against clutter only) is ``None`` (``null``).
+
+Times are not here: the same inputs must give the same bytes (a fresh clone's ``dvc repro``
+must leave ``git status`` and ``dvc.lock`` clean), and a duration never repeats. The stages log
+their durations beside the pipeline instead (:func:`orthobim.pipeline.run_stage`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+#: the mean errors of the matched walls, metres, in the order of the paper's Tables 10 and 11
+WALL_ERRORS = ("displacement", "length", "thickness", "height")
+
+
+def buffer_key(buffer: float) -> str:
+    """The headline key of one wall matching buffer (metres), in whole centimetres.
+
+    >>> buffer_key(0.05), buffer_key(0.1), buffer_key(0.2)
+    ('wall_matching_5cm', 'wall_matching_10cm', 'wall_matching_20cm')
+    """
+    return f"wall_matching_{round(100 * float(buffer))}cm"
+
+
+def headline(
+    name: str,
+    *,
+    ingest: Mapping[str, Any],
+    storeys: Mapping[str, Any],
+    classification: Mapping[str, Any],
+    spaces: Mapping[str, Any],
+    model: Mapping[str, Any],
+    buffers: Sequence[float],
+) -> dict[str, Any]:
+    """The headline of dataset ``name`` from its stages' metrics.
+
+    Parameters
+    ----------
+    name : str
+        The dataset.
+    ingest, storeys, classification, spaces, model : mapping
+        The contents of ``metrics/NAME/ingest.json``, ``data/NAME/storeys.json`` and the
+        evaluation's ``classification.json``, ``spaces.json`` and ``model.json``.
+    buffers : sequence of float, metres
+        The wall matching buffers (``evaluate.buffers``): one ``wall_matching_XXcm`` key each,
+        ``None`` where the model was not scored.
+
+    Returns
+    -------
+    dict
+        ``dataset``, ``points_in`` (points read from the scan), ``storeys``, ``spaces``,
+        ``walls`` (of the fitted model); ``spaces_reference``, ``rooms_found`` (share of the
+        reference rooms found, ``evaluate.room_iou``), ``overall_accuracy``, ``clutter_f1``,
+        ``rand_index``, one ``wall_matching_XXcm`` per buffer, and the mean ``displacement``,
+        ``length``, ``thickness`` and ``height`` errors (metres) of the walls matched within the
+        widest buffer (``errors_buffer``); ``trained_on`` flags a classifier scored on its own
+        training data.
+    """
+    out: dict[str, Any] = {
+        "dataset": name,
+        "points_in": int(ingest["n_points"]),
+        "storeys": len(storeys["storeys"]),
+        "spaces": int(spaces["n_spaces"]),
+        "walls": int(model["n_walls"]),
+        "trained_on": bool(classification.get("trained_on", False)),
+    }
+    out["overall_accuracy"] = classification.get("overall_accuracy")  # four classes scored only
+    out["clutter_f1"] = _clutter_f1(classification)
+    out["rand_index"] = spaces.get("rand_index")
+    out["spaces_reference"] = spaces.get("n_spaces_truth", model.get("spaces", {}).get("n_spaces_reference"))
+    out["rooms_found"] = model.get("spaces", {}).get("rooms_found")
+    rows = {round(100 * float(row["buffer"])): row for row in model.get("walls", [])}
+    for buffer in buffers:
+        row = rows.get(round(100 * float(buffer)))
+        out[buffer_key(buffer)] = None if row is None else row["matching"]
+    widest = rows.get(round(100 * float(max(buffers)))) if buffers else None
+    out["errors_buffer"] = float(max(buffers)) if widest is not None else None
+    for key in WALL_ERRORS:
+        out[key] = None if widest is None else widest.get(key)
+    return out
+
+
+def _clutter_f1(classification: Mapping[str, Any]) -> float | None:
+    """Clutter F1 of the four classes, else of structure against clutter, else None."""
+    for scores in (classification, classification.get("structure_vs_clutter") or {}):
+        clutter = (scores.get("per_class") or {}).get("clutter")
+        if clutter is not None:
+            return clutter.get("f1")
+    return None
