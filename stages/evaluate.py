@@ -170,7 +170,6 @@ def run_headline(args, context):
     if missing:
         raise ParamsError(f"evaluate --headline needs {', '.join(missing)} too (see dvc.yaml)")
     result = headline(
-        context.name,
         ingest=read_json(args.ingest_json),
         storeys=read_json(args.storeys),
         classification=read_json(args.classification_json),

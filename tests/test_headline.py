@@ -25,14 +25,13 @@ TWO_STOREYS = {"n_points": 10, "storeys": [{"id": 0}, {"id": 1}]}
 def _demo(**changes):
     files = {k: read_json(DEMO / f"{k}.json") for k in ("ingest", "classification", "spaces", "model")}
     files.update(changes)
-    return headline("demo", storeys=TWO_STOREYS, buffers=settings(Evaluate).buffers, **files)
+    return headline(storeys=TWO_STOREYS, buffers=settings(Evaluate).buffers, **files)
 
 
 def test_headline_of_the_demo_carries_its_committed_scores():
     h = _demo()
     classification = read_json(DEMO / "classification.json")
     model = read_json(DEMO / "model.json")
-    assert h["dataset"] == "demo"
     assert h["points_in"] == read_json(DEMO / "ingest.json")["n_points"] > 1_000_000
     assert h["storeys"] == 2
     assert h["overall_accuracy"] == classification["overall_accuracy"]
@@ -44,23 +43,21 @@ def test_headline_of_the_demo_carries_its_committed_scores():
     for row in model["walls"]:
         assert h[buffer_key(row["buffer"])] == row["matching"]
     widest = model["walls"][-1]
-    assert h["errors_buffer"] == widest["buffer"] == 0.2
+    assert widest["buffer"] == max(settings(Evaluate).buffers) == 0.2
     assert (h["displacement"], h["length"], h["thickness"], h["height"]) == tuple(
         widest[k] for k in ("displacement", "length", "thickness", "height"))
-    assert h["trained_on"] is False
 
 
 def test_headline_is_small_and_flat():
-    """A dozen and a half scalar columns in `dvc exp show`, not hundreds."""
+    """Sixteen scalar columns in `dvc exp show`, not hundreds."""
     h = _demo()
-    assert len(h) <= 20
+    assert len(h) == 16
     assert all(v is None or isinstance(v, (int, float, str)) for v in h.values())
     assert {"wall_matching_5cm", "wall_matching_10cm", "wall_matching_20cm"} <= set(h)
 
 
 def test_a_scan_without_ground_truth_has_the_same_keys_with_nulls():
     h = headline(
-        "sample2",
         ingest={"n_points": 1234},
         storeys={"storeys": [{"id": 0}]},
         classification={"dataset": "sample2", "has_ground_truth": False, "trained_on": False},
@@ -70,7 +67,7 @@ def test_a_scan_without_ground_truth_has_the_same_keys_with_nulls():
     )
     assert set(h) == set(_demo())
     assert (h["points_in"], h["storeys"], h["spaces"], h["walls"]) == (1234, 1, 8, 31)
-    scores = {k: v for k, v in h.items() if k not in ("dataset", "points_in", "storeys", "spaces", "walls", "trained_on")}
+    scores = {k: v for k, v in h.items() if k not in ("points_in", "storeys", "spaces", "walls")}
     assert scores and all(v is None for v in scores.values()), scores
 
 

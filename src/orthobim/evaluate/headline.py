@@ -33,7 +33,6 @@ def buffer_key(buffer: float) -> str:
 
 
 def headline(
-    name: str,
     *,
     ingest: Mapping[str, Any],
     storeys: Mapping[str, Any],
@@ -42,12 +41,13 @@ def headline(
     model: Mapping[str, Any],
     buffers: Sequence[float],
 ) -> dict[str, Any]:
-    """The headline of dataset ``name`` from its stages' metrics.
+    """The headline of one dataset from its stages' metrics.
+
+    The dataset's name is not a key: the file's path (``metrics/NAME/``) says it, and a
+    column of it would be one more in ``dvc exp show``.
 
     Parameters
     ----------
-    name : str
-        The dataset.
     ingest, storeys, classification, spaces, model : mapping
         The contents of ``metrics/NAME/ingest.json``, ``data/NAME/storeys.json`` and the
         evaluation's ``classification.json``, ``spaces.json`` and ``model.json``.
@@ -58,21 +58,19 @@ def headline(
     Returns
     -------
     dict
-        ``dataset``, ``points_in`` (points read from the scan), ``storeys``, ``spaces``,
+        ``points_in`` (points read from the scan), ``storeys``, ``spaces``,
         ``walls`` (of the fitted model); ``spaces_reference``, ``rooms_found`` (share of the
         reference rooms found, ``evaluate.room_iou``), ``overall_accuracy``, ``clutter_f1``,
         ``rand_index``, one ``wall_matching_XXcm`` per buffer, and the mean ``displacement``,
         ``length``, ``thickness`` and ``height`` errors (metres) of the walls matched within the
-        widest buffer (``errors_buffer``); ``trained_on`` flags a classifier scored on its own
-        training data.
+        widest buffer. Whether the classifier was trained on this dataset is in
+        ``classification.json`` (``trained_on``), not here: it is not a score.
     """
     out: dict[str, Any] = {
-        "dataset": name,
         "points_in": int(ingest["n_points"]),
         "storeys": len(storeys["storeys"]),
         "spaces": int(spaces["n_spaces"]),
         "walls": int(model["n_walls"]),
-        "trained_on": bool(classification.get("trained_on", False)),
     }
     out["overall_accuracy"] = classification.get("overall_accuracy")  # four classes scored only
     out["clutter_f1"] = _clutter_f1(classification)
@@ -84,7 +82,6 @@ def headline(
         row = rows.get(round(100 * float(buffer)))
         out[buffer_key(buffer)] = None if row is None else row["matching"]
     widest = rows.get(round(100 * float(max(buffers)))) if buffers else None
-    out["errors_buffer"] = float(max(buffers)) if widest is not None else None
     for key in WALL_ERRORS:
         out[key] = None if widest is None else widest.get(key)
     return out
