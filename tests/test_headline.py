@@ -79,8 +79,9 @@ def test_instance_labels_give_clutter_f1_of_structure_against_clutter():
     assert h["overall_accuracy"] is None  # four classes never scored on instance labels
 
 
-@pytest.mark.parametrize("buffer, key", [(0.05, "wall_matching_5cm"), (0.15, "wall_matching_15cm"), (1.0, "wall_matching_100cm")])
-def test_buffer_keys_are_whole_centimetres(buffer, key):
+@pytest.mark.parametrize("buffer, key", [(0.05, "wall_matching_5cm"), (0.15, "wall_matching_15cm"), (1.0, "wall_matching_100cm"),
+                                         (0.005, "wall_matching_0_5cm"), (0.1 + 0.2, "wall_matching_30cm")])
+def test_buffer_keys_are_centimetres_without_dots(buffer, key):
     assert buffer_key(buffer) == key
 
 

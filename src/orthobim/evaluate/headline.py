@@ -24,12 +24,14 @@ WALL_ERRORS = ("displacement", "length", "thickness", "height")
 
 
 def buffer_key(buffer: float) -> str:
-    """The headline key of one wall matching buffer (metres), in whole centimetres.
+    """The headline key of one wall matching buffer (metres), in centimetres.
 
-    >>> buffer_key(0.05), buffer_key(0.1), buffer_key(0.2)
-    ('wall_matching_5cm', 'wall_matching_10cm', 'wall_matching_20cm')
+    No dot in a key: ``dvc exp show`` joins nested keys with dots.
+
+    >>> buffer_key(0.05), buffer_key(0.1), buffer_key(0.2), buffer_key(0.025)
+    ('wall_matching_5cm', 'wall_matching_10cm', 'wall_matching_20cm', 'wall_matching_2_5cm')
     """
-    return f"wall_matching_{round(100 * float(buffer))}cm"
+    return f"wall_matching_{round(100 * float(buffer), 3):g}cm".replace(".", "_")
 
 
 def headline(
@@ -77,11 +79,11 @@ def headline(
     out["rand_index"] = spaces.get("rand_index")
     out["spaces_reference"] = spaces.get("n_spaces_truth", model.get("spaces", {}).get("n_spaces_reference"))
     out["rooms_found"] = model.get("spaces", {}).get("rooms_found")
-    rows = {round(100 * float(row["buffer"])): row for row in model.get("walls", [])}
+    rows = {buffer_key(row["buffer"]): row for row in model.get("walls", [])}
     for buffer in buffers:
-        row = rows.get(round(100 * float(buffer)))
+        row = rows.get(buffer_key(buffer))
         out[buffer_key(buffer)] = None if row is None else row["matching"]
-    widest = rows.get(round(100 * float(max(buffers)))) if buffers else None
+    widest = rows.get(buffer_key(max(buffers))) if buffers else None
     for key in WALL_ERRORS:
         out[key] = None if widest is None else widest.get(key)
     return out
