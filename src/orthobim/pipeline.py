@@ -4,13 +4,17 @@ A stage reads its params through its settings class (:mod:`orthobim.settings`), 
 every value of the groups it declares in ``dvc.yaml`` before any work; :func:`load_params`
 reads the file for it. :func:`stage_params` returns one group as a read-only attribute mapping
 for code outside the stages. :func:`run_stage` turns the project's expected errors into one
-line on stderr and exit code 2, with no traceback.
+line on stderr and exit code 2, with no traceback, and logs how long a stage run by DVC took
+(:data:`TIMES_DIR`).
 """
 
 from __future__ import annotations
 
+import json
 import logging
+import os
 import sys
+import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -20,6 +24,12 @@ import yaml
 from orthobim.errors import OrthobimError, ParamsError
 
 PARAMS_FILE = "params.yaml"
+
+#: Where :func:`run_stage` logs each stage's duration, under the project (``DVC_ROOT``): one
+#: ``STAGE@NAME.json`` per stage DVC ran, as ``dvc repro`` names it. Beside the pipeline, never
+#: in it: not a declared output, not in git, so the same inputs still give the same bytes
+#: (dvc.lock hashes every declared output, ``cache: false`` or not). ``orthobim report`` reads it.
+TIMES_DIR = Path("logs") / "times"
 
 log = logging.getLogger("orthobim")
 
@@ -123,10 +133,34 @@ def setup_logging(verbose: bool = False) -> None:
 def run_stage(main: Callable[[list[str] | None], None], argv: list[str] | None = None) -> int:
     """Run a stage's ``main``; expected failures become one line on stderr and exit code 2."""
     setup_logging()
+    start = time.perf_counter()
     try:
         main(argv)
     except OrthobimError as exc:
         prog = Path(sys.argv[0]).stem or "orthobim"
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
+    log_stage_time(time.perf_counter() - start)
     return 0
+
+
+def log_stage_time(seconds: float, environ: Mapping[str, str] = os.environ) -> Path | None:
+    """Log a stage's wall-clock duration (seconds) to :data:`TIMES_DIR`, if DVC ran it.
+
+    DVC names the stage (``DVC_STAGE``, e.g. ``fit_model@demo``) and the project (``DVC_ROOT``)
+    in the environment of every command it runs; a script run by hand, or by a test, logs
+    nothing. A queued or ``--temp`` experiment logs into its temporary copy, which goes.
+    Returns the file written, or None.
+    """
+    stage, root = environ.get("DVC_STAGE"), environ.get("DVC_ROOT")
+    if not stage or not root:
+        return None
+    path = Path(root) / TIMES_DIR / f"{stage}.json"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        record = {"stage": stage, "seconds": round(seconds, 2), "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        path.write_text(json.dumps(record) + "\n", encoding="utf-8")
+    except OSError as exc:  # a read-only project still gets its outputs; the log is a convenience
+        log.warning("could not log the stage's time to %s: %s", path, exc)
+        return None
+    return path
