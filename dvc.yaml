@@ -417,3 +417,40 @@ stages:
             cache: false
       plots:
         - data/${key}/confusion.png
+
+  # One self-contained HTML page per dataset (no times: `orthobim report NAME` adds them).
+  # The [32] baseline and the sweeps join with --baseline FILE / --sweeps DIR, and as deps.
+  report:
+    foreach: ${datasets}
+    do:
+      cmd: >-
+        PYTHONPATH=src python stages/report.py --name ${key} --metrics metrics/${key} --data data/${key}
+        data/${key}/report.html
+      deps:
+        - stages/report.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
+        - src/orthobim/evaluate/__init__.py
+        - src/orthobim/evaluate/headline.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
+        - src/orthobim/report.py
+        - src/orthobim/schema.py
+        - src/orthobim/settings.py
+        - metrics/${key}/headline.json
+        - metrics/${key}/ingest.json
+        - metrics/${key}/subsample.json
+        - metrics/${key}/remove_noise.json
+        - metrics/${key}/classification.json
+        - metrics/${key}/parse_spaces.json
+        - metrics/${key}/spaces.json
+        - metrics/${key}/fit_model.json
+        - metrics/${key}/model.json
+        - data/${key}/storeys.json
+        - data/${key}/adjacency.json
+        - data/${key}/confusion.png
+        - data/${key}/spaces.png
+        - data/${key}/plan.png
+        - data/${key}/model_3d.png
+      outs:
+        - data/${key}/report.html

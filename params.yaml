@@ -220,3 +220,6 @@ evaluate:
   merge_gap: 0.02             # and this gap along
   room_iou: 0.5               # a reference room is found when a result space overlaps it with this IoU
   face_tolerance: 0.025       # an exterior wall's interior face is right within this of the reference's
+
+# The report page of each dataset (data/NAME/report.html): it shows what the stages wrote, and has no knobs.
+report: {}

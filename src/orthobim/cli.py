@@ -1,4 +1,4 @@
-"""The ``orthobim`` command: add a scan, make a synthetic one, convert, inspect.
+"""The ``orthobim`` command: add a scan, make a synthetic one, convert, inspect, report.
 
 The pipeline itself runs with ``dvc repro``; this command covers what comes before and beside
 it. Every subcommand has ``--help``. Expected failures print one line and exit with code 2.
@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from orthobim import __version__
-from orthobim.errors import OrthobimError
+from orthobim.errors import DatasetError, OrthobimError
 from orthobim.pipeline import setup_logging
 from orthobim.readers.labels import LABEL_SCHEMES
 
@@ -87,6 +87,26 @@ def _cmd_datasets(args: argparse.Namespace) -> None:
         print(f"{name:20s} {kind:10s} {extra}")
 
 
+def _cmd_report(args: argparse.Namespace) -> None:
+    from orthobim.pipeline import TIMES_DIR
+    from orthobim.report import ReportInputs, write_report
+
+    project = Path(args.project)
+    baseline = Path(args.baseline) if args.baseline else project / "metrics" / args.name / "baseline.json"
+    sweeps = Path(args.sweeps) if args.sweeps else project / "metrics" / "sweeps"
+    inputs = ReportInputs.for_dataset(
+        args.name, project,
+        baseline=baseline if (args.baseline or baseline.is_file()) else None,  # a named file that is missing says so
+        sweeps=sweeps if (args.sweeps or sweeps.is_dir()) else None,
+        times=None if args.no_times else project / TIMES_DIR,
+    )
+    if not inputs.metrics.is_dir():
+        raise DatasetError(f"{inputs.metrics} does not exist: is {args.name!r} a dataset (orthobim datasets), and built (dvc repro)?")
+    out = Path(args.out) if args.out else project / "reports" / f"{args.name}.html"
+    write_report(out, inputs)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB): open it in a browser, no network needed")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="orthobim",
@@ -142,6 +162,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("info", help="summarise a scan or point table", description="Print counts, columns and extent.")
     p.add_argument("file", help="scan file or point table")
     p.set_defaults(func=_cmd_info)
+
+    p = sub.add_parser(
+        "report",
+        help="write one self-contained HTML page of a dataset's run (pictures embedded, works offline)",
+        description="Write the report page of dataset NAME from its metrics and pictures, with the stage times "
+        "of the last dvc repro, the [32] baseline (metrics/NAME/baseline.json) and the sweeps (metrics/sweeps/) "
+        "where they exist. `dvc repro report@NAME` writes the cached page, without times, to data/NAME/report.html.",
+    )
+    p.add_argument("name", help="the dataset (as in params.yaml datasets)")
+    p.add_argument("--out", help="the page to write (default: reports/NAME.html)")
+    p.add_argument("--baseline", help="the baseline's scores (default: metrics/NAME/baseline.json if there)")
+    p.add_argument("--sweeps", help="a folder of sweep PNG and CSV files (default: metrics/sweeps if there)")
+    p.add_argument("--no-times", action="store_true", help="leave the stage times out (the page's bytes then repeat)")
+    p.add_argument("--project", default=".", help="project folder (default: the current one)")
+    p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser("datasets", help="list the datasets in params.yaml", description="List the datasets.")
     p.add_argument("--project", default=".", help="project folder (default: the current one)")

@@ -62,6 +62,7 @@ STAGES = {
     "fit_model": "orthobim.fitting:FitModel",
     "export_ifc": "orthobim.ifc:ExportIfc",
     "evaluate": "orthobim.evaluate.settings:Evaluate",
+    "report": "orthobim.report:Report",
 }
 
 __all__ = ["Settings", "STAGES", "settings_class", "number", "integer", "choice", "flag", "numbers", "names", "group"]
