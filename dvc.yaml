@@ -71,7 +71,6 @@ stages:
         - datasets.${key}
       outs:
         - data/${key}/points.parquet
-      metrics:
         - metrics/${key}/ingest.json:
             cache: false
 
@@ -93,7 +92,6 @@ stages:
         - subsample
       outs:
         - data/${key}/subsampled.parquet
-      metrics:
         - metrics/${key}/subsample.json:
             cache: false
 
@@ -115,7 +113,6 @@ stages:
         - remove_noise
       outs:
         - data/${key}/denoised.parquet
-      metrics:
         - metrics/${key}/remove_noise.json:
             cache: false
 
@@ -210,7 +207,6 @@ stages:
       - sample_training.datasets
     outs:
       - data/classifier/tree.joblib
-    metrics:
       - metrics/train/classifier.json:
           cache: false
     plots:
@@ -261,7 +257,6 @@ stages:
       outs:
         - data/${key}/spaces.parquet
         - data/${key}/adjacency.json
-      metrics:
         - metrics/${key}/parse_spaces.json:
             cache: false
       plots:
@@ -316,7 +311,6 @@ stages:
         - place_floorplan
       outs:
         - data/${key}/floorplan.geojson
-      metrics:
         - metrics/${key}/floorplan.json:
             cache: false
 
@@ -348,7 +342,6 @@ stages:
       outs:
         - data/${key}/model.json
         - data/${key}/model.geojson
-      metrics:
         - metrics/${key}/fit_model.json:
             cache: false
       plots:
@@ -384,12 +377,14 @@ stages:
         data/${key}/spaces.parquet metrics/${key}/classification.json data/${key}/confusion.png
         --spaces-json metrics/${key}/spaces.json
         --model data/${key}/model.json --raw data/raw/${key} --model-json metrics/${key}/model.json
+        --headline metrics/${key}/headline.json --ingest-json metrics/${key}/ingest.json --storeys data/${key}/storeys.json
       deps:
         - stages/evaluate.py
         - src/orthobim/__init__.py
         - src/orthobim/errors.py
         - src/orthobim/evaluate/__init__.py
         - src/orthobim/evaluate/classification.py
+        - src/orthobim/evaluate/headline.py
         - src/orthobim/evaluate/model.py
         - src/orthobim/evaluate/settings.py
         - src/orthobim/evaluate/spaces.py
@@ -403,15 +398,22 @@ stages:
         - data/${key}/spaces.parquet
         - data/${key}/model.json
         - data/raw/${key}
+        - metrics/${key}/ingest.json
+        - data/${key}/storeys.json
       params:
         - sample_training.datasets
         - evaluate
-      metrics:
+      # The detail behind the headline: outs, not metrics, so that `dvc exp show` and
+      # `dvc metrics diff` list the handful of numbers a user compares, not hundreds.
+      outs:
         - metrics/${key}/classification.json:
             cache: false
         - metrics/${key}/spaces.json:
             cache: false
         - metrics/${key}/model.json:
+            cache: false
+      metrics:
+        - metrics/${key}/headline.json:
             cache: false
       plots:
         - data/${key}/confusion.png
@@ -444,7 +446,6 @@ stages:
         - baseline
       outs:
         - data/${key}/baseline_model.json
-      metrics:
         - metrics/${key}/baseline_fit.json:
             cache: false
       plots:
@@ -455,12 +456,14 @@ stages:
     do:
       cmd: >-
         PYTHONPATH=src python stages/evaluate_baseline.py --name ${key}
-        data/${key}/baseline_model.json data/raw/${key} metrics/${key}/baseline.json
+        data/${key}/baseline_model.json data/raw/${key} metrics/${key}/baseline_scores.json
+        --headline metrics/${key}/baseline.json
       deps:
         - stages/evaluate_baseline.py
         - src/orthobim/__init__.py
         - src/orthobim/errors.py
         - src/orthobim/evaluate/__init__.py
+        - src/orthobim/evaluate/headline.py
         - src/orthobim/evaluate/model.py
         - src/orthobim/evaluate/settings.py
         - src/orthobim/frame.py
@@ -474,6 +477,47 @@ stages:
       params:
         - sample_training.datasets
         - evaluate
+      outs:
+        - metrics/${key}/baseline_scores.json:
+            cache: false
       metrics:
         - metrics/${key}/baseline.json:
             cache: false
+
+  # One self-contained HTML page per dataset (no times: `orthobim report NAME` adds them).
+  # The [32] baseline and the sweeps join with --baseline FILE / --sweeps DIR, and as deps.
+  report:
+    foreach: ${datasets}
+    do:
+      cmd: >-
+        PYTHONPATH=src python stages/report.py --name ${key} --metrics metrics/${key} --data data/${key}
+        --baseline metrics/${key}/baseline_scores.json data/${key}/report.html
+      deps:
+        - stages/report.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
+        - src/orthobim/evaluate/__init__.py
+        - src/orthobim/evaluate/headline.py
+        - src/orthobim/io.py
+        - src/orthobim/pipeline.py
+        - src/orthobim/report.py
+        - src/orthobim/schema.py
+        - src/orthobim/settings.py
+        - metrics/${key}/headline.json
+        - metrics/${key}/ingest.json
+        - metrics/${key}/subsample.json
+        - metrics/${key}/remove_noise.json
+        - metrics/${key}/classification.json
+        - metrics/${key}/parse_spaces.json
+        - metrics/${key}/spaces.json
+        - metrics/${key}/fit_model.json
+        - metrics/${key}/model.json
+        - metrics/${key}/baseline_scores.json
+        - data/${key}/storeys.json
+        - data/${key}/adjacency.json
+        - data/${key}/confusion.png
+        - data/${key}/spaces.png
+        - data/${key}/plan.png
+        - data/${key}/model_3d.png
+      outs:
+        - data/${key}/report.html

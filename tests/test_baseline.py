@@ -156,9 +156,14 @@ def test_the_baseline_is_scored_as_evaluate_scores_ours(tmp_path, monkeypatch):
     stage = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(stage)
     monkeypatch.chdir(root)  # the stage reads params.yaml where dvc runs it
-    out = tmp_path / "baseline.json"
-    stage.main(["--name", "two_rooms", str(tmp_path / "baseline_model.json"), str(tmp_path / "raw"), str(out)])
+    out, headline = tmp_path / "baseline_scores.json", tmp_path / "baseline.json"
+    stage.main(["--name", "two_rooms", str(tmp_path / "baseline_model.json"), str(tmp_path / "raw"), str(out),
+                "--headline", str(headline)])
     scores = json.loads(out.read_text())
+    small = json.loads(headline.read_text())
+    assert small["walls"] == 1 and small["wall_matching_5cm"] == 1.0 and small["length"] == pytest.approx(0.2)
+    assert set(small) == {"walls", "wall_matching_5cm", "wall_matching_10cm", "wall_matching_20cm",
+                          "displacement", "length", "thickness", "height"}
     assert scores["method"] == "baseline [32]" and scores["trained_on"] is False and scores["has_reference"]
     rows = {round(r["buffer"], 2): r for r in scores["walls"]}
     assert rows[0.05]["matching"] == 1.0

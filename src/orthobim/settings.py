@@ -64,6 +64,7 @@ STAGES = {
     "evaluate": "orthobim.evaluate.settings:Evaluate",
     "baseline": "orthobim.baseline:Baseline",
     "evaluate_baseline": "orthobim.evaluate.settings:EvaluateBaseline",
+    "report": "orthobim.report:Report",
 }
 
 __all__ = ["Settings", "STAGES", "settings_class", "number", "integer", "choice", "flag", "numbers", "names", "group"]
