@@ -23,6 +23,7 @@ import time
 import numpy as np
 import yaml
 
+from orthobim.evaluate.model import exterior_wall_pairs
 from orthobim.fitting import FitModel, fit_model
 from orthobim.floorplan import PlaceFloorplan, place_floorplan
 from orthobim.footprints import ExtractFootprints, extract_footprints
@@ -60,26 +61,14 @@ def fit(params: dict, points, reference, overrides: dict):
 
 def score(walls, reference) -> list[dict]:
     """Per fitted exterior wall: its reference wall's thickness and the errors of thickness, interior face, centre."""
+    pairs = {id(p["wall"]): p for p in exterior_wall_pairs(walls, reference["walls"])}
     rows = []
     for w in (w for w in walls if w["exterior"] and w["length"] >= 0.5):
-        a, b = np.array(w["start"]), np.array(w["end"])
-        d = (b - a) / np.linalg.norm(b - a)
-        best = None
-        for r in (r for r in reference["walls"] if r["exterior"] and r["storey"] == w["storey"]):
-            ra, rb = np.array(r["start"]), np.array(r["end"])
-            rd = (rb - ra) / np.linalg.norm(rb - ra)
-            lo, hi = sorted((ra @ rd, rb @ rd))
-            if abs(abs(rd @ d) - 1) > 1e-3 or min(hi, max(a @ rd, b @ rd)) - max(lo, min(a @ rd, b @ rd)) < 0.3:
-                continue
-            inward = np.array([-rd[1], rd[0]]) * (1 if r["spaces"][0] >= 0 else -1)
-            face_error = (a @ inward + w["thickness"] / 2) - (ra @ inward + r["thickness"] / 2)
-            if abs(face_error) <= 0.3 and (best is None or abs(face_error) < abs(best[1])):
-                best = (r, float(face_error), float(abs(a @ inward - ra @ inward)))
-        row = {"id": w["id"], "source": w.get("thickness_source"), "thickness": w["thickness"], "matched": best is not None}
-        if best is not None:
-            r, face_error, centre_error = best
-            row.update(truth=r["thickness"], thickness_error=w["thickness"] - r["thickness"], face_error=face_error,
-                       centre_error=centre_error)
+        p = pairs.get(id(w))
+        row = {"id": w["id"], "source": w.get("thickness_source"), "thickness": w["thickness"], "matched": p is not None}
+        if p is not None:
+            row.update(truth=p["reference"]["thickness"], thickness_error=w["thickness"] - p["reference"]["thickness"],
+                       face_error=p["face"] - p["face_reference"], centre_error=abs(p["centre"] - p["centre_reference"]))
         rows.append(row)
     return rows
 

@@ -17,6 +17,7 @@ import pytest
 import yaml
 
 from conftest import PARAMS_FILE, settings
+from orthobim.evaluate.model import exterior_wall_pairs
 from orthobim.fitting import FitModel, fit_model
 from orthobim.floorplan import PlaceFloorplan, place_floorplan
 from orthobim.footprints import ExtractFootprints, extract_footprints
@@ -53,23 +54,9 @@ def _fitted(windows: bool):
 
 
 def _matched(walls, ref):
-    """Each fitted exterior wall with its reference wall and both interior faces (metres, towards the room)."""
-    out = []
-    for w in (w for w in walls if w["exterior"] and w["length"] > 0.5):
-        a, b = np.array(w["start"]), np.array(w["end"])
-        d = (b - a) / np.linalg.norm(b - a)
-        for r in (r for r in ref["walls"] if r["exterior"]):
-            ra, rb = np.array(r["start"]), np.array(r["end"])
-            rd = (rb - ra) / np.linalg.norm(rb - ra)
-            lo, hi = sorted((ra @ rd, rb @ rd))
-            if abs(abs(rd @ d) - 1) > 1e-3 or min(hi, max(a @ rd, b @ rd)) - max(lo, min(a @ rd, b @ rd)) < 0.3:
-                continue
-            inward = np.array([-rd[1], rd[0]]) * (1 if r["spaces"][0] >= 0 else -1)
-            face, face_ref = a @ inward + w["thickness"] / 2, ra @ inward + r["thickness"] / 2
-            if abs(face - face_ref) < 0.3:
-                out.append((w, r, face, face_ref, a @ inward))
-                break
-    return out
+    """Each fitted exterior wall with its reference wall, both interior faces and its centre-line (metres, towards the room)."""
+    return [(p["wall"], p["reference"], p["face"], p["face_reference"], p["centre"])
+            for p in exterior_wall_pairs(walls, ref["walls"])]
 
 
 def test_without_openings_every_exterior_wall_takes_the_assumption_outward_of_its_measured_face():

@@ -812,6 +812,57 @@ def _inward(wall: dict, rooms, reach: float) -> float | None:
     return 1.0 if overlap[0] > overlap[1] else -1.0
 
 
+def exterior_wall_pairs(walls: list[Mapping], reference_walls: list[Mapping], *, min_length: float = 0.5,
+                        min_overlap: float = 0.3, max_face_error: float = 0.3) -> list[dict]:
+    """Each fitted exterior wall beside the exterior reference wall whose interior face is nearest its own.
+
+    A diagnostic of one wall at a time (which thickness each wall took, and where its faces
+    ended up), where :func:`exterior_faces` scores the building. Walls are dicts with
+    ``start``, ``end`` (xy), ``thickness``, ``exterior``, and a reference wall's ``spaces``
+    (its room side: the first is the left side's); a pair shares its storey where both say,
+    runs parallel, overlaps by ``min_overlap`` metres along and has faces within
+    ``max_face_error``. Fitted walls shorter than ``min_length`` are left out.
+
+    Returns
+    -------
+    list of dict
+        ``wall``, ``reference``, and along the reference's normal towards its room (metres):
+        ``face`` and ``face_reference`` (the interior faces), ``centre`` and
+        ``centre_reference`` (the centre-lines).
+
+    >>> ref = {"start": [0, 0], "end": [4, 0], "thickness": 0.3, "exterior": True, "spaces": [0, -1]}
+    >>> fit = {"start": [0.5, 0.02], "end": [3.5, 0.02], "thickness": 0.26, "exterior": True}
+    >>> pair, = exterior_wall_pairs([fit], [ref])
+    >>> round(pair["face"] - pair["face_reference"], 3), round(pair["centre"] - pair["centre_reference"], 3)
+    (0.0, 0.02)
+    """
+    out = []
+    for w in (w for w in walls if w["exterior"]):
+        a, b = np.asarray(w["start"], dtype=np.float64), np.asarray(w["end"], dtype=np.float64)
+        if np.hypot(*(b - a)) < min_length:
+            continue
+        d = (b - a) / np.linalg.norm(b - a)
+        best = None
+        for r in reference_walls:
+            if not r["exterior"] or ("storey" in r and "storey" in w and r["storey"] != w["storey"]):
+                continue
+            ra, rb = np.asarray(r["start"], dtype=np.float64), np.asarray(r["end"], dtype=np.float64)
+            rd = (rb - ra) / np.linalg.norm(rb - ra)
+            lo, hi = sorted((ra @ rd, rb @ rd))
+            if abs(abs(rd @ d) - 1) > 1e-3 or min(hi, max(a @ rd, b @ rd)) - max(lo, min(a @ rd, b @ rd)) < min_overlap:
+                continue
+            inward = np.array([-rd[1], rd[0]]) * (1 if r["spaces"][0] >= 0 else -1)
+            pair = {"wall": w, "reference": r, "face": float(a @ inward + w["thickness"] / 2),
+                    "face_reference": float(ra @ inward + r["thickness"] / 2),
+                    "centre": float(a @ inward), "centre_reference": float(ra @ inward)}
+            error = abs(pair["face"] - pair["face_reference"])
+            if error <= max_face_error and (best is None or error < abs(best["face"] - best["face_reference"])):
+                best = pair
+        if best is not None:
+            out.append(best)
+    return out
+
+
 def exterior_faces(rows: list[dict], ref_walls: list[dict], res_walls: list[dict], reference: BuildingModel,
                    tolerance: float) -> dict:
     """How far the interior face of each exterior reference wall is from its match's.
