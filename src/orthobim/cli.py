@@ -87,6 +87,42 @@ def _cmd_datasets(args: argparse.Namespace) -> None:
         print(f"{name:20s} {kind:10s} {extra}")
 
 
+def _cmd_sweep(args: argparse.Namespace) -> None:
+    import json
+
+    from orthobim.pipeline import load_params
+    from orthobim.sweep_plots import plot_sweep
+    from orthobim.sweeps import collect, exp_show, get_study, git_reader, queue_commands, run_study, write_table
+
+    study = get_study(args.study)
+    project = Path(args.project)
+    params = load_params(project / "params.yaml")
+    values = None
+    if args.values:
+        values = [tuple(float(v) if "." in v else int(v) for v in item.split(",")) for item in args.values]
+    out = project / args.out
+    runs_file = out / f"{study.name}.runs.json"
+    if args.dry_run:
+        for cmd in queue_commands(study, params, dataset=args.dataset, values=values, jobs=args.jobs):
+            print(" ".join(cmd))
+        return
+    if not args.collect:
+        runs = run_study(study, params, cwd=project, dataset=args.dataset, values=values, jobs=args.jobs)
+        known = json.loads(runs_file.read_text()) if runs_file.exists() else {}
+        known.update(runs)
+        out.mkdir(parents=True, exist_ok=True)
+        runs_file.write_text(json.dumps(known, indent=1, sort_keys=True) + "\n")
+    runs = json.loads(runs_file.read_text()) if runs_file.exists() else {}
+    rows = collect(study, exp_show(project, all_commits=args.all_commits), git_reader(project), dataset=args.dataset)
+    for row in rows:
+        run = runs.get(row["experiment"], {})
+        row["seconds"] = run.get("seconds")
+        row["ran"] = " ".join(run.get("ran", [])) if run else None
+    table = write_table(study, rows, out / f"{study.name}.csv")
+    plot_sweep(study, rows, out / f"{study.name}.png", dataset=args.dataset)
+    print(f"wrote {table} and {study.name}.png: {len(rows)} of {len(study.points())} points")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="orthobim",
@@ -146,6 +182,26 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("datasets", help="list the datasets in params.yaml", description="List the datasets.")
     p.add_argument("--project", default=".", help="project folder (default: the current one)")
     p.set_defaults(func=_cmd_datasets)
+
+    p = sub.add_parser(
+        "sweep",
+        help="run one of the paper's sensitivity studies as queued DVC experiments, then tabulate and plot it",
+        description="Queue the study's experiments (dvc exp run --queue TARGET -S ...), run them "
+        "(dvc queue start), wait, and write metrics/sweeps/STUDY.csv and STUDY.png. Studies: "
+        "depth (Fig. 25), radius (Fig. 26), spaces (Fig. 27), grid (Fig. 28).",
+    )
+    p.add_argument("study", choices=("depth", "radius", "spaces", "grid"), help="the study (orthobim.sweeps.STUDIES)")
+    p.add_argument("--dataset", default="demo", help="dataset scored by the per-dataset studies (default: demo)")
+    p.add_argument("--values", nargs="+", metavar="V[,V]",
+                   help="run only these points (comma-separated for the two-parameter study), e.g. 0.25,0.35")
+    p.add_argument("-j", "--jobs", type=int, default=1, help="queue workers (default 1: one experiment at a time)")
+    p.add_argument("--dry-run", action="store_true", help="print the dvc commands only")
+    p.add_argument("--collect", action="store_true", help="only tabulate and plot the experiments already run")
+    p.add_argument("-A", "--all-commits", action="store_true",
+                   help="collect experiments of every commit, not only of the last (dvc exp show -A)")
+    p.add_argument("--out", default="metrics/sweeps", help="folder of the table and picture (default: metrics/sweeps)")
+    p.add_argument("--project", default=".", help="project folder (default: the current one)")
+    p.set_defaults(func=_cmd_sweep)
     return parser
 
 
