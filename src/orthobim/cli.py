@@ -92,7 +92,9 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
 
     from orthobim.pipeline import load_params
     from orthobim.sweep_plots import plot_sweep
-    from orthobim.sweeps import collect, exp_show, get_study, git_reader, queue_commands, run_study, write_table
+    from orthobim.sweeps import (
+        collect, exp_show, get_study, git_reader, queue_commands, run_study, stages_run, write_table,
+    )
 
     study = get_study(args.study)
     project = Path(args.project)
@@ -113,11 +115,12 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
         out.mkdir(parents=True, exist_ok=True)
         runs_file.write_text(json.dumps(known, indent=1, sort_keys=True) + "\n")
     runs = json.loads(runs_file.read_text()) if runs_file.exists() else {}
-    rows = collect(study, exp_show(project, all_commits=args.all_commits), git_reader(project), dataset=args.dataset)
+    rows = collect(study, exp_show(project, commits=args.num), git_reader(project), dataset=args.dataset)
     for row in rows:
         run = runs.get(row["experiment"], {})
         row["seconds"] = run.get("seconds")
-        row["ran"] = " ".join(run.get("ran", [])) if run else None
+        if row["experiment"] != "(commit)":  # an interrupted call's experiments: their queue logs
+            row["ran"] = " ".join(run["ran"] if "ran" in run else stages_run(row["experiment"], project))
     table = write_table(study, rows, out / f"{study.name}.csv")
     plot_sweep(study, rows, out / f"{study.name}.png", dataset=args.dataset)
     print(f"wrote {table} and {study.name}.png: {len(rows)} of {len(study.points())} points")
@@ -197,8 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-j", "--jobs", type=int, default=1, help="queue workers (default 1: one experiment at a time)")
     p.add_argument("--dry-run", action="store_true", help="print the dvc commands only")
     p.add_argument("--collect", action="store_true", help="only tabulate and plot the experiments already run")
-    p.add_argument("-A", "--all-commits", action="store_true",
-                   help="collect experiments of every commit, not only of the last (dvc exp show -A)")
+    p.add_argument("-n", "--num", type=int, default=1,
+                   help="collect the experiments of the last NUM commits (dvc exp show -n; default 1, the last)")
     p.add_argument("--out", default="metrics/sweeps", help="folder of the table and picture (default: metrics/sweeps)")
     p.add_argument("--project", default=".", help="project folder (default: the current one)")
     p.set_defaults(func=_cmd_sweep)

@@ -312,12 +312,13 @@ def collect(study: Study, exp_show: list, read: Callable[[str, str], Any], datas
 
 
 def write_table(study: Study, rows: list[dict], path: str | Path) -> Path:
-    """``rows`` as CSV: the parameter columns, the metrics, then the experiment and its commit."""
+    """``rows`` as CSV: the parameter columns, the metrics, the experiment and its commit (then its run, if known)."""
     from orthobim.io import atomic_path
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     columns = [a.param for a in study.axes] + [m.name for m in study.metrics] + ["experiment", "rev", "timestamp"]
+    columns += [k for k in ("seconds", "ran") if any(k in row for row in rows)]
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
@@ -327,9 +328,13 @@ def write_table(study: Study, rows: list[dict], path: str | Path) -> Path:
     return path
 
 
-def exp_show(cwd: str | Path = ".", all_commits: bool = False) -> list:
-    """``dvc exp show --json`` of the project at ``cwd`` (``-A``: experiments of every commit)."""
-    cmd = ["dvc", "exp", "show", "--json", "--no-fetch"] + (["-A"] if all_commits else [])
+def exp_show(cwd: str | Path = ".", commits: int = 1) -> list:
+    """``dvc exp show --json`` of the project at ``cwd``: experiments of the last ``commits`` commits.
+
+    After a commit the experiments of the one before no longer show without ``-n 2`` (or
+    ``-A``, every commit of the repository, which takes minutes in a long history).
+    """
+    cmd = ["dvc", "exp", "show", "--json", "--no-fetch", "-n", str(int(commits))]
     run = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, env=dvc_env())
     if run.returncode != 0:
         raise SweepError(f"`{' '.join(cmd)}` failed: {run.stderr.strip().splitlines()[-1:] or run.returncode}")
@@ -359,13 +364,15 @@ def queue_status(cwd: str | Path = ".") -> dict[str, str]:
 
 # -- running ----------------------------------------------------------------------------------
 
-_RAN = re.compile(r"^Running stage '([^']+)'", re.MULTILINE)
+_RAN = re.compile(r"^(?:Running stage '([^']+)'|Stage '([^']+)' is cached - skipping run)", re.MULTILINE)
 
 
 def stages_run(name: str, cwd: str | Path = ".") -> list[str]:
-    """The stages an experiment ran, from its ``dvc queue logs`` (the others were cached)."""
+    """The stages an experiment ran, from its ``dvc queue logs``; ``NAME(run-cache)`` for one
+    restored from DVC's run cache (run before with the same inputs). Empty once
+    ``dvc queue remove`` dropped the log."""
     run = subprocess.run(["dvc", "queue", "logs", name], cwd=cwd, capture_output=True, text=True, env=dvc_env())
-    return _RAN.findall(run.stdout)
+    return [ran or f"{cached}(run-cache)" for ran, cached in _RAN.findall(run.stdout)]
 
 
 def dvc_env() -> dict[str, str]:
@@ -383,7 +390,7 @@ def dvc_env() -> dict[str, str]:
 
 
 def _dvc(cmd: list[str], cwd, echo) -> subprocess.CompletedProcess:
-    echo("$ " + " ".join(cmd))
+    echo("$ " + " ".join(cmd), flush=True)
     run = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, env=dvc_env())
     if run.returncode != 0:
         raise SweepError(f"`{' '.join(cmd)}` failed: {(run.stderr or run.stdout).strip()[-500:]}")
@@ -402,13 +409,17 @@ def run_study(study: Study, params: dict, cwd: str | Path = ".", dataset: str = 
 
     commands = queue_commands(study, params, dataset=dataset, values=values, jobs=jobs)
     names = [cmd[cmd.index("-n") + 1] for cmd in commands[:-1]]
-    existing = subprocess.run(["dvc", "exp", "list", "--name-only"], cwd=cwd, capture_output=True, text=True, env=dvc_env()).stdout.split()
-    if old := [n for n in names if n in existing]:
+    status = queue_status(cwd)
+    waiting = {n for n in names if status.get(n) in ("Queued", "Running")}  # an interrupted call's: wait for them
+    existing = subprocess.run(["dvc", "exp", "list", "--name-only"], cwd=cwd, capture_output=True, text=True,
+                              env=dvc_env()).stdout.split()
+    if old := [n for n in names if n in existing and n not in waiting]:
         _dvc(["dvc", "exp", "remove", *old], cwd, echo)
-    if old := [n for n in names if n in queue_status(cwd)]:
-        _dvc(["dvc", "queue", "remove", *old], cwd, echo)  # tasks of an earlier run, queued or done
+    if old := [n for n in names if n in status and n not in waiting]:
+        _dvc(["dvc", "queue", "remove", *old], cwd, echo)  # tasks of an earlier run, done
     for cmd in commands:
-        _dvc(cmd, cwd, echo)
+        if cmd[-1] not in waiting:
+            _dvc(cmd, cwd, echo)
     start = last = time.monotonic()
     runs: dict[str, dict] = {}
     while len(runs) < len(names):
@@ -419,13 +430,14 @@ def run_study(study: Study, params: dict, cwd: str | Path = ".", dataset: str = 
                 now = time.monotonic()
                 runs[name] = {"status": status[name], "seconds": round(now - last, 1), "ran": stages_run(name, cwd)}
                 last = now
-                echo(f"{name}: {status[name]} after {runs[name]['seconds']:.0f} s; ran {', '.join(runs[name]['ran']) or 'nothing'}")
+                ran = ", ".join(runs[name]["ran"]) or "nothing"
+                echo(f"{name}: {status[name]} after {runs[name]['seconds']:.0f} s; ran {ran}", flush=True)
         pending = [n for n in names if n not in runs and status.get(n) in ("Queued", "Running")]
-        if pending and not status[None]:
+        if pending and not status[None] and "Running" not in status.values():
             # a worker left idle by an earlier queue exits within 10 s and may miss new tasks
             _dvc(commands[-1], cwd, echo)
         if not pending and len(runs) < len(names):
             missing = [n for n in names if n not in runs]
             raise SweepError(f"experiments {missing} are neither queued, running nor done: see `dvc queue status`")
-    echo(f"{study.name}: {len(names)} experiments in {time.monotonic() - start:.0f} s")
+    echo(f"{study.name}: {len(names)} experiments in {time.monotonic() - start:.0f} s", flush=True)
     return runs
