@@ -100,6 +100,8 @@ def test_collect_reads_each_experiments_own_metrics_newest_first():
             {"name": "toy-0.5", "revs": [_entry("b" * 40, "toy-0.5", 0.5, "2026-01-01T12:00:00")]},  # rerun
             {"name": "toy-1.0", "revs": [_entry("d" * 40, "toy-1.0", 0.7, "2026-01-01T13:00:00")]},  # params differ
             {"name": "other", "revs": [_entry("e" * 40, "other", 1.0, "2026-01-01T14:00:00")]},
+            {"name": "toy-1.0", "executor": {"state": "queued"},  # its commit has the baseline's metrics
+             "revs": [_entry("f" * 40, "toy-1.0", 1.0, "2026-01-01T15:00:00")]},
         ]},
     ]
     files = {
@@ -107,6 +109,7 @@ def test_collect_reads_each_experiments_own_metrics_newest_first():
         ("c" * 40, "metrics/demo/spaces.json"): {"rand_index": 0.99},
         ("a" * 40, "metrics/demo/model.json"): {"walls": [{"buffer": 0.05, "matching": 0.1}]},
         ("b" * 40, "metrics/demo/model.json"): {"walls": [{"buffer": 0.05, "matching": 0.6}]},
+        ("f" * 40, "metrics/demo/model.json"): {"walls": [{"buffer": 0.05, "matching": 0.8}]},
     }
     rows = collect(_toy_study(), exp_show, lambda rev, f: files.get((rev, f)), dataset="demo")
     assert [(r["experiment"], r["rev"], r["g.size"], r["m5"], r["ri"]) for r in rows] == [

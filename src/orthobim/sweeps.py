@@ -274,7 +274,7 @@ def collect(study: Study, exp_show: list, read: Callable[[str, str], Any], datas
 
     The baseline commit is the row of the committed values (``experiment`` is ``"(commit)"``);
     an experiment is the study's if it carries the name :func:`experiment_name` gives its
-    params. A point run twice keeps its newest experiment. Metrics come from ``read(rev, file)``
+    params; one still queued or running is left out. A point run twice keeps its newest experiment. Metrics come from ``read(rev, file)``
     (:func:`git_reader`). Rows come in the study's order; points never run are left out.
     """
     wanted = {experiment_name(study, point): point for point in study.points()}
@@ -284,6 +284,8 @@ def collect(study: Study, exp_show: list, read: Callable[[str, str], Any], datas
             continue
         candidates = [("(commit)", commit)]
         for group in commit.get("experiments") or []:
+            if (group.get("executor") or {}).get("state") in ("queued", "running"):
+                continue  # its commit holds the baseline's metrics until it has run
             for rev in group.get("revs") or []:
                 candidates.append((rev.get("name") or group.get("name") or "", rev))
         for name, entry in candidates:
