@@ -118,6 +118,19 @@ def test_collect_reads_each_experiments_own_metrics_newest_first():
     ]
 
 
+def test_an_experiments_seconds_run_from_the_one_finished_before_it():
+    from orthobim.sweeps import finish_times, run_seconds
+
+    shown = [{"rev": "c", "experiments": [
+        {"name": "a", "revs": [_entry("a" * 40, "a", 0.5, "2026-01-01T11:00:00")]},
+        {"name": "b", "revs": [_entry("b" * 40, "b", 1.0, "2026-01-01T11:02:30")]},
+        {"name": "q", "executor": {"state": "queued"}, "revs": [_entry("f" * 40, "q", 1.0, "2026-01-01T11:01:00")]}]}]
+    finished = finish_times(shown)
+    assert finished == ["2026-01-01T11:00:00", "2026-01-01T11:02:30"]
+    assert run_seconds("2026-01-01T11:02:30", finished) == 150.0
+    assert run_seconds("2026-01-01T11:00:00", finished) is None  # the first: nothing to measure from
+
+
 def test_table_and_picture_are_written(tmp_path):
     from orthobim.sweep_plots import plot_sweep
 

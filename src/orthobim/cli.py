@@ -93,7 +93,8 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
     from orthobim.pipeline import load_params
     from orthobim.sweep_plots import plot_sweep
     from orthobim.sweeps import (
-        collect, exp_show, get_study, git_reader, queue_commands, run_study, stages_run, write_table,
+        collect, exp_show, finish_times, get_study, git_reader, queue_commands, run_seconds, run_study, stages_run,
+        write_table,
     )
 
     study = get_study(args.study)
@@ -115,10 +116,12 @@ def _cmd_sweep(args: argparse.Namespace) -> None:
         out.mkdir(parents=True, exist_ok=True)
         runs_file.write_text(json.dumps(known, indent=1, sort_keys=True) + "\n")
     runs = json.loads(runs_file.read_text()) if runs_file.exists() else {}
-    rows = collect(study, exp_show(project, commits=args.num), git_reader(project), dataset=args.dataset)
+    shown = exp_show(project, commits=args.num)
+    rows = collect(study, shown, git_reader(project), dataset=args.dataset)
+    finished = finish_times(shown)
     for row in rows:
         run = runs.get(row["experiment"], {})
-        row["seconds"] = run.get("seconds")
+        row["seconds"] = run_seconds(row["timestamp"], finished) if row["experiment"] != "(commit)" else None
         if row["experiment"] != "(commit)":  # an interrupted call's experiments: their queue logs
             row["ran"] = " ".join(run["ran"] if "ran" in run else stages_run(row["experiment"], project))
     table = write_table(study, rows, out / f"{study.name}.csv")

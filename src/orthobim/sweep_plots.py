@@ -36,7 +36,7 @@ def plot_sweep(study, rows, path, dataset: str = "demo") -> None:
     metrics = {m.name: m for m in study.metrics}
     groups = study.panels or tuple((m.name,) for m in study.metrics)
     panels = [(group, i) for group in groups for i in range(len(study.axes))]
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 4.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(max(5.6 * len(panels), 9.0), 4.6), squeeze=False)
     for ax, (group, i) in zip(axes[0], panels):
         x_axis = study.axes[i]
         other = study.axes[1 - i] if len(study.axes) == 2 else None
@@ -68,7 +68,7 @@ def plot_sweep(study, rows, path, dataset: str = "demo") -> None:
         ax.legend(fontsize=7.5, loc="best")
     n = len({tuple(r[a.param] for a in study.axes) for r in rows})
     scored = dataset if "{dataset}" in study.target else "training buildings' held-out part"
-    fig.suptitle(f"{study.figure} ({scored}; {n} of {len(study.points())} points run; ringed: params.yaml's value)",
+    fig.suptitle(f"{study.figure}\n({scored}; {n} of {len(study.points())} points run; ringed: params.yaml's value)",
                  fontsize=10)
     fig.tight_layout()
     with atomic_path(path) as tmp:

@@ -313,6 +313,28 @@ def collect(study: Study, exp_show: list, read: Callable[[str, str], Any], datas
     return [rows[k] for k in sorted(rows, key=lambda k: order.get(k, len(order)))]
 
 
+def finish_times(exp_show: list) -> list[str]:
+    """The sorted timestamps of every experiment that has run, of any study."""
+    out = []
+    for commit in exp_show:
+        for group in commit.get("experiments") or []:
+            if (group.get("executor") or {}).get("state") in ("queued", "running"):
+                continue
+            out += [r["data"]["timestamp"] for r in group.get("revs") or [] if (r.get("data") or {}).get("timestamp")]
+    return sorted(out)
+
+
+def run_seconds(timestamp: str, finished: list[str]) -> float | None:
+    """Seconds from the experiment finished before ``timestamp`` to it: in a serial queue
+    (``-j 1``) its run, the worker's start-up included (and any idle gap before it)."""
+    from datetime import datetime
+
+    before = [t for t in finished if t < timestamp]
+    if not before:
+        return None
+    return (datetime.fromisoformat(timestamp) - datetime.fromisoformat(before[-1])).total_seconds()
+
+
 def write_table(study: Study, rows: list[dict], path: str | Path) -> Path:
     """``rows`` as CSV: the parameter columns, the metrics, the experiment and its commit (then its run, if known)."""
     from orthobim.io import atomic_path
