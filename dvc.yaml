@@ -485,13 +485,13 @@ stages:
             cache: false
 
   # One self-contained HTML page per dataset (no times: `orthobim report NAME` adds them).
-  # The [32] baseline and the sweeps join with --baseline FILE / --sweeps DIR, and as deps.
+  # With the [32] baseline's scores beside ours and the sweeps' curves (orthobim sweep STUDY).
   report:
     foreach: ${datasets}
     do:
       cmd: >-
         PYTHONPATH=src python stages/report.py --name ${key} --metrics metrics/${key} --data data/${key}
-        --baseline metrics/${key}/baseline_scores.json data/${key}/report.html
+        --baseline metrics/${key}/baseline_scores.json --sweeps metrics/sweeps data/${key}/report.html
       deps:
         - stages/report.py
         - src/orthobim/__init__.py
@@ -513,6 +513,7 @@ stages:
         - metrics/${key}/fit_model.json
         - metrics/${key}/model.json
         - metrics/${key}/baseline_scores.json
+        - metrics/sweeps
         - data/${key}/storeys.json
         - data/${key}/adjacency.json
         - data/${key}/confusion.png
