@@ -553,3 +553,32 @@ def test_a_space_nowhere_a_room_wide_gets_no_footprint_and_the_others_keep_their
                                  settings=settings(ExtractFootprints))
     assert list(fps) == [0] and fps[0].polygon.area == pytest.approx(12.0, abs=0.3)
     assert "space 1: a space's" in caplog.text and "nowhere 1.2 m wide" in caplog.text
+
+
+def test_a_lone_room_seen_as_pieces_of_its_walls_is_the_box_they_span(caplog):
+    """As the NavVis room: a mobile scan cropped to 1.5-3.4 m, no floor or ceiling, furniture hiding
+    most of each wall, so only 1 m pieces at the corners are seen. Alone on its storey, the room is
+    the 6 x 4 m box its walls' pieces span; beside another space, such a space stays no room."""
+    rng = np.random.default_rng(31)
+
+    def piece(x0, y0, x1, y1, n=400):
+        t = rng.random(n)
+        return np.column_stack([x0 + t * (x1 - x0), y0 + t * (y1 - y0), rng.uniform(1.5, 3.4, n)])
+
+    corners = np.vstack([piece(0, 0, 1, 0), piece(0, 0, 0, 1), piece(5, 0, 6, 0), piece(6, 0, 6, 1),
+                         piece(0, 4, 1, 4), piece(0, 3, 0, 4), piece(5, 4, 6, 4), piece(6, 3, 6, 4)])
+    cls = np.full(len(corners), PointClass.WALL, dtype=np.int8)
+    space, storey = np.zeros(len(corners), dtype=np.int32), np.zeros(len(corners), dtype=np.int16)
+    with caplog.at_level("WARNING", logger="orthobim.footprints"):
+        fps = extract_footprints(corners[:, :2], corners[:, 2], cls, space, storey, settings=settings(ExtractFootprints))
+    assert list(fps) == [0] and fps[0].polygon.bounds == pytest.approx((0.0, 0.0, 6.0, 4.0), abs=0.02)
+    assert "its storey's only space" in caplog.text
+    # the same pieces beside a scanned room: a space among others is cut off by the parser, no room
+    rng = np.random.default_rng(32)
+    room = sample_room(rng, 8.0, 0.0, 12.0, 3.0, 2.8, space=1)
+    xy = np.vstack([corners[:, :2], room[["x", "y"]].to_numpy()])
+    z = np.concatenate([corners[:, 2], room["z"].to_numpy()])
+    fps = extract_footprints(xy, z, np.concatenate([cls, room["gt_class"].to_numpy()]),
+                             np.concatenate([space, room["gt_space"].to_numpy()]), np.zeros(len(xy), dtype=np.int16),
+                             settings=settings(ExtractFootprints))
+    assert list(fps) == [1]

@@ -173,6 +173,17 @@ def test_navvis_room_structure_against_clutter(navvis):
     assert clutter["precision"] >= 0.84 and clutter["recall"] >= 0.63 and clutter["f1"] >= 0.72
 
 
+def test_navvis_room_is_one_room_with_four_walls(model):
+    """No floor, no ceiling, its walls seen in pieces behind the furniture: alone on its storey, the
+    room is the box its walls' pieces span, 24.6 m² today for a room of about 6.4 x 3.8 m (before,
+    4.8 m² around its furniture, and since noise removal kept the walls, no footprint at all)."""
+    run = _run(_scan("navvis_office_room.pcd"), "navvis", model, fit=True)
+    assert len(run["footprints"]) == 1 and len(run["walls"]) == 4
+    (fp,) = run["footprints"].values()
+    x0, y0, x1, y1 = fp.polygon.bounds
+    assert sorted([x1 - x0, y1 - y0]) == pytest.approx([3.8, 6.4], abs=0.3)
+
+
 # --- the floor scans: no ground truth; the plan must be plausible ---------------------------------
 
 

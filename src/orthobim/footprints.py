@@ -633,11 +633,24 @@ def extract_footprints(
         # doorways (narrower than a room) closed, is the outline of the room
         ring = not (mine & ~is_wall).any()
         gap = max(close_gap, min_width) if ring else close_gap
+        pieces = False
         try:
             polygon = grid_footprint(local_xy[mine], grid_size, min_cell_points, gap, min_width, fill_first=ring)
-        except NarrowSpaceError as exc:  # a strip the parser cut off between walls: no footprint, no room
-            log.warning("space %d: %s; it gets no footprint", int(s), exc)
-            continue
+        except NarrowSpaceError as exc:
+            own_walls = (space == s) & is_wall
+            alone = not ((storey == storey[mine][0]) & (space >= 0) & (space != s)).any()
+            extent = shapely.box(*local_xy[own_walls].min(axis=0), *local_xy[own_walls].max(axis=0)) if own_walls.any() else None
+            x0, y0, x1, y1 = extent.bounds if extent is not None else (0.0, 0.0, 0.0, 0.0)
+            if not alone or min(x1 - x0, y1 - y0) < min_width:
+                # a strip the parser cut off between walls: no footprint, no room
+                log.warning("space %d: %s; it gets no footprint", int(s), exc)
+                continue
+            # the one space of its storey, without floor or ceiling to show its ground, and its
+            # walls seen in pieces that close no ring (a mobile scan cropped to a band, furniture
+            # hiding most of each wall): the room is what its walls' pieces span
+            log.warning("space %d: %s; it is its storey's only space, so its footprint is the %.1f x %.1f m box its "
+                        "walls' pieces span", int(s), exc, x1 - x0, y1 - y0)
+            polygon, pieces = extent, True
         own_walls = (space == s) & is_wall
         ceiling_z = z[(space == s) & (cls == PointClass.CEILING)]
         high = own_walls & (z >= (np.median(ceiling_z) if len(ceiling_z) else z[mine].max()) - wall_band)
@@ -651,7 +664,8 @@ def extract_footprints(
         # neither a filled notch nor an edge moved out onto a face may claim ground never scanned
         # (its gaps closed as the footprint's were)
         unseen = unscanned_cells(local_xy[space == s], local_xy[mine].min(axis=0), grid_size, gap)
-        clipped = clip_to_scanned(polygon, unseen, grid_size, min_width)
+        # (a room known from its walls' pieces alone has no scanned ground to keep to)
+        clipped = polygon if pieces else clip_to_scanned(polygon, unseen, grid_size, min_width)
         if clipped is not polygon:  # the cut follows the scan's rim cell by cell: its steps are no walls
             clipped = _flatten_steps(clipped, [], max_clip, min_width)
         polygon = clipped
