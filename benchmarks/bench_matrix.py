@@ -1,6 +1,6 @@
 """Benchmark: how the pipeline holds up as scans vary, one condition at a time and all at once.
 
-    python benchmarks/bench_matrix.py [--seed 1301] [--only CELL ...] [--keep DIR]
+    python benchmarks/bench_matrix.py [--seed 2719] [--only CELL ...] [--keep DIR]
                                       [--out metrics/bench/matrix.json] [--no-check]
 
 A base building (a storey of offices off a corridor, windows, full ceilings, tripod stations
@@ -124,7 +124,7 @@ def check(cell_name: str, cell: dict, summary: dict) -> list[str]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seed", type=int, default=1301, help="seed of the base building (a fresh one: scored once)")
+    parser.add_argument("--seed", type=int, default=2719, help="seed of the base building (a fresh one: scored once; 2719 scored matrix.json)")
     parser.add_argument("--only", nargs="+", choices=sorted(CELLS), help="run only these cells")
     parser.add_argument("--out", default=str(ROOT / "metrics/bench/matrix.json"))
     parser.add_argument("--keep", metavar="DIR", help="keep the scratch project here; again with the same DIR: rerun what changed")
