@@ -455,12 +455,12 @@ def prepare_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, sett
     # only: the fit stays linear in the number of walls
     across = {axis: np.argsort(wall_xy[:, 1 - axis], kind="stable") for axis in (0, 1)}
     across_u = {axis: wall_xy[order, 1 - axis] for axis, order in across.items()}
-    # the other points a reveal may be made of (a window head called ceiling), sorted likewise
-    codes = [int(PointClass[c.upper()]) for c in p.reveal_classes if c != "wall"]
-    other = np.isin(points["class"].to_numpy(), codes)
-    other_xy, other_space = local_xy[other], points["space"].to_numpy()[other]
-    other_across = {axis: np.argsort(other_xy[:, 1 - axis], kind="stable") for axis in (0, 1)}
-    other_u = {axis: other_xy[order, 1 - axis] for axis, order in other_across.items()}
+    # the points a reveal may be made of (jambs, and a window head called ceiling), sorted likewise
+    codes = [int(PointClass[c.upper()]) for c in p.reveal_classes]
+    revealing = np.isin(points["class"].to_numpy(), codes) & (points["space"].to_numpy() >= 0)
+    reveal_xy = local_xy[revealing]
+    reveal_across = {axis: np.argsort(reveal_xy[:, 1 - axis], kind="stable") for axis in (0, 1)}
+    reveal_u = {axis: reveal_xy[order, 1 - axis] for axis, order in reveal_across.items()}
     faces, groups = {}, {}
     for line_index, walls in by_line.items():
         axis = plan.lines[line_index]["axis"]
@@ -487,15 +487,12 @@ def prepare_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, sett
             # a reveal lies inside the wall, whatever room its points were given: the outer half
             # of a jamb lies beyond the wall's cells, where any room's label may have spread (points
             # no room claims are the outside's, a façade's)
-            along = (space >= 0) & (s >= a + p.end_margin) & (s <= b - p.end_margin)
-            g["reveals"].append(reveal_depths(u[along], face, -side, p.max_thickness, noise=p.noise))
-            if codes:
-                o_lo, o_hi = np.searchsorted(other_u[axis], [coord - p.search, coord + p.search], side="left")
-                o_band = other_across[axis][o_lo:o_hi]
-                o_s = other_xy[o_band, axis]
-                o_along = (other_space[o_band] >= 0) & (o_s >= a + p.end_margin) & (o_s <= b - p.end_margin)
-                g["reveals"].append(reveal_depths(other_xy[o_band, 1 - axis][o_along], face, -side, p.max_thickness,
-                                                  noise=p.noise))
+            r_lo, r_hi = np.searchsorted(reveal_u[axis], [coord - p.search, coord + p.search], side="left")
+            r_band = reveal_across[axis][r_lo:r_hi]
+            r_s = reveal_xy[r_band, axis]
+            r_along = (r_s >= a + p.end_margin) & (r_s <= b - p.end_margin)
+            g["reveals"].append(reveal_depths(reveal_xy[r_band, 1 - axis][r_along], face, -side, p.max_thickness,
+                                              noise=p.noise))
             g["depth"].append(depth[keep])
             g["along"].append(s[beyond][keep])
             g["z"].append(z[beyond][keep])
