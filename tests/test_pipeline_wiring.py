@@ -2,7 +2,7 @@
 
 A stage that reads a value it does not declare would make DVC's cache lie (a sweep of that
 value reruns nothing); one that declares a group it never reads reruns for nothing. A stage
-reads its params only through its settings class (:data:`orthobim.settings.STAGES`), so the
+reads its params only through its settings class (:data:`orthobim.registry.STAGES`), so the
 class's fields are what it reads.
 """
 
@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from orthobim.settings import settings_class
+from orthobim.registry import settings_class
 from orthobim.synth import OVERRIDES
 from orthobim.synth.params import BuildingParams
 

@@ -22,7 +22,8 @@ import yaml
 from conftest import settings
 from orthobim.errors import ParamsError
 from orthobim.fitting import FitModel
-from orthobim.settings import STAGES, Settings, settings_class
+from orthobim.registry import STAGES, settings_class
+from orthobim.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text(encoding="utf-8"))

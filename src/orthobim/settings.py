@@ -44,41 +44,7 @@ from typing import Any, ClassVar
 from orthobim.errors import ParamsError
 from orthobim.pipeline import PARAMS_FILE, load_params
 
-#: Every dvc.yaml stage's settings class, ``module:Class``: where a stage's knobs are named,
-#: typed, bounded and documented. Each lives beside the core that does the stage's work.
-STAGES = {
-    "synthesize": "orthobim.synth:Synthesize",
-    "ingest": "orthobim.datasets:Ingest",
-    "subsample": "orthobim.preprocess:Subsample",
-    "remove_noise": "orthobim.preprocess:RemoveNoise",
-    "separate_levels": "orthobim.levels:SeparateLevels",
-    "compute_features": "orthobim.features:ComputeFeatures",
-    "sample_training": "orthobim.classify:SampleTraining",
-    "train_classifier": "orthobim.classify:TrainClassifier",
-    "classify_points": "orthobim.classify:ClassifyPoints",
-    "parse_spaces": "orthobim.spaces:ParseSpaces",
-    "extract_footprints": "orthobim.footprints:ExtractFootprints",
-    "place_floorplan": "orthobim.floorplan:PlaceFloorplan",
-    "fit_model": "orthobim.fitting:FitModel",
-    "export_ifc": "orthobim.ifc:ExportIfc",
-    "evaluate": "orthobim.evaluate.settings:Evaluate",
-    "baseline": "orthobim.baseline:Baseline",
-    "evaluate_baseline": "orthobim.evaluate.settings:EvaluateBaseline",
-    "report": "orthobim.report:Report",
-}
-
-__all__ = ["Settings", "STAGES", "settings_class", "number", "integer", "choice", "flag", "numbers", "names", "group"]
-
-
-def settings_class(stage: str) -> type:
-    """The settings class of a dvc.yaml stage, e.g. ``settings_class("fit_model")`` is ``FitModel``."""
-    import importlib
-
-    try:
-        module, name = STAGES[stage].split(":")
-    except KeyError:
-        raise KeyError(f"no stage {stage!r}; the stages are {', '.join(STAGES)}") from None
-    return getattr(importlib.import_module(module), name)
+__all__ = ["Settings", "number", "integer", "choice", "flag", "numbers", "names", "group"]
 
 
 class _Invalid(Exception):
