@@ -364,6 +364,8 @@ stages:
         - src/orthobim/schema.py
         - src/orthobim/settings.py
         - data/${key}/model.json
+      params:
+        - export_ifc
       outs:
         - data/${key}/model.ifc
       plots:

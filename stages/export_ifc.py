@@ -25,13 +25,14 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
-    ExportIfc.from_params()  # no settings; refuses a key put under export_ifc
+    settings = ExportIfc.from_params()
     model = check_model(read_model(args.model), name=args.model)  # refuses a model with no walls, naming the file
-    counts = write_ifc(model, args.out_ifc, args.name)  # placed in the frame the model was fitted in
+    counts = write_ifc(model, args.out_ifc, args.name, settings=settings)  # placed in the frame the model was fitted in
     log.info(
-        "%s: %d storeys, %d walls (%d openings), %d slabs (floors and roof), %d ceilings, %d spaces, %d space boundaries",
-        args.out_ifc, counts["storeys"], counts["walls"], counts["openings"], counts["slabs"],
-        counts["coverings"], counts["spaces"], counts["boundaries"],
+        "%s: %d storeys, %d walls (%d openings: %d doors, %d windows), %d slabs (floors and roof), %d ceilings, "
+        "%d spaces, %d space boundaries",
+        args.out_ifc, counts["storeys"], counts["walls"], counts["openings"], counts["doors"], counts["windows"],
+        counts["slabs"], counts["coverings"], counts["spaces"], counts["boundaries"],
     )
     problems = validate_ifc(args.out_ifc)
     if problems:

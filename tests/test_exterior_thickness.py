@@ -91,11 +91,11 @@ def test_the_ifc_says_whether_each_thickness_was_measured_or_assumed(tmp_path, w
     ifcopenshell = pytest.importorskip("ifcopenshell")
     import ifcopenshell.util.element
 
-    from orthobim.ifc import validate_ifc, write_ifc
+    from orthobim.ifc import ExportIfc, validate_ifc, write_ifc
 
     _, walls, _, model = _fitted(windows=windows)
     path = tmp_path / "tiny.ifc"
-    write_ifc(model, path, "tiny", rotation=math.radians(0.0))
+    write_ifc(model, path, "tiny", settings=settings(ExportIfc), rotation=math.radians(0.0))
     assert validate_ifc(path, express_rules=False) == []
     f = ifcopenshell.open(str(path))  # held: its entities die with it
     by_name = {e.Name: ifcopenshell.util.element.get_psets(e)["Orthobim_Provenance"] for e in f.by_type("IfcWall")}

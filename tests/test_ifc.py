@@ -1,8 +1,9 @@
 """IFC export: a hand-built two-room model written, read back with ifcopenshell, and validated.
 
 The model: room 1 is [0, 4] x [0, 5], corridor 2 is [4, 7] x [0, 5] (wall centre-lines), one
-storey with its floor at z = 0, seven walls (six exterior, one shared with a door in it), a
-floor slab and a ceiling per space. Every expected number below follows from those figures.
+storey with its floor at z = 0, seven walls (six exterior 0.30 m thick, one shared, 0.15 m, with
+a 0.9 x 2.1 m door in it), a 1.2 x 1.3 m window at 0.9 m in room 1's west wall, a floor slab
+(0.30 m) and a ceiling per space. Every expected number below follows from those figures.
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ import numpy as np
 import pytest
 
 import orthobim.ifc
+from conftest import settings
 from orthobim.errors import EmptyInputError, ModelError
-from orthobim.ifc import stable_guid, validate_ifc, write_ifc
+from orthobim.ifc import ExportIfc, stable_guid, validate_ifc, write_ifc
 
 ifcopenshell = pytest.importorskip("ifcopenshell")
 import ifcopenshell.util.element  # noqa: E402
@@ -29,6 +31,7 @@ import ifcopenshell.util.placement  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DATASET = "test"
+SETTINGS = settings(ExportIfc)  # the pipeline's, from params.yaml
 
 
 def _wall(wid, start, end, spaces, thickness=0.3, height=3.1, exterior=True, **extra):
@@ -68,7 +71,8 @@ def two_room_model():
             {"id": "s0-1-ceiling", "storey": 0, "kind": "ceiling", "space": 1, "polygon": _rect(0, 0, 4, 5), "top": 3.1, "bottom": 2.8},
             {"id": "s0-2-ceiling", "storey": 0, "kind": "ceiling", "space": 2, "polygon": _rect(4, 0, 7, 5), "top": 3.1, "bottom": 2.75},
         ],
-        "openings": [{"wall": "w0-6", "centre": [4.0, 2.5], "width": 0.9, "height": 2.1, "sill": 0.0}],
+        "openings": [{"wall": "w0-6", "centre": [4.0, 2.5], "width": 0.9, "height": 2.1, "sill": 0.0},
+                     {"wall": "w0-5", "centre": [0.0, 2.5], "width": 1.2, "height": 1.3, "sill": 0.9}],
     }
 
 
@@ -125,7 +129,7 @@ def _world_axis(f, wall):
 @pytest.fixture
 def written(tmp_path, two_room_model):
     path = tmp_path / "model.ifc"
-    counts = write_ifc(two_room_model, path, DATASET)
+    counts = write_ifc(two_room_model, path, DATASET, settings=SETTINGS)
     return path, ifcopenshell.open(str(path)), counts
 
 
@@ -146,18 +150,23 @@ def test_validate_ifc_reports_a_broken_file(written, tmp_path):
 
 def test_counts_of_every_kind(written):
     _, f, counts = written
-    assert counts == {"storeys": 1, "walls": 7, "openings": 1, "slabs": 2, "coverings": 2, "spaces": 2,
-                      "boundaries": 12}
+    assert counts == {"storeys": 1, "walls": 7, "openings": 2, "doors": 1, "windows": 1, "slabs": 2, "coverings": 2,
+                      "spaces": 2, "boundaries": 15}
     assert len(f.by_type("IfcProject")) == len(f.by_type("IfcSite")) == len(f.by_type("IfcBuilding")) == 1
     assert len(f.by_type("IfcWall")) == 7
-    assert {e.PredefinedType for e in f.by_type("IfcWall")} == {"STANDARD"}
-    assert [e.PredefinedType for e in f.by_type("IfcSlab")] == ["FLOOR", "FLOOR"]
+    # the predefined type is the wall type's (IFC4: not repeated on a typed occurrence)
+    predefined = ifcopenshell.util.element.get_predefined_type
+    assert {predefined(e) for e in f.by_type("IfcWall")} == {"STANDARD"}
+    assert {e.PredefinedType for e in f.by_type("IfcWall")} == {None}
+    assert [predefined(e) for e in f.by_type("IfcSlab")] == ["FLOOR", "FLOOR"]
     assert [e.PredefinedType for e in f.by_type("IfcCovering")] == ["CEILING", "CEILING"]
     assert len(f.by_type("IfcSpace")) == 2
     assert len(f.by_type("IfcBuildingStorey")) == 1
-    # 6 exterior wall sides + 2 sides of the shared wall + 2 floors + 2 ceilings
-    assert len(f.by_type("IfcRelSpaceBoundary")) == 12
-    assert len(f.by_type("IfcRelVoidsElement")) == 1
+    # 6 exterior wall sides + 2 sides of the shared wall + 2 floors + 2 ceilings, and the door's
+    # two (one per room) and the window's one
+    assert len(f.by_type("IfcRelSpaceBoundary")) == 15
+    assert {e.is_a() for e in f.by_type("IfcRelSpaceBoundary")} == {"IfcRelSpaceBoundary1stLevel"}
+    assert len(f.by_type("IfcRelVoidsElement")) == len(f.by_type("IfcRelFillsElement")) == 2
     assert len(f.by_type("IfcOwnerHistory")) == 0
 
 
@@ -230,8 +239,8 @@ def test_shared_wall_bounds_both_spaces(written):
         (boundary,) = walls[wid].ProvidesBoundaries
         assert (boundary.RelatingSpace.Name, boundary.InternalOrExternalBoundary) == ("1", "EXTERNAL")
     bounded = {s.Name: sorted(b.RelatedBuildingElement.Name for b in s.BoundedBy) for s in f.by_type("IfcSpace")}
-    assert bounded["1"] == ["s0-1-ceiling", "s0-1-floor", "w0-0", "w0-4", "w0-5", "w0-6"]
-    assert bounded["2"] == ["s0-2-ceiling", "s0-2-floor", "w0-1", "w0-2", "w0-3", "w0-6"]
+    assert bounded["1"] == ["s0-1-ceiling", "s0-1-floor", "w0-0", "w0-4", "w0-5", "w0-5/window 0", "w0-6", "w0-6/door 0"]
+    assert bounded["2"] == ["s0-2-ceiling", "s0-2-floor", "w0-1", "w0-2", "w0-3", "w0-6", "w0-6/door 0"]
 
 
 def test_boundary_geometry_is_the_wall_face_each_space_sees(written):
@@ -251,6 +260,136 @@ def test_boundary_geometry_is_the_wall_face_each_space_sees(written):
     lo, hi, normal = faces["2"]
     assert lo == pytest.approx((4.075, 0.15, 0.0)) and hi == pytest.approx((4.075, 4.85, 2.75))
     assert normal == pytest.approx((-1.0, 0.0, 0.0))
+
+
+def _boundary_world(b):
+    """A boundary's outline in the file's coordinates (min corner, max corner) and its plane's normal."""
+    surface = b.ConnectionGeometry.SurfaceOnRelatingElement
+    matrix = ifcopenshell.util.placement.get_local_placement(b.RelatingSpace.ObjectPlacement)
+    matrix = matrix @ ifcopenshell.util.placement.get_axis2placement(surface.BasisSurface.Position)
+    pts = np.asarray([p.Coordinates for p in surface.OuterBoundary.Points], dtype=float)
+    world = (matrix @ np.c_[pts, np.zeros(len(pts)), np.ones(len(pts))].T).T[:, :3]
+    return world.min(axis=0), world.max(axis=0), matrix[:3, 2]
+
+
+def _world_box(element):
+    """The corners (min, max) of an element's body as ifcopenshell's geometry engine builds it."""
+    import ifcopenshell.geom
+
+    geom = ifcopenshell.geom.settings()
+    geom.set("use-world-coords", True)
+    verts = np.asarray(ifcopenshell.geom.create_shape(geom, element).geometry.verts).reshape(-1, 3)
+    return verts.min(axis=0), verts.max(axis=0)
+
+
+def test_openings_are_filled_by_a_door_and_a_window(written):
+    _, f, _ = written
+    (door,), (window,) = f.by_type("IfcDoor"), f.by_type("IfcWindow")
+    assert (door.PredefinedType, window.PredefinedType) == ("DOOR", "WINDOW")
+    assert (door.OverallWidth, door.OverallHeight) == pytest.approx((0.9, 2.1))
+    assert (window.OverallWidth, window.OverallHeight) == pytest.approx((1.2, 1.3))
+    assert door.GlobalId == stable_guid(DATASET, "door", "w0-6/0")
+    assert window.GlobalId == stable_guid(DATASET, "window", "w0-5/0")
+    storey = f.by_type("IfcBuildingStorey")[0]
+    for element, wall in ((door, "w0-6"), (window, "w0-5")):
+        (fills,) = element.FillsVoids
+        opening = fills.RelatingOpeningElement
+        assert opening.VoidsElements[0].RelatingBuildingElement.Name == wall
+        assert opening.HasFillings[0].RelatedBuildingElement == element
+        assert element.ObjectPlacement.PlacementRelTo == opening.ObjectPlacement  # IFC4: placed in what it fills
+        assert ifcopenshell.util.element.get_container(element) == storey
+    # at the opening's lower left, x along the wall: the door in w0-6 ((4, 0) to (4, 5)) centred 2.5 m along
+    matrix = ifcopenshell.util.placement.get_local_placement(door.ObjectPlacement)
+    assert matrix[:3, 3] == pytest.approx((4.0, 2.05, 0.0))
+    assert matrix[:3, 0] == pytest.approx((0.0, 1.0, 0.0))
+    # the window in w0-5 ((0, 5) to (0, 0)), centred 2.5 m along, its sill at 0.9 m
+    matrix = ifcopenshell.util.placement.get_local_placement(window.ObjectPlacement)
+    assert matrix[:3, 3] == pytest.approx((0.0, 3.1, 0.9))
+    assert matrix[:3, 0] == pytest.approx((0.0, -1.0, 0.0))
+    # a thin box in the middle of the wall, filling the opening
+    depth = SETTINGS.filling_depth
+    lo, hi = _world_box(door)
+    assert lo == pytest.approx((4.0 - depth / 2, 2.05, 0.0), abs=1e-6)
+    assert hi == pytest.approx((4.0 + depth / 2, 2.95, 2.1), abs=1e-6)
+    lo, hi = _world_box(window)
+    assert lo == pytest.approx((-depth / 2, 1.9, 0.9), abs=1e-6)
+    assert hi == pytest.approx((depth / 2, 3.1, 2.2), abs=1e-6)
+    door_psets, window_psets = (ifcopenshell.util.element.get_psets(e) for e in (door, window))
+    assert door_psets["Pset_DoorCommon"]["IsExternal"] is False  # between room 1 and corridor 2
+    assert window_psets["Pset_WindowCommon"]["IsExternal"] is True
+    assert door_psets["Qto_DoorBaseQuantities"]["Area"] == pytest.approx(0.9 * 2.1)
+    assert window_psets["Qto_WindowBaseQuantities"]["Width"] == pytest.approx(1.2)
+
+
+def test_the_filling_depth_is_the_params_value(tmp_path, two_room_model):
+    path = tmp_path / "deep.ifc"
+    write_ifc(two_room_model, path, DATASET, settings=settings(ExportIfc, filling_depth=0.08))
+    door = ifcopenshell.open(str(path)).by_type("IfcDoor")[0]
+    profile = door.Representation.Representations[0].Items[0].SweptArea
+    assert (profile.XDim, profile.YDim) == pytest.approx((0.9, 0.08))
+
+
+def test_a_door_bounds_both_rooms_it_joins_inside_its_walls_boundaries(written):
+    _, f, _ = written
+    door, window = f.by_type("IfcDoor")[0], f.by_type("IfcWindow")[0]
+    bounds = {b.RelatingSpace.Name: b for b in door.ProvidesBoundaries}
+    assert sorted(bounds) == ["1", "2"]  # the two spaces of wall w0-6
+    for name, b in bounds.items():
+        assert (b.PhysicalOrVirtualBoundary, b.InternalOrExternalBoundary) == ("PHYSICAL", "INTERNAL")
+        # an inner boundary of the wall's boundary of the same room (IFC4: the two overlap)
+        assert b.ParentBoundary.RelatedBuildingElement.Name == "w0-6"
+        assert b.ParentBoundary.RelatingSpace == b.RelatingSpace
+        assert b in b.ParentBoundary.InnerBoundaries
+    lo, hi, normal = _boundary_world(bounds["1"])  # on the wall's west face, as room 1 sees it
+    assert lo == pytest.approx((3.925, 2.05, 0.0)) and hi == pytest.approx((3.925, 2.95, 2.1))
+    assert normal == pytest.approx((1.0, 0.0, 0.0))
+    lo, hi, normal = _boundary_world(bounds["2"])
+    assert lo == pytest.approx((4.075, 2.05, 0.0)) and hi == pytest.approx((4.075, 2.95, 2.1))
+    assert normal == pytest.approx((-1.0, 0.0, 0.0))
+    (b,) = window.ProvidesBoundaries  # an exterior wall: room 1 and the outside
+    assert (b.RelatingSpace.Name, b.InternalOrExternalBoundary, b.ParentBoundary.RelatedBuildingElement.Name) == (
+        "1", "EXTERNAL", "w0-5")
+    lo, hi, normal = _boundary_world(b)  # the west wall's inner face, x = 0.15
+    assert lo == pytest.approx((0.15, 1.9, 0.9)) and hi == pytest.approx((0.15, 3.1, 2.2))
+    assert normal == pytest.approx((-1.0, 0.0, 0.0))
+
+
+def test_walls_and_slabs_are_layered_by_type(written, two_room_model):
+    _, f, _ = written
+    walls = _by_name(f, "IfcWall")
+    project = f.by_type("IfcProject")[0]
+    usages = {}
+    for spec in two_room_model["walls"]:
+        wall, thickness = walls[spec["id"]], spec["thickness"]
+        usage = ifcopenshell.util.element.get_material(wall)  # the occurrence's own: its usage
+        assert usage.is_a("IfcMaterialLayerSetUsage")
+        assert (usage.LayerSetDirection, usage.DirectionSense) == ("AXIS2", "POSITIVE")
+        # the layers start half a thickness right of the axis and grow leftwards (+y) ...
+        assert usage.OffsetFromReferenceLine == pytest.approx(-thickness / 2)
+        layers = usage.ForLayerSet.MaterialLayers
+        assert [layer.LayerThickness for layer in layers] == pytest.approx([thickness])
+        assert layers[0].Material.Name == orthobim.ifc.UNKNOWN_MATERIAL
+        # ... so they cover the Body's rectangle exactly, centred on the axis
+        profile = next(r for r in wall.Representation.Representations if r.RepresentationIdentifier == "Body").Items[0].SweptArea
+        assert (usage.OffsetFromReferenceLine, usage.OffsetFromReferenceLine + layers[0].LayerThickness) == pytest.approx(
+            (profile.Position.Location.Coordinates[1] - profile.YDim / 2, profile.Position.Location.Coordinates[1] + profile.YDim / 2))
+        wall_type = ifcopenshell.util.element.get_type(wall)
+        assert wall_type.is_a("IfcWallType") and wall_type.PredefinedType == "STANDARD"
+        assert ifcopenshell.util.element.get_material(wall_type) == usage.ForLayerSet
+        assert wall_type.Name == usage.ForLayerSet.LayerSetName == {0.3: "Wall 300 mm", 0.15: "Wall 150 mm"}[thickness]
+        assert wall_type.HasContext[0].RelatingContext == project  # declared, as IFC4 wants of a type
+        usages[spec["id"]] = usage
+    assert len(set(usages.values())) == 7  # a usage is occurrence data: one per wall ...
+    assert len({u.ForLayerSet for u in usages.values()}) == 2  # ... on the one layer set of its thickness
+    assert sorted(t.Name for t in f.by_type("IfcWallType")) == ["Wall 150 mm", "Wall 300 mm"]
+    assert len(ifcopenshell.util.element.get_types(ifcopenshell.util.element.get_type(walls["w0-0"]))) == 6
+    for slab in f.by_type("IfcSlab"):
+        usage = ifcopenshell.util.element.get_material(slab)
+        assert (usage.LayerSetDirection, usage.DirectionSense, usage.OffsetFromReferenceLine) == ("AXIS3", "POSITIVE", 0.0)
+        assert [layer.LayerThickness for layer in usage.ForLayerSet.MaterialLayers] == pytest.approx([0.3])
+        slab_type = ifcopenshell.util.element.get_type(slab)
+        assert (slab_type.is_a(), slab_type.PredefinedType, slab_type.Name) == ("IfcSlabType", "FLOOR", "Floor 300 mm")
+    assert f.by_type("IfcCovering")[0].HasAssociations == ()  # a ceiling finish: no layers claimed
 
 
 def test_psets_hold_the_fitted_values(written, two_room_model):
@@ -291,7 +430,7 @@ def test_psets_hold_the_fitted_values(written, two_room_model):
 def test_globalids_are_stable_unique_and_derived_from_ids(tmp_path, two_room_model, written):
     _, first, _ = written
     path = tmp_path / "again.ifc"
-    write_ifc(two_room_model, path, DATASET)
+    write_ifc(two_room_model, path, DATASET, settings=SETTINGS)
     second = ifcopenshell.open(str(path))
     ids_first = sorted(e.GlobalId for e in first.by_type("IfcRoot"))
     assert ids_first == sorted(e.GlobalId for e in second.by_type("IfcRoot"))
@@ -299,7 +438,7 @@ def test_globalids_are_stable_unique_and_derived_from_ids(tmp_path, two_room_mod
     assert _by_name(first, "IfcWall")["w0-6"].GlobalId == stable_guid(DATASET, "wall", "w0-6")
     assert ifcopenshell.guid.expand(stable_guid(DATASET, "wall", "w0-6"))  # a well-formed IFC GUID
     other = tmp_path / "other.ifc"
-    write_ifc(two_room_model, other, "another-dataset")
+    write_ifc(two_room_model, other, "another-dataset", settings=SETTINGS)
     assert not set(ids_first) & {e.GlobalId for e in ifcopenshell.open(str(other)).by_type("IfcRoot")}
 
 
@@ -309,14 +448,14 @@ def test_same_model_gives_the_same_bytes_even_in_another_process(tmp_path, two_r
 
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    write_ifc(two_room_model, tmp_path / "a" / "model.ifc", DATASET)
-    write_ifc(two_room_model, tmp_path / "b" / "model.ifc", DATASET)
+    write_ifc(two_room_model, tmp_path / "a" / "model.ifc", DATASET, settings=SETTINGS)
+    write_ifc(two_room_model, tmp_path / "b" / "model.ifc", DATASET, settings=SETTINGS)
     first = (tmp_path / "a" / "model.ifc").read_bytes()
     assert first == (tmp_path / "b" / "model.ifc").read_bytes()
     # ifcopenshell.api builds some lists from sets; another process (another hash seed) must agree
     write_json(tmp_path / "model.json", two_room_model)
-    code = ("import sys; from orthobim.io import read_json; from orthobim.ifc import write_ifc; "
-            "write_ifc(read_json(sys.argv[1]), sys.argv[2], sys.argv[3])")
+    code = ("import sys; from orthobim.io import read_json; from orthobim.ifc import ExportIfc, write_ifc; "
+            "write_ifc(read_json(sys.argv[1]), sys.argv[2], sys.argv[3], settings=ExportIfc.from_params())")
     (tmp_path / "c").mkdir()
     env = {**os.environ, "PYTHONHASHSEED": "12345"}
     subprocess.run([sys.executable, "-c", code, str(tmp_path / "model.json"), str(tmp_path / "c" / "model.ifc"), DATASET],
@@ -333,7 +472,7 @@ def test_rotated_georeferenced_walls_come_back_to_the_scan_coordinates(tmp_path,
     if align:  # as fit_model writes it: the Manhattan rotation and a whole-metre origin
         model["frame"] = {"rotation": math.radians(30.0), "rotation_deg": 30.0, "origin": [690000.0, 5335000.0, 499.0]}
     path = tmp_path / "geo.ifc"
-    write_ifc(model, path, DATASET)
+    write_ifc(model, path, DATASET, settings=SETTINGS)
     f = ifcopenshell.open(str(path))
     if align:  # EXPRESS rules take seconds; the rotated map conversion is checked once
         assert validate_ifc(path) == []
@@ -367,7 +506,7 @@ def test_rotated_georeferenced_walls_come_back_to_the_scan_coordinates(tmp_path,
 
 def test_given_origin_is_used(tmp_path, two_room_model):
     path = tmp_path / "o.ifc"
-    write_ifc(two_room_model, path, DATASET, origin=(-10.0, -20.0, -1.0))
+    write_ifc(two_room_model, path, DATASET, settings=SETTINGS, origin=(-10.0, -20.0, -1.0))
     f = ifcopenshell.open(str(path))
     conv = f.by_type("IfcMapConversion")[0]
     assert (conv.Eastings, conv.Northings, conv.OrthogonalHeight) == (-10.0, -20.0, -1.0)
@@ -380,7 +519,7 @@ def test_model_without_walls_fails_clearly_and_writes_nothing(tmp_path, two_room
     model = dict(two_room_model, walls=[], openings=[])  # (an opening in a missing wall is refused on reading)
     path = tmp_path / "empty.ifc"
     with pytest.raises(EmptyInputError, match="no walls"):
-        write_ifc(model, path, DATASET)
+        write_ifc(model, path, DATASET, settings=SETTINGS)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -404,7 +543,7 @@ def test_broken_models_are_refused_with_the_reason(tmp_path, two_room_model, cha
     change(two_room_model)
     path = tmp_path / "x.ifc"
     with pytest.raises(ModelError, match=message):
-        write_ifc(two_room_model, path, DATASET)
+        write_ifc(two_room_model, path, DATASET, settings=SETTINGS)
     assert not path.exists()
 
 
@@ -422,8 +561,9 @@ def test_two_storeys_get_their_elevations(tmp_path, two_room_model):
                 item["space"] += 10
             model[kind].append(item)
     path = tmp_path / "two.ifc"
-    counts = write_ifc(model, path, DATASET)
-    assert (counts["storeys"], counts["walls"], counts["spaces"], counts["boundaries"]) == (2, 14, 4, 24)
+    counts = write_ifc(model, path, DATASET, settings=SETTINGS)
+    # the openings are the lower storey's only: its door bounds both rooms, its window one
+    assert (counts["storeys"], counts["walls"], counts["spaces"], counts["boundaries"]) == (2, 14, 4, 24 + 3)
     f = ifcopenshell.open(str(path))
     storeys = _by_name(f, "IfcBuildingStorey")
     assert {name: s.Elevation for name, s in storeys.items()} == pytest.approx({"Storey 0": 0.0, "Storey 1": 3.4})
@@ -474,7 +614,7 @@ def test_storeys_as_separate_levels_writes_them(tmp_path, two_room_model):
     """fit_model passes separate_levels' storey table on: ``floor`` and ``ceiling``, no height."""
     two_room_model["storeys"] = [{"id": 0, "floor": 0.0, "ceiling": 2.8, "n_points": 5000}]
     path = tmp_path / "m.ifc"
-    write_ifc(two_room_model, path, DATASET)
+    write_ifc(two_room_model, path, DATASET, settings=SETTINGS)
     f = ifcopenshell.open(str(path))
     storey = f.by_type("IfcBuildingStorey")[0]
     assert storey.Elevation == 0.0
@@ -492,13 +632,17 @@ def test_slabs_without_ids_a_roof_and_storey_wide_floors(tmp_path, two_room_mode
         {"storey": 0, "kind": "ceiling", "space": None, "polygon": _rect(-0.15, -0.15, 7.15, 5.15), "top": 3.4, "bottom": 3.1},
     ]
     path = tmp_path / "m.ifc"
-    counts = write_ifc(model, path, DATASET)
+    counts = write_ifc(model, path, DATASET, settings=SETTINGS)
     assert (counts["slabs"], counts["coverings"]) == (2, 1)
     f = ifcopenshell.open(str(path))
     slabs = _by_name(f, "IfcSlab")
-    assert {name: s.PredefinedType for name, s in slabs.items()} == {"s0-all-floor": "FLOOR", "s0-all-ceiling": "ROOF"}
+    predefined = {name: ifcopenshell.util.element.get_predefined_type(s) for name, s in slabs.items()}
+    assert predefined == {"s0-all-floor": "FLOOR", "s0-all-ceiling": "ROOF"}
+    assert {name: ifcopenshell.util.element.get_type(s).Name for name, s in slabs.items()} == {
+        "s0-all-floor": "Floor 300 mm", "s0-all-ceiling": "Roof 300 mm"}
     assert slabs["s0-all-floor"].GlobalId == stable_guid(DATASET, "slab", "s0-all-floor")
-    bounded = {s.Name: sorted(b.RelatedBuildingElement.Name for b in s.BoundedBy if not b.RelatedBuildingElement.is_a("IfcWall"))
+    bounded = {s.Name: sorted(b.RelatedBuildingElement.Name for b in s.BoundedBy
+                        if b.RelatedBuildingElement.is_a("IfcSlab") or b.RelatedBuildingElement.is_a("IfcCovering"))
                for s in f.by_type("IfcSpace")}
     # room 1 has its own ceiling under the roof; corridor 2 sees the roof directly
     assert bounded == {"1": ["s0-1-ceiling", "s0-all-floor"], "2": ["s0-all-ceiling", "s0-all-floor"]}
@@ -520,7 +664,7 @@ def test_the_simulators_reference_model_exports(tmp_path):
     model = reference.build_reference(plan, [], building)
     model["name"] = "sim"
     path = tmp_path / "sim.ifc"
-    counts = write_ifc(model, path, DATASET, rotation=math.radians(model["transform"]["rotation"]))
+    counts = write_ifc(model, path, DATASET, settings=SETTINGS, rotation=math.radians(model["transform"]["rotation"]))
     assert counts["walls"] == len(model["walls"]) and counts["spaces"] == len(model["spaces"])
     assert validate_ifc(path, express_rules=False) == []
     f = ifcopenshell.open(str(path))
@@ -544,13 +688,13 @@ def test_export_uses_the_frame_in_model_json(tmp_path, two_room_model):
     model["frame"] = {"rotation": math.radians(30.0), "rotation_deg": 30.0, "origin": [690000.0, 5335000.0, 480.0]}
     write_json(tmp_path / "model.json", model)
     path = tmp_path / "geo.ifc"
-    write_ifc(read_model(tmp_path / "model.json"), path, DATASET)
+    write_ifc(read_model(tmp_path / "model.json"), path, DATASET, settings=SETTINGS)
     conv = ifcopenshell.open(str(path)).by_type("IfcMapConversion")[0]
     assert (conv.Eastings, conv.Northings, conv.OrthogonalHeight) == (690000.0, 5335000.0, 500.0)
     assert (conv.XAxisAbscissa, conv.XAxisOrdinate) == (math.cos(math.radians(30.0)), math.sin(math.radians(30.0)))
     model["frame"]["rotation"] = math.radians(31.0)
     write_json(tmp_path / "model.json", model)
-    write_ifc(read_model(tmp_path / "model.json"), path, DATASET)
+    write_ifc(read_model(tmp_path / "model.json"), path, DATASET, settings=SETTINGS)
     conv = ifcopenshell.open(str(path)).by_type("IfcMapConversion")[0]
     assert conv.XAxisOrdinate == math.sin(math.radians(31.0))
 
@@ -558,4 +702,4 @@ def test_export_uses_the_frame_in_model_json(tmp_path, two_room_model):
 def test_an_opening_beyond_its_wall_is_refused(tmp_path, two_room_model):
     two_room_model["openings"] = [{"wall": "w0-6", "kind": "door", "position": 5.5, "width": 0.9, "sill": 0.0, "head": 2.1}]
     with pytest.raises(ModelError, match="opening #0 lies 5.50 m along wall 'w0-6', which is 5.00 m long"):
-        write_ifc(two_room_model, tmp_path / "x.ifc", DATASET)
+        write_ifc(two_room_model, tmp_path / "x.ifc", DATASET, settings=SETTINGS)

@@ -180,7 +180,7 @@ def test_a_storey_without_ceiling_gives_a_valid_model_and_ifc(rooms, tmp_path):
     from orthobim.floorplan import PlaceFloorplan, place_floorplan
     from orthobim.footprints import ExtractFootprints, extract_footprints
     from orthobim.frame import Frame
-    from orthobim.ifc import validate_ifc, write_ifc
+    from orthobim.ifc import ExportIfc, validate_ifc, write_ifc
     from orthobim.model import assemble_model
 
     out, graph = _parse(_without_ceiling(rooms["lintels"]))
@@ -195,7 +195,7 @@ def test_a_storey_without_ceiling_gives_a_valid_model_and_ifc(rooms, tmp_path):
     assert all(s["ceiling"] == pytest.approx(2.8, abs=0.01) for s in spaces)
     assert all(w["height"] == pytest.approx(2.8, abs=0.01) for w in walls)
     model = assemble_model("noceiling", Frame(0.0, (0.0, 0.0, 0.0)), storeys, walls, spaces, slabs, report)
-    counts = write_ifc(model, tmp_path / "model.ifc", "noceiling")
+    counts = write_ifc(model, tmp_path / "model.ifc", "noceiling", settings=settings(ExportIfc))
     assert counts["spaces"] == 3 and counts["walls"] == len(walls)
     assert validate_ifc(tmp_path / "model.ifc", express_rules=False) == []
 

@@ -11,13 +11,32 @@ What is written, and why
   one IfcBuilding, one IfcBuildingStorey per storey, aggregated in that order. A storey's
   ``Elevation`` is its floor-top z relative to the building's 0.00 (see georeferencing below);
   the scan-frame value is kept in the ``Orthobim_Storey`` pset.
-* **Walls** are IfcWall, PredefinedType STANDARD (IFC4's "extruded vertically with a constant
+* **Walls** are IfcWall, of predefined type STANDARD (IFC4's "extruded vertically with a constant
   thickness along the wall path", exactly the paper's wall box). Each has an ``Axis``
   representation (its centre-line from (0, 0) to (length, 0) in the wall's own frame) and a
   ``Body``: an IfcRectangleProfileDef of length x thickness centred on the axis, extruded by the
   wall's height (SweptSolid). The wall's placement is its start point at its base, x along the
   wall. Openings become IfcOpeningElement voids (IfcRelVoidsElement), boxes a little thicker than
   the wall so that every viewer's boolean cuts clean through.
+* **Layers and types.** Every wall is an occurrence of an IfcWallType (STANDARD) named after its
+  thickness, "Wall 213.4 mm" (walls of equal thickness, to the micrometre, share it), declared in
+  the project and holding an IfcMaterialLayerSet of the same name: one IfcMaterialLayer of the
+  fitted thickness, of the one material "Unknown" (a scan measures thicknesses, not materials).
+  Each wall has its own IfcMaterialLayerSetUsage (occurrence data in IFC4): LayerSetDirection
+  AXIS2, DirectionSense POSITIVE, OffsetFromReferenceLine = -thickness/2, so the layers run from
+  -t/2 to +t/2 across the axis, exactly the Body's rectangle: the axis is the centre-line, as
+  Bonsai's "centre" reference line has it. Floor slabs and the roof likewise, as IfcSlabType
+  FLOOR or ROOF ("Floor 250 mm"), with AXIS3, POSITIVE, offset 0 (the layers rise from the
+  slab's extrusion base). The predefined type is the type's (ifcopenshell leaves it off a typed
+  occurrence, as IFC4 asks). Ceilings (coverings) get no layers: their thickness is not seen.
+* **Doors and windows.** Every opening is filled (IfcRelFillsElement) by an IfcDoor (DOOR) or
+  IfcWindow (WINDOW), by the opening's ``kind`` (the model calls an opening whose sill is at the
+  wall's base a door), with OverallWidth and OverallHeight, contained in the wall's storey,
+  placed relative to the opening (its origin at the opening's lower left, x along the wall), its
+  Body a box of the opening's width and height and ``filling_depth`` thick in the middle of the
+  wall; Pset_DoorCommon / Pset_WindowCommon.IsExternal (the wall's) and Qto_DoorBaseQuantities /
+  Qto_WindowBaseQuantities (Width, Height, Area). Its GlobalId comes from its wall and its
+  number along the wall, as its opening's does.
 * **Floors** are IfcSlab FLOOR. **Ceilings** are IfcCovering CEILING, linked to the space they
   close by IfcRelCoversSpaces. A scanner sees only the underside of what is above a room, and
   ``fit_model`` gives one ceiling per space at the room's own ceiling height, below a plenum;
@@ -29,14 +48,18 @@ What is written, and why
 * **Spaces** are IfcSpace (PredefinedType SPACE), their footprint extruded from floor to ceiling,
   aggregated to their storey; ``Name`` is the space id (the room number) and ``LongName`` reads
   "Room 3" or "Corridor 5".
-* **Space boundaries.** One IfcRelSpaceBoundary (Name "1stLevel", PHYSICAL) per side of a wall
-  that faces a space: EXTERNAL when the other side is outside (space id -1), INTERNAL otherwise;
-  and one per floor slab and ceiling and the space it names (NOTDEFINED: what lies beyond a
+* **Space boundaries.** One IfcRelSpaceBoundary1stLevel (Name "1stLevel", PHYSICAL) per side of
+  a wall that faces a space: EXTERNAL when the other side is outside (space id -1), INTERNAL
+  otherwise; one per door or window and each space its wall bounds (a door joins the two rooms
+  of an interior wall; a window in an exterior wall bounds its room), with the wall's boundary
+  of that space as ParentBoundary and overlapping it, as IFC4 has inner boundaries; and one per
+  floor slab and ceiling and the space it names (NOTDEFINED: what lies beyond a
   floor or ceiling is not scanned). A storey-wide slab bounds every space of its storey it
   overlaps; a roof only those with no ceiling of their own. IFC4 makes ``ConnectionGeometry`` optional; it is written anyway, as
   an IfcCurveBoundedPlane in the space's coordinates (the wall face on the space's side, clipped
-  to the space; the floor or ceiling face), normal pointing away from the space, because energy
-  and FM tools use the surfaces and not only the logical link.
+  to the space; the door's or window's rectangle on that face; the floor or ceiling face),
+  normal pointing away from the space, because energy and FM tools use the surfaces and not
+  only the logical link.
 * **Property sets.** Pset_WallCommon.IsExternal (LoadBearing is unknown from a scan, so it is
   left out rather than guessed); ``Orthobim_Fit`` per wall with the fitted Length, Thickness,
   Height, Base, FaceHeightA/B, Residual and SupportPoints; ``Orthobim_Provenance`` per wall
@@ -109,15 +132,24 @@ from orthobim import __version__
 from orthobim.errors import EmptyInputError, ModelError, ScanReadError
 from orthobim.frame import Frame
 from orthobim.io import atomic_path
-from orthobim.model import BuildingModel, Slab, Space, Wall, as_model
-from orthobim.settings import Settings
+from orthobim.model import BuildingModel, Opening, Slab, Space, Wall, as_model
+from orthobim.settings import Settings, number
 
 
 @dataclass(frozen=True)
 class ExportIfc(Settings):
-    """Settings of the ``export_ifc`` stage: none (params group ``export_ifc: {}``)."""
+    """Settings of the ``export_ifc`` stage (params group ``export_ifc``).
+
+    Parameters
+    ----------
+    filling_depth : float, metres
+        Thickness of the box that stands for a door's or window's leaf (its Body), centred in
+        the wall: the scan gives an opening's width and height, not what fills it.
+    """
 
     GROUP = "export_ifc"
+
+    filling_depth: float = number(low=0, low_open=True, unit="m")
 
 
 #: Namespace of every GlobalId this module writes: ``uuid5(NAMESPACE_URL, "orthobim:ifc")``, fixed
@@ -133,6 +165,10 @@ PLACEHOLDER_CRS = "orthobim:unknown-scan-crs"
 
 #: How far (metres) an opening's box reaches beyond each face of its wall, so boolean cuts are clean.
 OPENING_OVERCUT = 0.05
+
+#: IfcMaterial.Name of the one material every layer is made of: a scan measures thicknesses, not
+#: materials. Layer sets are named after their element and thickness ("Wall 213.4 mm"), never so.
+UNKNOWN_MATERIAL = "Unknown"
 
 _MIN_LENGTH = 1e-3  # metres: shorter walls and thinner elements are fitting failures, not walls
 
@@ -490,6 +526,19 @@ def _optional(f, measure: str, value):
     return None if value is None else _typed(f, measure, value)
 
 
+@dataclass(frozen=True)
+class _Face:
+    """A wall face as a space sees it, in the space's frame: from ``p0`` (2,) along ``along`` (2,)
+    for ``width`` metres, ``normal`` (2,) away from the space, from ``z0`` to ``z1`` above its floor."""
+
+    p0: np.ndarray
+    along: np.ndarray
+    normal: np.ndarray
+    width: float
+    z0: float
+    z1: float
+
+
 class _Writer:
     """Builds one IFC file from one checked model; only :func:`build_ifc` makes and uses it.
 
@@ -497,7 +546,7 @@ class _Writer:
     :func:`build_ifc`, since walls need storeys and spaces, and openings need walls.
     """
 
-    def __init__(self, f, model: BuildingModel, dataset: str, frame: Frame):
+    def __init__(self, f, model: BuildingModel, dataset: str, frame: Frame, settings: ExportIfc):
         import ifcopenshell.api
         import ifcopenshell.api.aggregate
         import ifcopenshell.api.boundary
@@ -505,17 +554,24 @@ class _Writer:
         import ifcopenshell.api.feature
         import ifcopenshell.api.geometry
         import ifcopenshell.api.georeference
+        import ifcopenshell.api.material
+        import ifcopenshell.api.project
         import ifcopenshell.api.root
         import ifcopenshell.api.spatial
+        import ifcopenshell.api.type
         import ifcopenshell.api.unit
 
-        self.f, self.model, self.dataset, self.frame = f, model, dataset, frame
+        self.f, self.model, self.dataset, self.frame, self.settings = f, model, dataset, frame, settings
         self.height = frame.origin[2]  # the building's 0.00 in scan z
         self.api = ifcopenshell.api
         self.keyed: set[int] = set()  # step ids of entities whose GlobalId is already stable
         self.storeys: dict[Any, Any] = {}
         self.spaces: dict[Any, tuple] = {}  # id -> (IfcSpace, local polygon, model row)
         self.walls: dict[Any, tuple] = {}  # id -> (IfcWall, local start, direction, length, row)
+        # (wall id, side) -> (its IfcRelSpaceBoundary1stLevel, face or None): where fillings bound the space
+        self.faces: dict[tuple, tuple] = {}
+        # layered element types by (class, predefined type, thickness in mm): (name, thickness, occurrences)
+        self.types: dict[tuple, tuple] = {}
         # spaces with a ceiling of their own: a roof over them does not bound them directly
         self.ceiled = {x.space for x in model.slabs if x.kind == "ceiling" and x.space is not None}
 
@@ -537,8 +593,9 @@ class _Writer:
     def represent(self, element, representation) -> None:
         self.api.geometry.assign_representation(self.f, product=element, representation=representation)
 
-    def boundary(self, space, element, key: str, internal_or_external: str):
-        rel = self.create("IfcRelSpaceBoundary", "boundary", key, name="1stLevel")
+    def boundary(self, space, element, key: str, internal_or_external: str, parent=None):
+        rel = self.create("IfcRelSpaceBoundary1stLevel", "boundary", key, name="1stLevel")
+        rel.ParentBoundary = parent
         rel.RelatingSpace = space
         rel.RelatedBuildingElement = element
         rel.PhysicalOrVirtualBoundary = "PHYSICAL"
@@ -550,7 +607,7 @@ class _Writer:
     def add_project(self) -> None:
         f, api, frame, model = self.f, self.api, self.frame, self.model
         title = str(model.name or self.dataset)
-        project = self.create("IfcProject", "project", "", name=title)
+        project = self.project = self.create("IfcProject", "project", "", name=title)
         units = [api.unit.add_si_unit(f, unit_type=t) for t in ("LENGTHUNIT", "AREAUNIT", "VOLUMEUNIT", "PLANEANGLEUNIT")]
         api.unit.assign_unit(f, units=units)
         model3d = api.context.add_context(f, context_type="Model")
@@ -570,6 +627,10 @@ class _Writer:
             "Eastings": frame.origin[0], "Northings": frame.origin[1], "OrthogonalHeight": frame.origin[2],
             "XAxisAbscissa": math.cos(frame.rotation), "XAxisOrdinate": math.sin(frame.rotation), "Scale": 1.0,
         })
+
+        # A scan measures a wall's faces, not what it is made of: one material stands for all.
+        self.material = api.material.add_material(
+            f, name=UNKNOWN_MATERIAL, description="Not known from the scan: the layer's thickness is fitted, its material is not")
 
         site = self.create("IfcSite", "site", "", name="Site")
         site.RefElevation = frame.origin[2]
@@ -639,6 +700,7 @@ class _Writer:
         thickness, height, base = w.thickness, w.height, w.base
         wall = self.create("IfcWall", "wall", w.id, name=str(w.id), predefined_type="STANDARD")
         wall.Tag = str(w.id)
+        self.layered(wall, "IfcWallType", "STANDARD", "Wall", thickness)
         self.api.spatial.assign_container(f, products=[wall], relating_structure=self.storeys[w.storey])
         self.place(wall, (start[0], start[1], base - self.height), direction)
         self.represent(wall, self.api.geometry.add_axis_representation(
@@ -675,6 +737,7 @@ class _Writer:
         sid, other = sides[side], sides[1 - side]
         space, poly, row = self.spaces[sid]
         rel = self.boundary(space, wall, f"{sid}/wall/{w.id}/{side}", "EXTERNAL" if other == -1 else "INTERNAL")
+        self.faces[(w.id, side)] = (rel, None)
         hint = (1 if side == 0 else -1) if other == sid else 0
         found = _wall_face(start, end, w.thickness, poly, hint, others)
         floor = row.floor
@@ -687,12 +750,19 @@ class _Writer:
         if (p1 - p0) @ along < 0:
             p0, p1 = p1, p0
         width = float(np.linalg.norm(p1 - p0))
+        self.faces[(w.id, side)] = (rel, _Face(p0, along, normal, width, z0, z1))
+        self.face_geometry(rel, self.faces[(w.id, side)][1], (0.0, width), (z0, z1))
+
+    def face_geometry(self, rel, face: "_Face", span, heights) -> None:
+        """A rectangle on a wall face as ``rel``'s geometry: ``span`` (from, to) metres along the face
+        from its start, ``heights`` (from, to) above the space's floor; the plane at the face's start."""
+        (a, b), (lo, hi) = span, (heights[0] - face.z0, heights[1] - face.z0)
         self.api.boundary.assign_connection_geometry(
             self.f, rel_space_boundary=rel,
-            outer_boundary=[(0.0, 0.0), (width, 0.0), (width, z1 - z0), (0.0, z1 - z0)],
-            location=(float(p0[0]), float(p0[1]), z0),
-            axis=(float(normal[0]), float(normal[1]), 0.0),
-            ref_direction=(float(along[0]), float(along[1]), 0.0),
+            outer_boundary=[(a, lo), (b, lo), (b, hi), (a, hi)],
+            location=(float(face.p0[0]), float(face.p0[1]), face.z0),
+            axis=(float(face.normal[0]), float(face.normal[1]), 0.0),
+            ref_direction=(float(face.along[0]), float(face.along[1]), 0.0),
         )
 
     def add_openings(self) -> None:
@@ -712,6 +782,49 @@ class _Writer:
                 self.place(opening, (at[0], at[1], w.base + o.sill - self.height), direction)
                 self.represent(opening, _box_representation(
                     self.f, self.body, o.width, thickness + 2 * OPENING_OVERCUT, o.height, 0.0))
+                self.add_filling(opening, o, f"{wall_id}/{k}", w, start, direction)
+
+    def add_filling(self, opening, o: Opening, key: str, w: Wall, start, direction) -> None:
+        """The IfcDoor or IfcWindow that fills ``opening``, and the spaces it bounds.
+
+        A thin box (``filling_depth``) in the middle of the wall, placed relative to the opening
+        as IFC4 asks of a filling: its origin at the opening's lower left seen from the wall's
+        left side (x along the wall, y into that side, where a door would open), contained in the
+        wall's storey.
+        """
+        f, door = self.f, o.kind == "door"
+        ifc_class, kind = ("IfcDoor", "door") if door else ("IfcWindow", "window")
+        element = self.create(ifc_class, kind, key, name=f"{w.id}/{kind} {key.rsplit('/', 1)[1]}",
+                              predefined_type="DOOR" if door else "WINDOW")
+        element.OverallWidth, element.OverallHeight = float(o.width), float(o.height)
+        self.api.feature.add_filling(f, opening=opening, element=element)
+        self.api.spatial.assign_container(f, products=[element], relating_structure=self.storeys[w.storey])
+        corner = start + (o.position - o.width / 2) * direction
+        self.place(element, (corner[0], corner[1], w.base + o.sill - self.height), direction)  # relative to the opening
+        self.represent(element, _box_representation(
+            f, self.body, o.width, self.settings.filling_depth, o.height, centre_x=o.width / 2))
+        exterior = bool(w.exterior) or -1 in w.spaces[:2]
+        _add_pset(f, element, "Pset_DoorCommon" if door else "Pset_WindowCommon", {"IsExternal": exterior})
+        _add_qto(f, element, "Qto_DoorBaseQuantities" if door else "Qto_WindowBaseQuantities", {
+            "Width": o.width, "Height": o.height, "Area": o.width * o.height,
+        })
+        # A 1st-level boundary of each space the wall bounds, inside (and overlapping, as IFC4
+        # has it) the wall's own boundary of that space: a door joins the two rooms of its wall.
+        sides = (list(w.spaces) + [-1, -1])[:2]
+        for side, sid in enumerate(sides):
+            if sid == -1 or (w.id, side) not in self.faces:
+                continue
+            parent, face = self.faces[(w.id, side)]
+            rel = self.boundary(parent.RelatingSpace, element, f"{sid}/{kind}/{key}/{side}",
+                                parent.InternalOrExternalBoundary, parent=parent)
+            if face is None:
+                continue
+            floor = self.spaces[sid][2].floor
+            ends = [(start + (o.position + h * o.width / 2) * direction - face.p0) @ face.along for h in (-1, 1)]
+            span = (max(0.0, float(min(ends))), min(face.width, float(max(ends))))
+            heights = (max(face.z0, w.base + o.sill - floor), min(face.z1, w.base + o.head - floor))
+            if span[1] - span[0] >= _MIN_LENGTH and heights[1] - heights[0] >= _MIN_LENGTH:
+                self.face_geometry(rel, face, span, heights)
 
     def add_slab(self, sid, s: Slab, top_storey) -> None:
         """A floor slab (IfcSlab FLOOR), a space's ceiling (IfcCovering CEILING), or the roof.
@@ -724,8 +837,10 @@ class _Writer:
         kind, space_id = s.kind, s.space
         if kind == "floor":
             element = self.create("IfcSlab", "slab", sid, name=str(sid), predefined_type="FLOOR")
+            self.layered(element, "IfcSlabType", "FLOOR", "Floor", s.top - s.bottom)
         elif space_id is None and s.storey == top_storey:
             element = self.create("IfcSlab", "slab", sid, name=str(sid), predefined_type="ROOF")
+            self.layered(element, "IfcSlabType", "ROOF", "Roof", s.top - s.bottom)
         else:
             element = self.create("IfcCovering", "covering", sid, name=str(sid), predefined_type="CEILING")
         self.api.spatial.assign_container(f, products=[element], relating_structure=self.storeys[s.storey])
@@ -781,11 +896,47 @@ class _Writer:
             location=(0.0, 0.0, z_face - row.floor), axis=(0.0, 0.0, flip), ref_direction=(1.0, 0.0, 0.0),
         )
 
+    def layered(self, element, type_class: str, predefined: str, label: str, thickness: float) -> None:
+        """Note ``element`` as an occurrence of the layered type of its class and thickness (metres).
+
+        Elements of equal thickness (to the micrometre) share one type, e.g. IfcWallType
+        "Wall 213.4 mm", whose IfcMaterialLayerSet of that name has one layer of that thickness:
+        what BIM tools expect of a layered wall or slab. :meth:`assign_types` makes them.
+        """
+        mm = f"{thickness * 1000.0:.3f}".rstrip("0").rstrip(".")
+        entry = self.types.setdefault((type_class, predefined, mm), (f"{label} {mm} mm", thickness, []))
+        entry[2].append(element)
+
+    def assign_types(self) -> None:
+        """Each layered type, its layer set, and each occurrence's IfcMaterialLayerSetUsage.
+
+        A wall's layers run across it (AXIS2, POSITIVE: from -y to +y of its placement) and start
+        half a thickness to its right (OffsetFromReferenceLine = -t/2), so the wall's axis, its
+        Axis representation and its fitted centre-line, is the layer set's centre, as the Body's
+        rectangle is. A slab's run up from its extrusion base (AXIS3, offset 0). The usage is
+        occurrence data (IFC4: it belongs to one element), so each element gets its own.
+        """
+        f, api = self.f, self.api
+        for (type_class, predefined, _), (name, thickness, elements) in self.types.items():
+            element_type = self.create(type_class, "type", f"{type_class}/{name}", name=name, predefined_type=predefined)
+            api.project.assign_declaration(f, definitions=[element_type], relating_context=self.project)
+            layer_set = api.material.add_material_set(f, name=name, set_type="IfcMaterialLayerSet")
+            layer = api.material.add_layer(f, layer_set=layer_set, material=self.material)
+            api.material.edit_layer(f, layer=layer, attributes={"LayerThickness": float(thickness)})
+            api.material.assign_material(f, products=[element_type], type="IfcMaterialLayerSet", material=layer_set)
+            # the usages are made here, one per element, rather than one shared by assign_type
+            api.type.assign_type(f, related_objects=elements, relating_type=element_type, should_map_representations=False)
+            for element in elements:
+                rel = api.material.assign_material(f, products=[element], type="IfcMaterialLayerSetUsage", material=layer_set)
+                usage = rel.RelatingMaterial
+                if usage.LayerSetDirection == "AXIS2":
+                    usage.OffsetFromReferenceLine = -float(thickness) / 2
+
     def stabilise(self) -> None:
         """Key every GlobalId the API drew at random, and undo the API's set-ordered lists."""
         f = self.f
         for rel in f.by_type("IfcRelationship"):
-            for attr in ("RelatedObjects", "RelatedElements", "RelatedCoverings"):
+            for attr in ("RelatedObjects", "RelatedElements", "RelatedCoverings", "RelatedDefinitions"):
                 if getattr(rel, attr, None):
                     setattr(rel, attr, sorted(getattr(rel, attr), key=lambda e: e.id()))
         for ua in f.by_type("IfcUnitAssignment"):
@@ -798,6 +949,14 @@ class _Writer:
                 return "contains", e.RelatingStructure.GlobalId
             if e.is_a("IfcRelVoidsElement"):
                 return "voids", e.RelatedOpeningElement.GlobalId
+            if e.is_a("IfcRelFillsElement"):
+                return "fills", e.RelatedBuildingElement.GlobalId
+            if e.is_a("IfcRelDefinesByType"):
+                return "types", e.RelatingType.GlobalId
+            if e.is_a("IfcRelAssociatesMaterial"):  # one per element or type
+                return "material", e.RelatedObjects[0].GlobalId
+            if e.is_a("IfcRelDeclares"):
+                return "declares", e.RelatingContext.GlobalId
             if e.is_a("IfcRelDefinesByProperties"):
                 return "defines", f"{e.RelatingPropertyDefinition.Name}/{e.RelatedObjects[0].GlobalId}"
             if e.is_a("IfcPropertySetDefinition"):
@@ -818,6 +977,7 @@ def build_ifc(
     model: BuildingModel | Mapping,
     dataset: str,
     *,
+    settings: ExportIfc,
     origin: Sequence[float] | None = None,
     rotation: float | None = None,
     file_name: str = "model.ifc",
@@ -831,6 +991,8 @@ def build_ifc(
         The building model (or its JSON form); checked first (see :func:`check_model`).
     dataset : str
         Dataset name; with each element's id it determines the element's GlobalId.
+    settings : ExportIfc
+        The stage's settings (``ExportIfc.from_params()``): the fillings' depth.
     origin, rotation
         The local frame, see :func:`local_frame`.
     file_name : str
@@ -854,7 +1016,7 @@ def build_ifc(
     f.header.file_name.originating_system = f"orthobim {__version__}"
     f.header.file_name.authorization = ""
 
-    writer = _Writer(f, model, dataset, frame)
+    writer = _Writer(f, model, dataset, frame, settings)
     writer.add_project()
     storeys = storey_table(model)
     for storey in storeys:
@@ -865,6 +1027,7 @@ def build_ifc(
     writer.add_openings()
     for sid, slab in zip(slab_ids(model), model.slabs):
         writer.add_slab(sid, slab, top_storey=storeys[-1]["id"])
+    writer.assign_types()
     writer.stabilise()
     return f
 
@@ -879,6 +1042,7 @@ def write_ifc(
     path: str | os.PathLike,
     dataset: str,
     *,
+    settings: ExportIfc,
     origin: Sequence[float] | None = None,
     rotation: float | None = None,
     timestamp: str = FIXED_TIMESTAMP,
@@ -894,6 +1058,9 @@ def write_ifc(
         The ``.ifc`` file to write; nothing is written if the model is refused.
     dataset : str
         Dataset name; seeds every GlobalId, so keep it stable between runs.
+    settings : ExportIfc
+        The stage's settings (``ExportIfc.from_params()``; tests override values with
+        ``from_params(filling_depth=...)``).
     origin : sequence of 3 floats, optional
         Local origin (east, north, height) in scan coordinates, metres; default: the model's
         frame, see :func:`local_frame`.
@@ -906,23 +1073,26 @@ def write_ifc(
     Returns
     -------
     dict of str to int
-        How many storeys, walls, openings, slabs, coverings, spaces and boundaries were written.
+        How many storeys, walls, openings, doors, windows, slabs, coverings, spaces and boundaries
+        were written.
 
     Raises
     ------
     EmptyInputError, ModelError
         See :func:`check_model`.
     """
-    f = build_ifc(model, dataset, origin=origin, rotation=rotation, file_name=Path(path).name, timestamp=timestamp)
+    f = build_ifc(model, dataset, settings=settings, origin=origin, rotation=rotation, file_name=Path(path).name,
+                  timestamp=timestamp)
     with atomic_path(path) as tmp:
         f.write(str(tmp), format=".ifc")
     return count_elements(f)
 
 
 def count_elements(f) -> dict[str, int]:
-    """How many storeys, walls, openings, slabs, coverings, spaces and space boundaries ``f`` holds."""
+    """How many storeys, walls, openings, doors, windows, slabs, coverings, spaces and space boundaries ``f`` holds."""
     classes = {
         "storeys": "IfcBuildingStorey", "walls": "IfcWall", "openings": "IfcOpeningElement",
+        "doors": "IfcDoor", "windows": "IfcWindow",
         "slabs": "IfcSlab", "coverings": "IfcCovering", "spaces": "IfcSpace", "boundaries": "IfcRelSpaceBoundary",
     }
     return {key: len(f.by_type(cls)) for key, cls in classes.items()}
@@ -953,3 +1123,4 @@ def validate_ifc(path: str | os.PathLike, express_rules: bool = True) -> list[st
     logger = ifcopenshell.validate.json_logger()
     ifcopenshell.validate.validate(str(path), logger, express_rules=express_rules)
     return [str(s["message"]) for s in logger.statements if s.get("level") in ("error", "critical", "warning")]
+
