@@ -350,7 +350,9 @@ stages:
   export_ifc:
     foreach: ${datasets}
     do:
-      cmd: PYTHONPATH=src python stages/export_ifc.py data/${key}/model.json data/${key}/model.ifc --name ${key} --picture data/${key}/model_3d.png
+      cmd: >-
+        PYTHONPATH=src python stages/export_ifc.py data/${key}/model.json data/${key}/model.ifc --name ${key}
+        --picture data/${key}/model_3d.png --ids ids/orthobim_model.ids --ids-report metrics/${key}/ids.json
       deps:
         - stages/export_ifc.py
         - src/orthobim/__init__.py
@@ -364,10 +366,13 @@ stages:
         - src/orthobim/schema.py
         - src/orthobim/settings.py
         - data/${key}/model.json
+        - ids/orthobim_model.ids
       params:
         - export_ifc
       outs:
         - data/${key}/model.ifc
+        - metrics/${key}/ids.json:
+            cache: false
       plots:
         - data/${key}/model_3d.png
 

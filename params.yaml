@@ -215,9 +215,10 @@ fit_model:
   min_thickness: 0.05         # a thinner fitted wall is two faces that are one; the plan's thickness is kept
 
 # The IFC writer. Openings are filled by an IfcDoor (sill at the wall's base) or IfcWindow, each a
-# thin box in the wall.
+# thin box in the wall; every file is checked against ids/orthobim_model.ids (metrics/NAME/ids.json).
 export_ifc:
   filling_depth: 0.05         # thickness of a door's or window's box (m): the scan gives its opening, not its leaf
+  on_ids_failure: fail        # a model that breaks the IDS stops the stage; warn: log it and go on
 
 # Section 5.1, Table 12: the comparison method of Wu et al. [32], run on our classifier's wall
 # points and scored by `evaluate`'s rules (metrics/NAME/baseline.json beside metrics/NAME/model.json).

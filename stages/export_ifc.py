@@ -6,7 +6,9 @@ import argparse
 import logging
 import sys
 
-from orthobim.ifc import ExportIfc, check_model, validate_ifc, write_ifc
+from orthobim.errors import ModelError
+from orthobim.ifc import ExportIfc, check_ids, check_model, ids_failures, validate_ifc, write_ifc
+from orthobim.io import write_metrics
 from orthobim.model import read_model
 from orthobim.pipeline import run_stage
 from orthobim.plots import render_model_png
@@ -20,7 +22,12 @@ def parse_args(argv):
     parser.add_argument("out_ifc", help="the IFC4 file to write")
     parser.add_argument("--name", required=True, help="dataset name; seeds every IFC GlobalId")
     parser.add_argument("--picture", help="also write a 3D picture of the model here (PNG)")
-    return parser.parse_args(argv)
+    parser.add_argument("--ids", help="check the file against this IDS 1.0 file (what every model promises)")
+    parser.add_argument("--ids-report", help="write the IDS check's summary here (JSON); needs --ids")
+    args = parser.parse_args(argv)
+    if args.ids_report and not args.ids:
+        parser.error("--ids-report needs --ids (the IDS file to check against)")
+    return args
 
 
 def main(argv=None):
@@ -42,6 +49,18 @@ def main(argv=None):
         log.info("%s is valid IFC4 (schema and EXPRESS rules)", args.out_ifc)
     if args.picture:
         render_model_png(model.to_dict(), args.picture)
+    if args.ids:
+        report = check_ids(args.out_ifc, args.ids)
+        if args.ids_report:
+            write_metrics(args.ids_report, report)
+        if report["passed"]:
+            log.info("%s meets all %d specifications of %s", args.out_ifc, len(report["specifications"]), args.ids)
+        else:
+            message = (f"{args.out_ifc} breaks {report['failed']} of {len(report['specifications'])} specifications of "
+                       f"{args.ids}: {ids_failures(report)}" + (f"; see {args.ids_report}" if args.ids_report else ""))
+            if settings.on_ids_failure == "fail":
+                raise ModelError(message + " (export_ifc.on_ids_failure: warn lets the stage go on)")
+            log.warning("%s", message)
 
 
 if __name__ == "__main__":

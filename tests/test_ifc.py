@@ -21,8 +21,8 @@ import pytest
 
 import orthobim.ifc
 from conftest import settings
-from orthobim.errors import EmptyInputError, ModelError
-from orthobim.ifc import ExportIfc, stable_guid, validate_ifc, write_ifc
+from orthobim.errors import EmptyInputError, ModelError, ScanReadError
+from orthobim.ifc import ExportIfc, check_ids, stable_guid, validate_ifc, write_ifc
 
 ifcopenshell = pytest.importorskip("ifcopenshell")
 import ifcopenshell.util.element  # noqa: E402
@@ -31,6 +31,7 @@ import ifcopenshell.util.placement  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DATASET = "test"
+IDS = ROOT / "ids" / "orthobim_model.ids"
 SETTINGS = settings(ExportIfc)  # the pipeline's, from params.yaml
 
 
@@ -392,6 +393,75 @@ def test_walls_and_slabs_are_layered_by_type(written, two_room_model):
     assert f.by_type("IfcCovering")[0].HasAssociations == ()  # a ceiling finish: no layers claimed
 
 
+def test_the_model_meets_its_ids(written):
+    path, _, _ = written
+    report = check_ids(path, IDS)
+    assert (report["passed"], report["failed"]) == (True, 0)
+    assert {s["name"]: (s["passed"], s["applicable"], s["failed"]) for s in report["specifications"]} == {
+        "Walls are on a storey": (True, 7, 0),
+        "Walls are layered": (True, 7, 0),
+        "Walls say whether they are external": (True, 7, 0),
+        "Walls have base quantities": (True, 7, 0),
+        "Spaces have a name": (True, 2, 0),
+        "Spaces have a net floor area": (True, 2, 0),
+        "Slabs are on a storey and layered": (True, 2, 0),
+        "Openings void a wall": (True, 2, 0),
+        "Doors and windows fill an opening in a wall": (True, 2, 0),
+        orthobim.ifc.FILLED_OPENINGS: (True, 2, 0),
+    }
+    assert check_ids(path, IDS) == report  # no times, no paths: the same file, the same report
+
+
+def _drop_wall_pset(f):
+    import ifcopenshell.api.pset
+
+    wall = _by_name(f, "IfcWall")["w0-3"]
+    pset = f.by_id(ifcopenshell.util.element.get_psets(wall)["Pset_WallCommon"]["id"])
+    ifcopenshell.api.pset.remove_pset(f, product=wall, pset=pset)
+
+
+def _plain_material(f):
+    """w0-3 made of the bare material, not a layer set (its own material hides its type's)."""
+    import ifcopenshell.api.material
+
+    material = next(m for m in f.by_type("IfcMaterial") if m.Name == orthobim.ifc.UNKNOWN_MATERIAL)
+    ifcopenshell.api.material.assign_material(f, products=[_by_name(f, "IfcWall")["w0-3"]], material=material)
+
+
+def _remove_door(f):
+    import ifcopenshell.api.root
+
+    ifcopenshell.api.root.remove_product(f, product=f.by_type("IfcDoor")[0])
+
+
+@pytest.mark.parametrize("damage, spec, elements", [
+    (_drop_wall_pset, "Walls say whether they are external", ["IfcWall w0-3"]),
+    (_plain_material, "Walls are layered", ["IfcWall w0-3"]),
+    (_remove_door, orthobim.ifc.FILLED_OPENINGS, ["IfcOpeningElement w0-6/opening 0"]),
+], ids=["no-IsExternal", "no-layer-set", "unfilled-opening"])
+def test_the_ids_check_fails_a_model_that_breaks_one_promise(tmp_path, written, damage, spec, elements):
+    _, f, _ = written
+    damage(f)
+    path = tmp_path / "broken.ifc"
+    f.write(str(path))
+    report = check_ids(path, IDS)
+    assert (report["passed"], report["failed"]) == (False, 1)
+    failing = [s for s in report["specifications"] if not s["passed"]]
+    assert [(s["name"], s["failed"]) for s in failing] == [(spec, 1)]
+    assert [e for r in failing[0]["requirements"] for e in r["elements"]] == elements
+    assert spec in orthobim.ifc.ids_failures(report) and elements[0] in orthobim.ifc.ids_failures(report)
+
+
+def test_a_missing_or_broken_ids_file_is_refused(tmp_path, written):
+    path, _, _ = written
+    with pytest.raises(ScanReadError, match="does not exist"):
+        check_ids(path, tmp_path / "none.ids")
+    bad = tmp_path / "bad.ids"
+    bad.write_text('<ids:ids xmlns:ids="http://standards.buildingsmart.org/IDS"><ids:info/></ids:ids>')
+    with pytest.raises(ScanReadError, match="bad.ids is not a valid IDS 1.0 file"):
+        check_ids(path, bad)
+
+
 def test_psets_hold_the_fitted_values(written, two_room_model):
     _, f, _ = written
     walls = _by_name(f, "IfcWall")
@@ -604,6 +674,51 @@ def test_stage_writes_the_file_and_refuses_no_walls(tmp_path, two_room_model):
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "no walls" in done.stderr and "Traceback" not in done.stderr
     assert not (tmp_path / "out" / "e.ifc").exists()
+
+
+@pytest.mark.slow
+def test_stage_checks_the_ids_writes_its_report_and_fails_as_params_say(tmp_path, two_room_model):
+    import json
+
+    import yaml
+
+    from orthobim.io import write_json
+
+    write_json(tmp_path / "model.json", two_room_model)
+    run = [sys.executable, str(ROOT / "stages" / "export_ifc.py"), str(tmp_path / "model.json"), str(tmp_path / "m.ifc"),
+           "--name", DATASET, "--ids-report", str(tmp_path / "ids.json")]
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    done = subprocess.run(run + ["--ids", str(IDS)], capture_output=True, text=True, cwd=ROOT, env=env)
+    assert done.returncode == 0, done.stderr
+    assert "meets all 10 specifications" in done.stderr
+    report = json.loads((tmp_path / "ids.json").read_text())
+    assert report["passed"] is True and len(report["specifications"]) == 10
+
+    # an IDS that asks for what a scan cannot tell, LoadBearing: every wall breaks it
+    asks_more = IDS.read_text().replace(
+        "<ids:baseName><ids:simpleValue>IsExternal</ids:simpleValue></ids:baseName>\n        </ids:property>",
+        "<ids:baseName><ids:simpleValue>IsExternal</ids:simpleValue></ids:baseName>\n        </ids:property>\n"
+        "        <ids:property><ids:propertySet><ids:simpleValue>Pset_WallCommon</ids:simpleValue></ids:propertySet>"
+        "<ids:baseName><ids:simpleValue>LoadBearing</ids:simpleValue></ids:baseName></ids:property>")
+    assert asks_more != IDS.read_text()
+    (tmp_path / "more.ids").write_text(asks_more)
+    done = subprocess.run(run + ["--ids", str(tmp_path / "more.ids")], capture_output=True, text=True, cwd=ROOT, env=env)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    error = done.stderr.splitlines()[-1]  # after the stage's log lines, one line says why
+    assert error.startswith("export_ifc: error: ") and "error" not in done.stderr.replace(error, "")
+    assert "breaks 1 of 10 specifications" in error and "ids.json" in error
+    assert "'Walls say whether they are external' (7 of 7: IfcWall w0-0, IfcWall w0-1, IfcWall w0-2, ...)" in error
+    report = json.loads((tmp_path / "ids.json").read_text())  # written before the stage stops: it says why
+    failing = [s for s in report["specifications"] if not s["passed"]]
+    assert [(s["name"], s["failed"]) for s in failing] == [("Walls say whether they are external", 7)]
+
+    # on_ids_failure: warn logs it and goes on (params.yaml is read from where the stage runs)
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params["export_ifc"]["on_ids_failure"] = "warn"
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
+    done = subprocess.run(run + ["--ids", str(tmp_path / "more.ids")], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert done.returncode == 0, done.stderr
+    assert "breaks 1 of 10 specifications" in done.stderr and "error" not in done.stderr
 
 
 def test_docstring_examples():

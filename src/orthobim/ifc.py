@@ -3,7 +3,9 @@
 :func:`write_ifc` turns the building model written by ``fit_model`` (a
 :class:`orthobim.model.BuildingModel`: storeys, walls, spaces, slabs, openings and the frame it was
 fitted in; see :func:`check_model`) into an IFC4 file built with ``ifcopenshell.api``;
-:func:`validate_ifc` checks a file against the schema, EXPRESS rules included.
+:func:`validate_ifc` checks a file against the schema, EXPRESS rules included, and
+:func:`check_ids` against the project's IDS (``ids/orthobim_model.ids``: what every model
+promises), with ifctester.
 
 What is written, and why
 ------------------------
@@ -106,6 +108,18 @@ sill are measured up from the element's base, as in the simulator's reference mo
 come as separate_levels writes them (``floor`` for the elevation, no ``height``), see
 :func:`storey_table`; slabs without ids get ids from storey, space and kind, see :func:`slab_ids`.
 
+The IDS
+-------
+``ids/orthobim_model.ids`` (IDS 1.0) states what every model promises: every IfcWall contained in
+a storey, with a layer set named "Wall ... mm", Pset_WallCommon.IsExternal and
+Qto_WallBaseQuantities; every IfcSpace a Name and Qto_SpaceBaseQuantities.NetFloorArea; every
+IfcSlab on a storey and layered; every IfcOpeningElement in a wall; every IfcDoor and IfcWindow
+filling an opening of a wall, on a storey, with its overall width and height. IDS 1.0 cannot
+say "every opening is filled" (its partOf facet points from a filling to its opening), so
+:func:`check_ids` checks that one itself (:data:`FILLED_OPENINGS`). ``export_ifc`` writes the
+summary to ``metrics/NAME/ids.json`` and stops when a model breaks a promise
+(``export_ifc.on_ids_failure``).
+
 Determinism
 -----------
 Every GlobalId is ``ifcopenshell.guid.compress(uuid5(NAMESPACE, f"{dataset}/{kind}/{id}").hex)``
@@ -133,7 +147,7 @@ from orthobim.errors import EmptyInputError, ModelError, ScanReadError
 from orthobim.frame import Frame
 from orthobim.io import atomic_path
 from orthobim.model import BuildingModel, Opening, Slab, Space, Wall, as_model
-from orthobim.settings import Settings, number
+from orthobim.settings import Settings, choice, number
 
 
 @dataclass(frozen=True)
@@ -145,11 +159,16 @@ class ExportIfc(Settings):
     filling_depth : float, metres
         Thickness of the box that stands for a door's or window's leaf (its Body), centred in
         the wall: the scan gives an opening's width and height, not what fills it.
+    on_ids_failure : {"fail", "warn"}
+        What the stage does when the IFC file breaks a specification of the project's IDS
+        (``ids/orthobim_model.ids``, see :func:`check_ids`): fail (the default: a model that
+        breaks its promises is not handed on), or log a warning and go on.
     """
 
     GROUP = "export_ifc"
 
     filling_depth: float = number(low=0, low_open=True, unit="m")
+    on_ids_failure: str = choice("fail", "warn")
 
 
 #: Namespace of every GlobalId this module writes: ``uuid5(NAMESPACE_URL, "orthobim:ifc")``, fixed
@@ -1124,3 +1143,119 @@ def validate_ifc(path: str | os.PathLike, express_rules: bool = True) -> list[st
     ifcopenshell.validate.validate(str(path), logger, express_rules=express_rules)
     return [str(s["message"]) for s in logger.statements if s.get("level") in ("error", "critical", "warning")]
 
+
+# ---------------------------------------------------------------------------------------------
+# What every model promises: the project's IDS
+# ---------------------------------------------------------------------------------------------
+
+#: At most this many failing elements are named per requirement in :func:`check_ids`'s report.
+_NAMED_FAILURES = 10
+
+#: The check :func:`check_ids` adds to the IDS's own: IDS 1.0 cannot ask that an opening be filled.
+FILLED_OPENINGS = "Openings are filled by a door or window"
+
+
+def _label(element) -> str:
+    """How a report names an element: its class and Name (else GlobalId), e.g. ``IfcWall w0-3``."""
+    return f"{element.is_a()} {getattr(element, 'Name', None) or element.GlobalId}"
+
+
+def _named(elements) -> list[str]:
+    return sorted(_label(e) for e in elements)[:_NAMED_FAILURES]
+
+
+def check_ids(ifc_path: str | os.PathLike, ids_path: str | os.PathLike) -> dict:
+    """Check an IFC file against an IDS 1.0 file with ifctester; a summary of every specification.
+
+    Besides the IDS's own specifications, one that IDS 1.0 cannot state is checked here: every
+    IfcOpeningElement is filled by an IfcDoor or IfcWindow (:data:`FILLED_OPENINGS`; IDS's
+    partOf facet points from a filling to its opening, never back).
+
+    Parameters
+    ----------
+    ifc_path : path-like
+        The IFC file (as :func:`write_ifc` wrote it).
+    ids_path : path-like
+        The IDS file, e.g. the project's ``ids/orthobim_model.ids``; validated against the IDS
+        1.0 XML schema first.
+
+    Returns
+    -------
+    dict
+        ``ids`` (the IDS's title), ``passed`` (every specification met), ``failed`` (how many
+        were not) and ``specifications``: one dict per specification, in the IDS's order, with
+        ``name``, ``passed``, ``applicable`` (elements it applies to), ``failed`` (of those, how
+        many miss a requirement) and ``requirements``: each with its ``requirement`` (in words),
+        ``failed`` (a count) and ``elements`` (the first :data:`_NAMED_FAILURES` failing ones,
+        sorted, e.g. ``"IfcWall w0-3"``). No times or file paths: the same file gives the same
+        report.
+
+    Raises
+    ------
+    ScanReadError
+        If either file is missing, or the IDS is not valid IDS 1.0.
+    """
+    import ifcopenshell
+    import ifctester.ids
+
+    ifc_path, ids_path = Path(ifc_path), Path(ids_path)
+    for path, what in ((ifc_path, "run export_ifc first"), (ids_path, "the project keeps it in ids/")):
+        if not path.is_file():
+            raise ScanReadError(f"{path} does not exist: {what}")
+    try:
+        ids = ifctester.ids.open(str(ids_path), validate=True)
+    except Exception as exc:  # ifctester raises several kinds (XML, schema, parse) for one fault: a bad file
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ScanReadError(f"{ids_path} is not a valid IDS 1.0 file ({first}); check it against the IDS 1.0 schema") from exc
+    f = ifcopenshell.open(str(ifc_path))
+    ids.validate(f)
+    specifications = []
+    for spec in ids.specifications:
+        specifications.append({
+            "name": spec.name,
+            "passed": bool(spec.status),
+            "applicable": len(spec.applicable_entities),
+            "failed": len(spec.failed_entities),
+            "requirements": [
+                {"requirement": facet.to_string("requirement", spec, facet), "failed": len(facet.failures),
+                 "elements": _named(failure["element"] for failure in facet.failures)}
+                for facet in spec.requirements
+            ],
+        })
+    openings = f.by_type("IfcOpeningElement")
+    unfilled = [o for o in openings if not any(
+        rel.RelatedBuildingElement.is_a("IfcDoor") or rel.RelatedBuildingElement.is_a("IfcWindow") for rel in o.HasFillings)]
+    specifications.append({
+        "name": FILLED_OPENINGS,
+        "passed": not unfilled,
+        "applicable": len(openings),
+        "failed": len(unfilled),
+        "requirements": [{"requirement": "An IfcDoor or IfcWindow must fill the opening (IfcRelFillsElement); "
+                                         "checked by orthobim, as IDS 1.0 cannot state it",
+                          "failed": len(unfilled), "elements": _named(unfilled)}],
+    })
+    failed = sum(not s["passed"] for s in specifications)
+    return {"ids": str(ids.info.get("title") or ids_path.name), "passed": failed == 0, "failed": failed,
+            "specifications": specifications}
+
+
+def ids_failures(report: Mapping) -> str:
+    """One line saying which specifications of a :func:`check_ids` report failed, and on what.
+
+    Examples
+    --------
+    >>> ids_failures({"specifications": [
+    ...     {"name": "Walls are layered", "passed": True, "applicable": 7, "failed": 0, "requirements": []},
+    ...     {"name": "Walls say whether they are external", "passed": False, "applicable": 7, "failed": 1,
+    ...      "requirements": [{"requirement": "...", "failed": 1, "elements": ["IfcWall w0-3"]}]}]})
+    "'Walls say whether they are external' (1 of 7: IfcWall w0-3)"
+    """
+    parts = []
+    for spec in report["specifications"]:
+        if spec["passed"]:
+            continue
+        names = sorted({n for r in spec["requirements"] for n in r["elements"]})
+        shown = ", ".join(names[:3]) + (", ..." if spec["failed"] > 3 else "")
+        what = f"{spec['failed']} of {spec['applicable']}: {shown}" if spec["failed"] else "nothing it applies to"
+        parts.append(f"'{spec['name']}' ({what})")
+    return "; ".join(parts)
