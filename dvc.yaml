@@ -215,7 +215,7 @@ stages:
   classify_points:
     foreach: ${datasets}
     do:
-      cmd: PYTHONPATH=src python stages/classify_points.py data/${key}/features.parquet data/classifier/tree.joblib data/${key}/classified.parquet
+      cmd: PYTHONPATH=src python stages/classify_points.py data/${key}/features.parquet data/classifier/tree.joblib data/${key}/classified.parquet metrics/${key}/classify_points.json
       deps:
         - stages/classify_points.py
         - src/orthobim/__init__.py
@@ -229,8 +229,12 @@ stages:
         - src/orthobim/settings.py
         - data/${key}/features.parquet
         - data/classifier/tree.joblib
+      params:
+        - classify_points
       outs:
         - data/${key}/classified.parquet
+        - metrics/${key}/classify_points.json:
+            cache: false
 
   # Section 3.3.2: every point's space (Algorithm 1; the free space where the ceiling is missing)
   # and the room adjacency graph.

@@ -16,6 +16,9 @@ datasets:
   train_1: {unit_scale: 1.0, labels: none}
   train_2: {unit_scale: 1.0, labels: none}
   train_3: {unit_scale: 1.0, labels: none}
+  train_mobile: {unit_scale: 1.0, labels: none}
+  train_no_ceiling: {unit_scale: 1.0, labels: none}
+  train_cropped: {unit_scale: 1.0, labels: none}
 
 # The scanner simulator: makes data/raw/NAME/ for every building listed here.
 synthesize:
@@ -74,6 +77,20 @@ synthesize:
     train_1: {seed: 101, storeys: 1, rooms: 8, size: [24.0, 14.0], rotation: 12.0, offset: [0.0, 0.0, 0.0]}
     train_2: {seed: 102, storeys: 1, rooms: 7, size: [20.0, 15.0], rotation: -35.0, offset: [0.0, 0.0, 0.0]}
     train_3: {seed: 103, storeys: 1, rooms: 9, size: [26.0, 13.0], rotation: 60.0, offset: [0.0, 0.0, 0.0]}
+    # The spread real scans vary in, so the classifier learns more than full ceilings from tripods
+    # (none of it drawn with a seed the robustness matrix uses):
+    # a mobile scanner, half the ceilings cropped, no windows, columns, furniture along the walls;
+    train_mobile: {seed: 104, storeys: 2, rooms: 6, size: [18.0, 12.0], rotation: 25.0, offset: [0.0, 0.0, 0.0],
+                   scanner: {trajectory: mobile, ceiling: partial, crop_fraction: 0.5, range_noise: 0.008},
+                   layout: {windows_per_metre: 0.0, columns: 2, wall_clutter_per_m: 0.3}}
+    # no ceiling at all, few stations, 12 mm noise, open plan, a glass wall, dense furniture;
+    train_no_ceiling: {seed: 105, storeys: 1, rooms: 6, size: [20.0, 12.0], rotation: -20.0, offset: [0.0, 0.0, 0.0],
+                       scanner: {ceiling: none, area_per_station: 60.0, range_noise: 0.012},
+                       layout: {open_plan: 0.4, glass_walls: 1, clutter_per_m2: 0.18}}
+    # everything above 2.2 m cropped away (a mobile scan's export), sparse, furniture along the walls.
+    train_cropped: {seed: 106, storeys: 1, rooms: 5, size: [16.0, 11.0], rotation: 40.0, offset: [0.0, 0.0, 0.0],
+                    scanner: {crop_top: 2.2, angular_step: 1.0},
+                    layout: {wall_clutter_per_m: 0.5, columns: 2}}
 
 # Section 3.2: preprocessing.
 subsample:
@@ -121,7 +138,7 @@ compute_features:
   plane_reach: 2.0
 
 sample_training:
-  datasets: [train_1, train_2, train_3]
+  datasets: [train_1, train_2, train_3, train_mobile, train_no_ceiling, train_cropped]
   per_class: 100000           # at most this many training rows per class and dataset
 
 train_classifier:
@@ -132,8 +149,20 @@ train_classifier:
   min_samples_leaf: 100
   test_size: 0.2              # the paper's 80/20 split
   svm_max_train: 20000        # the Table 6 SVM trains on a stratified sample of this many rows (libsvm is quadratic)
+  # Ours: a second tree, of only these datasets' samples (buildings scanned with their ceilings),
+  # for the points under a seen ceiling (see classify_points); the first tree, of every dataset's,
+  # classifies the rest. The column features mean something else where nothing was seen overhead,
+  # and one tree of both kinds is worse at each. [] for one tree everywhere, as the paper.
+  ceiling_datasets: [train_1, train_2, train_3]
 
-classify_points: {}
+# Which tree classifies a point, by the evidence overhead: the share of the plan cells within
+# cover_radius of it whose highest point is a ceiling (a surface seen from below: oriented n_z
+# at most ceiling_normal_z). At least min_ceiling_cover: the ceiling tree; less: the other.
+classify_points:
+  cover_cell: 0.25
+  cover_radius: 3.0
+  ceiling_normal_z: -0.9
+  min_ceiling_cover: 0.5
 
 # Section 3.3.2: space parsing and the adjacency graph.
 parse_spaces:

@@ -9,7 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from orthobim.classify import MODELS, TrainClassifier, combine_training_tables, save_classifier, train_classifiers, training_features
+from orthobim.classify import (
+    MODELS, TrainClassifier, combine_training_tables, save_classifier, train_ceiling_tree, train_classifiers, training_features,
+)
 from orthobim.errors import EmptyInputError
 from orthobim.io import read_points, write_metrics
 from orthobim.pipeline import run_stage
@@ -41,13 +43,26 @@ def main(argv=None):
     table = combine_training_tables(tables)
     features = training_features(table)
     log.info("training on %d rows of %d datasets, features %s", len(table), len(tables), ", ".join(features))
-    models, report = train_classifiers(table, features, np.random.default_rng(settings.seed), settings=settings)
-    save_classifier(args.model, models["decision_tree"], features)
+    rng = np.random.default_rng(settings.seed)
+    # The ceiling tree first: with the seed's first draws it is the tree these datasets alone
+    # always gave, so where a ceiling was seen nothing changes; then the tree of every dataset.
+    if settings.ceiling_datasets:
+        log.info("the ceiling tree: training on %s", ", ".join(settings.ceiling_datasets))
+    ceiling_tree, ceiling_report = train_ceiling_tree(table, features, rng, settings=settings)
+    if ceiling_tree is not None:
+        log.info("the tree of every dataset: training on %s", ", ".join(names))
+    models, report = train_classifiers(table, features, rng, settings=settings)
+    if ceiling_tree is not None:
+        report["ceiling_tree"] = ceiling_report
+    save_classifier(args.model, models["decision_tree"], features, ceiling_model=ceiling_tree)
     write_metrics(args.report, report)
     panels = {
         f"{MODELS[key]}: OA {m['test']['overall_accuracy']:.2f}": m["test"]["confusion"]["matrix"]
         for key, m in report["models"].items()
     }
+    if ceiling_tree is not None:
+        test = report["ceiling_tree"]["test"]
+        panels[f"decision tree, ceiling datasets: OA {test['overall_accuracy']:.2f}"] = test["confusion"]["matrix"]
     plot_confusion(panels, CLASSES, args.picture, title=f"held-out test part ({report['split']['n_test']:,} rows)")
     tree = report["models"]["decision_tree"]
     log.info(

@@ -24,9 +24,13 @@ from sklearn.metrics import accuracy_score, precision_recall_fscore_support
 from conftest import settings
 from orthobim.classify import (
     UNDEFINED_FEATURES_CLASS,
+    ClassifyPoints,
     SampleTraining,
     TrainClassifier,
+    ceiling_cover,
     classify,
+    train_ceiling_tree,
+    classify_points,
     combine_training_tables,
     load_classifier,
     sample_training,
@@ -55,7 +59,7 @@ def training(**overrides):
     These tests train on a few hundred rows, where params.yaml's leaves of 100 rows would leave
     a stump; 1 was the library's default they were written against.
     """
-    return settings(TrainClassifier, **{"min_samples_leaf": 1, **overrides})
+    return settings(TrainClassifier, **{"min_samples_leaf": 1, "ceiling_datasets": [], **overrides})
 CEILING, FLOOR, WALL, CLUTTER, OUTLIER, UNLABELLED = (
     int(PointClass.CEILING), int(PointClass.FLOOR), int(PointClass.WALL),
     int(PointClass.CLUTTER), int(PointClass.OUTLIER), int(PointClass.UNLABELLED),
@@ -405,7 +409,8 @@ def test_model_file_round_trip(tmp_path, room, trained):
     path = tmp_path / "model" / "tree.joblib"
     save_classifier(path, models["decision_tree"], FEATURES)
     bundle = load_classifier(path)
-    assert set(bundle) == {"model", "features", "classes", "sklearn_version"}
+    assert set(bundle) == {"model", "ceiling_model", "features", "classes", "sklearn_version"}
+    assert bundle["ceiling_model"] is None  # one tree
     assert bundle["features"] == FEATURES and bundle["classes"] == list(CLASSES)
     np.testing.assert_array_equal(classify(room, bundle)["class"], classify(room, _bundle(models["decision_tree"]))["class"])
     assert [p.name for p in path.parent.iterdir()] == ["tree.joblib"]  # no temporary file left
@@ -456,6 +461,80 @@ def test_classify_a_million_points_in_seconds(trained):
     assert out["class"].between(0, 3).all()
 
 
+def _constant_tree(code):
+    """A fitted tree that calls everything ``code``."""
+    from sklearn.tree import DecisionTreeClassifier
+
+    return DecisionTreeClassifier().fit(np.zeros((4, len(FEATURES)), np.float32), np.full(4, code))
+
+
+def test_ceiling_cover_is_one_under_a_seen_ceiling_and_none_where_it_was_cropped(room):
+    # the ceiling scanned over x < 4 only, as where a mobile scan's export cut the rest away
+    points = room[~((room["gt_class"] == CEILING) & (room["x"] > 4.0))].reset_index(drop=True)
+    cover = ceiling_cover(points, settings=settings(ClassifyPoints))  # 3 m around each point
+    x = points["x"].to_numpy()
+    assert cover.shape == (len(points),) and ((cover >= 0) & (cover <= 1)).all()
+    # every cell within 3 m is under the ceiling but the walls' top edges (a tenth of them in a corner)
+    assert cover[x < 0.9].min() > 0.85 and np.median(cover[x < 0.9]) > 0.9
+    assert cover[x > 7.35].max() == 0.0  # (3 m and a cell beyond the cut) none: their tops are desks, the cabinet, the floor, the walls' cut edges
+    middle = cover[(x > 3.9) & (x < 4.1)]
+    assert 0.35 < middle.mean() < 0.65  # half of the 6 m window is under the ceiling
+    # storeys are looked at apart: the same points as a second storey leave the first's alone
+    stacked = pd.concat([points.assign(storey=0), points.assign(storey=1, z=points["z"] + 10)], ignore_index=True)
+    np.testing.assert_allclose(ceiling_cover(stacked, settings=settings(ClassifyPoints)), np.r_[cover, cover], atol=1e-6)
+    with pytest.raises(SchemaError, match="no nz column: rerun compute_features"):
+        ceiling_cover(points.drop(columns="nz"), settings=settings(ClassifyPoints))
+
+
+def test_classify_takes_the_ceiling_tree_where_enough_ceiling_was_seen(room):
+    bundle = {**_bundle(_constant_tree(CLUTTER)), "ceiling_model": _constant_tree(WALL)}
+    points = room.iloc[:5].copy()
+    points.loc[points.index[4], "planarity"] = np.nan  # undefined features: clutter, whichever tree
+    cover = np.array([1.0, 0.0, 0.5, 0.49, 1.0])
+    out = classify(points, bundle, cover=cover, min_ceiling_cover=0.5)["class"].tolist()
+    assert out == [WALL, CLUTTER, WALL, CLUTTER, CLUTTER]
+    assert classify(points, bundle)["class"].tolist() == [CLUTTER] * 5  # no cover: the tree of every dataset
+    with pytest.raises(ValueError, match="cover has 2 values for 5 points"):
+        classify(points, bundle, cover=cover[:2])
+    # the stage's choice, on a room with its ceiling: all under it; with one tree, no cover measured
+    classified, measured = classify_points(room, bundle, settings=settings(ClassifyPoints))
+    assert measured.mean() > 0.9 and (classified["class"] == WALL).mean() > 0.9
+    assert classify_points(room, _bundle(_constant_tree(FLOOR)), settings=settings(ClassifyPoints))[1] is None
+
+
+def test_a_model_file_keeps_its_ceiling_tree_and_an_old_one_loads_as_one_tree(tmp_path, room, trained):
+    tree = trained[0]["decision_tree"]
+    path = tmp_path / "two.joblib"
+    save_classifier(path, _constant_tree(CLUTTER), FEATURES, ceiling_model=tree)
+    bundle = load_classifier(path)
+    np.testing.assert_array_equal(bundle["ceiling_model"].predict(room[FEATURES].to_numpy(np.float32)[:50]),
+                                  tree.predict(room[FEATURES].to_numpy(np.float32)[:50]))
+    old = tmp_path / "old.joblib"
+    joblib.dump(_bundle(tree), old)  # written before there were two trees
+    assert load_classifier(old)["ceiling_model"] is None
+    broken = tmp_path / "broken.joblib"
+    joblib.dump({**_bundle(tree), "ceiling_model": "not a tree"}, broken)
+    with pytest.raises(ScanReadError, match="its ceiling_model is not a fitted classifier"):
+        load_classifier(broken)
+
+
+def test_the_ceiling_tree_trains_on_its_datasets_rows_alone(room):
+    sample = sample_training(room, np.random.default_rng(1), settings=sampling(1000))
+    other = sample.assign(dataset="open", planarity=0.0)  # rows the ceiling tree must not see
+    table = pd.concat([sample.assign(dataset="ceiling"), other], ignore_index=True)
+    tree, report = train_ceiling_tree(table, FEATURES, np.random.default_rng(2),
+                                      settings=training(datasets=["ceiling", "open"], ceiling_datasets=["ceiling"]))
+    assert report["datasets"] == ["ceiling"] and report["class_counts_per_dataset"].keys() == {"ceiling"}
+    assert report["n_used"] == len(sample) and report["test"]["overall_accuracy"] > 0.9
+    assert tree.get_depth() == report["depth"] >= 1
+    assert train_ceiling_tree(table, FEATURES, np.random.default_rng(2), settings=training()) == (None, None)
+
+
+def test_the_ceiling_tree_trains_on_training_datasets_only():
+    with pytest.raises(ParamsError, match=r"train_classifier.ceiling_datasets.*nowhere is not in sample_training.datasets"):
+        settings(TrainClassifier, ceiling_datasets=["train_1", "nowhere"])
+
+
 # --- the picture ------------------------------------------------------------------------------------
 
 
@@ -486,7 +565,12 @@ train_classifier:
   min_samples_leaf: 1
   test_size: 0.2
   svm_max_train: 1000
-classify_points: {}
+  ceiling_datasets: []
+classify_points:
+  cover_cell: 0.25
+  cover_radius: 3.0
+  ceiling_normal_z: -0.9
+  min_ceiling_cover: 0.5
 evaluate:
   buffers: [0.05, 0.10, 0.20]
   match_angle_deg: 5.0
@@ -521,7 +605,8 @@ def pipeline(tmp_path_factory, room):
         runs[f"sample_{name}"] = run_stage(work, "sample_training", "--name", name, f"{name}.parquet", f"training/{name}.parquet")
     runs["train"] = run_stage(work, "train_classifier", "training", "model/tree.joblib", "metrics/classifier.json", "model/confusion.png")
     for name in ("room_a", "unseen"):
-        runs[f"classify_{name}"] = run_stage(work, "classify_points", f"{name}.parquet", "model/tree.joblib", f"classified/{name}.parquet")
+        runs[f"classify_{name}"] = run_stage(work, "classify_points", f"{name}.parquet", "model/tree.joblib",
+                                             f"classified/{name}.parquet", f"metrics/classify_{name}.json")
     # a scan without ground truth: the classified unseen room without its gt_class (saves a run)
     if runs["classify_unseen"].returncode == 0:
         classified = read_points(work / "classified" / "unseen.parquet")
@@ -549,6 +634,11 @@ def test_stages_run_end_to_end(pipeline):
     assert report["models"]["decision_tree"]["test"]["overall_accuracy"] > 0.9
     assert report["models"]["svm"]["n_train"] == 1000
     assert load_classifier(work / "model" / "tree.joblib")["features"] == FEATURES
+    # one tree (ceiling_datasets: []), as the paper: it classified every point, no cover measured
+    assert "ceiling_tree" not in report and load_classifier(work / "model" / "tree.joblib")["ceiling_model"] is None
+    choice = read_json(work / "metrics" / "classify_unseen.json")
+    assert choice["trees"]["every_dataset"] == choice["points"] > 0 and choice["trees"]["ceiling"] == 0
+    assert choice["trees"]["storeys"]["0"]["mean_cover"] is None
     assert (work / "model" / "confusion.png").stat().st_size > 0
     classified = read_points(work / "classified" / "unseen.parquet")
     assert classified["class"].dtype == np.int8 and "classified" in runs["classify_unseen"].stderr
@@ -602,5 +692,5 @@ def test_sample_training_stage_refuses_a_dataset_without_ground_truth(pipeline):
 
 def test_classify_points_stage_explains_a_missing_model(pipeline):
     work, _ = pipeline
-    run = run_stage(work, "classify_points", "unseen.parquet", "model/none.joblib", "out.parquet")
+    run = run_stage(work, "classify_points", "unseen.parquet", "model/none.joblib", "out.parquet", "out.json")
     assert run.returncode == 2 and "run train_classifier first" in run.stderr and "Traceback" not in run.stderr

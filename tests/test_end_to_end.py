@@ -33,6 +33,7 @@ def test_dvc_repro_builds_a_tiny_building_to_a_valid_ifc(tmp_path):
     params["sample_training"]["datasets"] = ["tiny"]
     params["sample_training"]["per_class"] = 5000
     params["train_classifier"]["svm_max_train"] = 2000
+    params["train_classifier"]["ceiling_datasets"] = ["tiny"]  # both trees: the same building
     params["remove_noise"]["min_points"] = 5000
     params["separate_levels"]["min_segment_points"] = 2000
     (proj / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
@@ -50,6 +51,8 @@ def test_dvc_repro_builds_a_tiny_building_to_a_valid_ifc(tmp_path):
     model = json.loads((metrics / "model.json").read_text())
     assert model["has_reference"] and model["walls"][1]["matching"] >= 0.5
     # what the stages chose on the scan's evidence: a full ceiling, walls measured or stated
+    trees = json.loads((metrics / "classify_points.json").read_text())["trees"]
+    assert trees["ceiling"] > 0.9 * (trees["ceiling"] + trees["every_dataset"])  # a full ceiling: its tree
     choices = json.loads((metrics / "parse_spaces.json").read_text())
     assert {s["space_source"] for s in choices["storeys"].values()} == {"ceiling"}
     fit = json.loads((metrics / "fit_model.json").read_text())

@@ -22,7 +22,7 @@ import shapely
 import yaml
 
 from conftest import REAL_DATA, settings
-from orthobim.classify import classify, load_classifier
+from orthobim.classify import ClassifyPoints, classify_points, load_classifier
 from orthobim.evaluate.classification import classification_metrics, structure_clutter_metrics
 from orthobim.features import ComputeFeatures, compute_features
 from orthobim.fitting import FitModel, fit_model
@@ -80,7 +80,7 @@ def _classified(path: Path, labels: str, model) -> tuple:
     points, _ = remove_noise(points, settings=settings(RemoveNoise))
     points, storeys = separate_levels(points, settings=settings(SeparateLevels))
     points = compute_features(points, settings=settings(ComputeFeatures), storeys=storeys["storeys"])
-    return classify(points, model), storeys
+    return classify_points(points, model, settings=settings(ClassifyPoints))[0], storeys
 
 
 def _run(path: Path, labels: str, model, fit: bool = False) -> dict:

@@ -9,8 +9,20 @@ a sigmoid kernel (Table 6). Here the steps are:
 2. :func:`combine_training_tables` joins the samples of all training datasets;
 3. :func:`train_classifiers` splits, fits the three models and scores them on the held-out
    part; the tree is the pipeline's model, the other two are the comparison;
-4. :func:`save_classifier` / :func:`load_classifier` write and read the tree's model file;
-5. :func:`classify` gives every point of a feature table a class.
+4. :func:`save_classifier` / :func:`load_classifier` write and read the model file;
+5. :func:`ceiling_cover` measures, per point, how much ceiling was seen overhead around it, and
+   :func:`classify` gives every point of a feature table a class.
+
+Two trees, chosen by the evidence overhead. The column features (how high the vertical
+surfaces of a point's plan cell reach, against its ceiling) are what tell furniture from the
+wall behind it, and they mean something else where no ceiling was seen: a cropped or missing
+ceiling leaves a column topped by a desk or a wall's cut edge. One tree trained on buildings of
+both kinds is worse at each than a tree of its own kind. So, unless
+``train_classifier.ceiling_datasets`` is empty (the paper: one tree), the model file holds two
+trees: one trained on every training dataset (``sample_training.datasets``), and one trained on
+only the buildings scanned with their ceilings (``ceiling_datasets``). A point whose
+surroundings show a ceiling (:func:`ceiling_cover` at least ``min_ceiling_cover``) is
+classified by the second, every other point by the first.
 
 Class balance. Scans are dominated by walls, ceilings and floors, which biases a classifier
 towards them (the paper blames the SVM's 0.57 on this). Two measures, both reported:
@@ -127,6 +139,10 @@ class TrainClassifier(Settings):
         Fraction held out for testing (the paper's 80/20 split: 0.2).
     svm_max_train : int, rows
         The Table 6 SVM trains on a stratified sample of at most this many rows.
+    ceiling_datasets : tuple of str
+        Training datasets scanned with their ceilings, some of ``datasets``: a second tree is
+        trained on their samples alone, for the points under a seen ceiling (see the module
+        docstring). Empty: one tree for every point.
     """
 
     GROUP = "train_classifier"
@@ -138,16 +154,45 @@ class TrainClassifier(Settings):
     min_samples_leaf: int = integer(low=1, unit="rows")
     test_size: float = number(low=0, high=1, low_open=True, high_open=True)
     svm_max_train: int = integer(low=1, unit="rows")
+    ceiling_datasets: tuple = names()
+
+    def validate(self, fail):
+        unknown = [name for name in self.ceiling_datasets if name not in self.datasets]
+        if unknown:
+            raise fail(
+                "ceiling_datasets",
+                f"{', '.join(unknown)} {'is' if len(unknown) == 1 else 'are'} not in sample_training.datasets; "
+                "the ceiling tree trains on some of the training datasets",
+            )
 
 
 @dataclass(frozen=True)
 class ClassifyPoints(Settings):
-    """Settings of the ``classify_points`` stage: none (params group ``classify_points: {}``).
+    """Settings of the ``classify_points`` stage (params group ``classify_points``).
 
-    The classifier and its feature list come from ``train_classifier``'s model file.
+    The classifier and its feature list come from ``train_classifier``'s model file; these say
+    which of its two trees classifies a point (see :func:`ceiling_cover` and :func:`classify`).
+
+    Parameters
+    ----------
+    cover_cell : float, metres
+        Side of the plan cells whose highest points are looked at.
+    cover_radius : float, metres
+        The cells within this distance along each axis of a point's cell are its surroundings.
+    ceiling_normal_z : float, in [-1, 0]
+        A cell's highest point is a ceiling when its normal, oriented toward the scanner, has a
+        z of at most this: a surface seen from below.
+    min_ceiling_cover : float, in [0, 1]
+        Points whose surroundings have at least this share of ceiling cells are classified by
+        the ceiling tree, the others by the tree of every training dataset.
     """
 
     GROUP = "classify_points"
+
+    cover_cell: float = number(low=0, low_open=True, unit="m")
+    cover_radius: float = number(low=0, unit="m")
+    ceiling_normal_z: float = number(low=-1, high=0)
+    min_ceiling_cover: float = number(low=0, high=1)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -376,6 +421,7 @@ def train_classifiers(
     rng: np.random.Generator,
     *,
     settings: TrainClassifier,
+    models: Sequence[str] = tuple(MODELS),
 ) -> tuple[dict, dict]:
     """Fit the decision tree and the two comparison models of Table 6; score them on held-out data.
 
@@ -405,6 +451,9 @@ def train_classifiers(
         ``test_size`` (the fraction held out for testing, also that of the inner validation
         split that chooses the class weighting) and ``svm_max_train`` (cap on the SVM's
         training rows).
+    models : sequence of str
+        Which of :data:`MODELS` to fit (all three by default; the seeds are drawn alike either
+        way, so the tree is the same with or without the comparison models).
 
     Returns
     -------
@@ -463,8 +512,13 @@ def train_classifiers(
 
     seeds = {"decision_tree": tree_seed, "gaussian_nb": None, "svm": svm_seed}  # naive Bayes draws nothing
     fit_data = {"decision_tree": (X_train, y_train), "gaussian_nb": (X_train, y_train), "svm": (X_svm, y_svm)}
+    wanted = list(models)
+    unknown = [key for key in wanted if key not in MODELS]
+    if unknown:
+        raise ValueError(f"unknown models {unknown}; the models are {', '.join(MODELS)}")
     models, model_reports = {}, {}
-    for key, label in MODELS.items():
+    for key in wanted:
+        label = MODELS[key]
         Xk, yk = fit_data[key]
         candidates = _candidates(key, criterion, max_depth, seeds[key], min_samples_leaf)
         log.info("%s: choosing the class weighting on an inner split of %d rows", label, yk.size)
@@ -486,25 +540,19 @@ def train_classifiers(
             "test": metrics,
         }
 
-    tree = models["decision_tree"]
-    model_reports["decision_tree"].update(
-        criterion=criterion,
-        max_depth=max_depth,
-        min_samples_leaf=int(min_samples_leaf),
-        depth=int(tree.get_depth()),
-        n_leaves=int(tree.get_n_leaves()),
-        feature_importances={f: float(v) for f, v in zip(feature_names, tree.feature_importances_)},
-    )
-    model_reports["svm"].update(
-        kernel="sigmoid",
-        standardized=True,
-        subsampled=bool(svm_rows < y_train.size),
-        svm_max_train=int(svm_max_train),
-        note=(
-            f"trained on a stratified subsample of {svm_rows} of the {y_train.size} training rows "
-            "(libsvm is at least quadratic in the rows); scored on the full test part"
-        ),
-    )
+    if "decision_tree" in models:
+        _describe_tree(model_reports["decision_tree"], models["decision_tree"], settings, feature_names)
+    if "svm" in models:
+        model_reports["svm"].update(
+            kernel="sigmoid",
+            standardized=True,
+            subsampled=bool(svm_rows < y_train.size),
+            svm_max_train=int(svm_max_train),
+            note=(
+                f"trained on a stratified subsample of {svm_rows} of the {y_train.size} training rows "
+                "(libsvm is at least quadratic in the rows); scored on the full test part"
+            ),
+        )
 
     report = {
         "pipeline_model": "decision_tree",
@@ -529,8 +577,8 @@ def train_classifiers(
             "then chose plain or balanced class weights by macro F1 on an inner split of its training rows "
             "(never the test part). The test part has the capped pool's class mix, not a scan's."
         ),
-        "overall_accuracy": {key: model_reports[key]["test"]["overall_accuracy"] for key in MODELS},
-        "macro_f1": {key: model_reports[key]["test"]["macro_f1"] for key in MODELS},
+        "overall_accuracy": {key: model_reports[key]["test"]["overall_accuracy"] for key in models},
+        "macro_f1": {key: model_reports[key]["test"]["macro_f1"] for key in models},
         "models": model_reports,
     }
     if "dataset" in table.columns:
@@ -541,20 +589,56 @@ def train_classifiers(
     return models, report
 
 
+def train_ceiling_tree(table: pd.DataFrame, feature_names: Sequence[str], rng: np.random.Generator, *,
+                       settings: TrainClassifier) -> tuple[DecisionTreeClassifier | None, dict | None]:
+    """The tree for points under a seen ceiling: fitted on the rows of ``settings.ceiling_datasets`` only.
+
+    As :func:`train_classifiers`' decision tree (the same settings, split and class-weight
+    choice), on those rows of ``table`` (a ``dataset`` column names each row's). Returns
+    ``(None, None)`` when ``ceiling_datasets`` is empty; else the tree and its report: the
+    datasets, their class counts, the split and the tree's test scores.
+    """
+    chosen = list(settings.ceiling_datasets)
+    if not chosen:
+        return None, None
+    if "dataset" not in table.columns:
+        raise SchemaError("the training table has no dataset column: the ceiling tree trains on some datasets' rows")
+    rows = table[table["dataset"].isin(chosen)]
+    trees, report = train_classifiers(rows, feature_names, rng, settings=settings, models=("decision_tree",))
+    return trees["decision_tree"], {
+        "datasets": chosen, "n_used": report["n_used"], "split": report["split"],
+        "class_counts_per_dataset": report.get("datasets", {}), **report["models"]["decision_tree"],
+    }
+
+
+def _describe_tree(report: dict, tree, settings: TrainClassifier, feature_names: Sequence[str]) -> None:
+    report.update(
+        criterion=settings.criterion,
+        max_depth=settings.max_depth,
+        min_samples_leaf=int(settings.min_samples_leaf),
+        depth=int(tree.get_depth()),
+        n_leaves=int(tree.get_n_leaves()),
+        feature_importances={f: float(v) for f, v in zip(feature_names, tree.feature_importances_)},
+    )
+
+
 # ---------------------------------------------------------------------------------------------
 # The model file
 # ---------------------------------------------------------------------------------------------
 
 
-def save_classifier(path: str | os.PathLike, model, feature_names: Sequence[str]) -> None:
+def save_classifier(path: str | os.PathLike, model, feature_names: Sequence[str], ceiling_model=None) -> None:
     """Write the pipeline's classifier and what it needs to be applied, atomically.
 
-    The file is a joblib dump of ``{"model", "features", "classes", "sklearn_version"}``:
-    the fitted estimator, its feature columns in order, the class names of codes 0..3, and the
-    scikit-learn version that made it (a different version may unpickle it differently).
+    The file is a joblib dump of ``{"model", "ceiling_model", "features", "classes",
+    "sklearn_version"}``: the fitted tree of every training dataset, the tree for points under
+    a seen ceiling (or None: the first tree everywhere), their feature columns in order, the
+    class names of codes 0..3, and the scikit-learn version that made them (a different version
+    may unpickle them differently).
     """
     bundle = {
         "model": model,
+        "ceiling_model": ceiling_model,
         "features": list(feature_names),
         "classes": list(CLASSES),
         "sklearn_version": sklearn.__version__,
@@ -569,16 +653,20 @@ def _check_bundle(bundle, path: Path) -> None:
     if not isinstance(bundle, dict) or any(key not in bundle for key in _MODEL_FILE_KEYS):
         keys = ", ".join(_MODEL_FILE_KEYS)
         raise ScanReadError(f"{path} is not an orthobim classifier file (needs keys {keys}); {fix}")
-    features, model = bundle["features"], bundle["model"]
+    features = bundle["features"]
     if not isinstance(features, list) or not features or not all(isinstance(f, str) for f in features):
         raise ScanReadError(f"{path}: its feature list {features!r} is not a list of column names; {fix}")
     if list(bundle["classes"]) != list(CLASSES):
         raise ScanReadError(f"{path}: its classes {bundle['classes']!r} are not {list(CLASSES)!r}; {fix}")
-    if not hasattr(model, "predict") or getattr(model, "n_features_in_", None) != len(features):
-        raise ScanReadError(f"{path}: its model is not a fitted classifier of {len(features)} features; {fix}")
-    codes = np.asarray(getattr(model, "classes_", []))
-    if codes.size == 0 or not np.isin(codes, _CODES).all():
-        raise ScanReadError(f"{path}: its model predicts codes {codes.tolist()}, not the class codes 0..3; {fix}")
+    for key in ("model", "ceiling_model"):
+        model = bundle.get(key)
+        if model is None and key == "ceiling_model":
+            continue
+        if not hasattr(model, "predict") or getattr(model, "n_features_in_", None) != len(features):
+            raise ScanReadError(f"{path}: its {key} is not a fitted classifier of {len(features)} features; {fix}")
+        codes = np.asarray(getattr(model, "classes_", []))
+        if codes.size == 0 or not np.isin(codes, _CODES).all():
+            raise ScanReadError(f"{path}: its {key} predicts codes {codes.tolist()}, not the class codes 0..3; {fix}")
 
 
 def load_classifier(path: str | os.PathLike) -> dict:
@@ -589,7 +677,8 @@ def load_classifier(path: str | os.PathLike) -> dict:
     Returns
     -------
     dict
-        ``model``, ``features``, ``classes``, ``sklearn_version``.
+        ``model``, ``ceiling_model`` (None in a file of one tree, older ones included),
+        ``features``, ``classes``, ``sklearn_version``.
 
     Raises
     ------
@@ -607,6 +696,7 @@ def load_classifier(path: str | os.PathLike) -> dict:
             "delete it and rerun train_classifier (dvc repro train_classifier)"
         ) from exc
     _check_bundle(bundle, path)
+    bundle.setdefault("ceiling_model", None)
     if bundle["sklearn_version"] != sklearn.__version__:
         log.warning(
             "%s was made with scikit-learn %s, this is %s: retrain it if its predictions look wrong",
@@ -620,7 +710,65 @@ def load_classifier(path: str | os.PathLike) -> dict:
 # ---------------------------------------------------------------------------------------------
 
 
-def classify(points: pd.DataFrame, model_bundle: Mapping) -> pd.DataFrame:
+def ceiling_cover(points: pd.DataFrame, *, settings: ClassifyPoints) -> np.ndarray:
+    """How much ceiling was seen around each point: the evidence that picks its tree.
+
+    Each storey's plan is cut into square cells of ``cover_cell``; a cell is a ceiling cell
+    when its highest point faces down (oriented normal z at most ``ceiling_normal_z``: a
+    surface the scanner saw from below). A point's cover is the share of ceiling cells among
+    the occupied cells within ``cover_radius`` of its own along each axis, in its storey. Under
+    a scanned ceiling it is 1; where the ceiling was cropped away or never scanned, the highest
+    points are desks, floors and the cut edges of walls, and it is 0.
+
+    Parameters
+    ----------
+    points : DataFrame
+        A feature table: x, y, z and the oriented normal's ``nz`` (compute_features writes
+        both), and ``storey`` when there are several storeys.
+    settings : ClassifyPoints
+        ``cover_cell``, ``cover_radius`` and ``ceiling_normal_z``.
+
+    Returns
+    -------
+    ndarray of float, shape (n,)
+        Each point's cover, in [0, 1].
+    """
+    from scipy.ndimage import uniform_filter
+
+    missing = [c for c in (*XYZ, "nz") if c not in points.columns]
+    if missing:
+        raise SchemaError(f"the feature table has no {', '.join(missing)} column: rerun compute_features")
+    cover = np.zeros(len(points))
+    if not len(points):
+        return cover
+    storey = points["storey"].to_numpy() if "storey" in points.columns else np.zeros(len(points), np.int64)
+    reach = int(round(settings.cover_radius / settings.cover_cell))
+    xy_all, z_all = points[["x", "y"]].to_numpy(), points["z"].to_numpy()
+    faces_down = points["nz"].to_numpy() <= settings.ceiling_normal_z
+    for s in np.unique(storey):
+        rows = np.flatnonzero(storey == s)
+        xy = xy_all[rows]
+        ij = np.floor((xy - xy.min(axis=0)) / settings.cover_cell).astype(np.int64)
+        shape = ij.max(axis=0) + 1
+        cell = ij[:, 0] * shape[1] + ij[:, 1]
+        order = np.lexsort((z_all[rows], cell))  # by cell, then height: each cell's last is its top
+        top = order[np.r_[cell[order][1:] != cell[order][:-1], True]]
+        occupied = np.zeros(shape, np.float32)
+        ceiling = np.zeros(shape, np.float32)
+        occupied.flat[cell[top]] = 1.0
+        ceiling.flat[cell[top]] = faces_down[rows[top]]
+        # means over the same window, so their ratio is the ceiling share of the occupied cells
+        size = 2 * reach + 1
+        seen = uniform_filter(ceiling, size, mode="constant")
+        there = uniform_filter(occupied, size, mode="constant")
+        share = np.clip(seen / np.maximum(there, np.float32(1e-12)), 0.0, 1.0)
+        cover[rows] = share.flat[cell]
+    return cover
+
+
+def classify(
+    points: pd.DataFrame, model_bundle: Mapping, *, cover: np.ndarray | None = None, min_ceiling_cover: float = 0.5,
+) -> pd.DataFrame:
     """Give every point a class: ceiling, floor, wall or clutter (codes 0..3).
 
     Points with an undefined feature (NaN or infinite: too few neighbours for a covariance)
@@ -632,6 +780,12 @@ def classify(points: pd.DataFrame, model_bundle: Mapping) -> pd.DataFrame:
         A feature table with every column in ``model_bundle["features"]``.
     model_bundle : mapping
         As returned by :func:`load_classifier`.
+    cover : ndarray of float, shape (n,), optional
+        Each point's :func:`ceiling_cover`. Where it is at least ``min_ceiling_cover``, the
+        bundle's ``ceiling_model`` classifies the point; elsewhere, or without ``cover`` or a
+        ceiling model, its ``model`` does.
+    min_ceiling_cover : float
+        See ``cover``.
 
     Returns
     -------
@@ -646,8 +800,49 @@ def classify(points: pd.DataFrame, model_bundle: Mapping) -> pd.DataFrame:
     features = list(model_bundle["features"])
     check_feature_columns(points, features, name="the feature table")
     X = feature_matrix(points, features)
-    undefined = undefined_features(X)
+    defined = ~undefined_features(X)
     codes = np.full(len(points), int(UNDEFINED_FEATURES_CLASS), dtype=np.int8)
-    if (~undefined).any():  # scikit-learn refuses an empty array
-        codes[~undefined] = model_bundle["model"].predict(X[~undefined]).astype(np.int8)
+    ceiling_model = model_bundle.get("ceiling_model")
+    under = np.zeros(len(points), bool)
+    if ceiling_model is not None and cover is not None:
+        if len(cover) != len(points):
+            raise ValueError(f"cover has {len(cover)} values for {len(points)} points")
+        under = np.asarray(cover) >= min_ceiling_cover
+    for model, rows in ((model_bundle["model"], defined & ~under), (ceiling_model, defined & under)):
+        if rows.any():  # scikit-learn refuses an empty array
+            codes[rows] = model.predict(X[rows]).astype(np.int8)
     return points.assign(**{"class": codes})
+
+
+def classify_points(points: pd.DataFrame, model_bundle: Mapping, *, settings: ClassifyPoints) -> tuple[pd.DataFrame, np.ndarray | None]:
+    """The ``classify_points`` stage's work: :func:`classify` with each point's tree chosen by its
+    :func:`ceiling_cover` (measured only when the model file has a ceiling tree).
+
+    Returns
+    -------
+    classified : DataFrame
+        ``points`` with a ``class`` column.
+    cover : ndarray or None
+        Each point's ceiling cover, or None for a model file of one tree.
+    """
+    cover = ceiling_cover(points, settings=settings) if model_bundle.get("ceiling_model") is not None else None
+    return classify(points, model_bundle, cover=cover, min_ceiling_cover=settings.min_ceiling_cover), cover
+
+
+def tree_choices(cover: np.ndarray | None, storey, min_ceiling_cover: float, n: int) -> dict:
+    """Which tree :func:`classify` gave how many of ``n`` points, in all and per storey (JSON-ready).
+
+    ``cover`` is None when the model file has one tree (every point took it); ``storey`` is the
+    points' storey ids, or None.
+    """
+    under = np.zeros(n, bool) if cover is None else np.asarray(cover) >= min_ceiling_cover
+    storey = np.zeros(n, np.int64) if storey is None else np.asarray(storey)
+    per_storey = {}
+    for s in np.unique(storey):
+        m = storey == s
+        per_storey[str(int(s))] = {
+            "points": int(m.sum()),
+            "ceiling": int(under[m].sum()),
+            "mean_cover": None if cover is None else float(np.asarray(cover)[m].mean()),
+        }
+    return {"ceiling": int(under.sum()), "every_dataset": int(n - under.sum()), "storeys": per_storey}
