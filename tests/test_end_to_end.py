@@ -19,8 +19,9 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_dvc_repro_builds_a_tiny_building_to_a_valid_ifc(tmp_path):
     proj = tmp_path / "proj"
     proj.mkdir()
-    # what a clone holds that the stages read: the committed sweep results go into the report
-    for name in ("dvc.yaml", "stages", "src", "metrics/sweeps"):
+    # what a clone holds that the stages read: the IDS export_ifc checks against, the committed
+    # sweep results the report shows
+    for name in ("dvc.yaml", "stages", "src", "ids", "metrics/sweeps"):
         src = ROOT / name
         (proj / name).parent.mkdir(parents=True, exist_ok=True)
         (shutil.copytree if src.is_dir() else shutil.copy)(src, proj / name)
