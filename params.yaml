@@ -243,6 +243,28 @@ fit_model:
   min_wall_length: 0.1        # shorter walls are slivers between two lines the fit merged
   min_thickness: 0.05         # a thinner fitted wall is two faces that are one; the plan's thickness is kept
 
+# Doors and windows in the fitted walls (orthobim.openings): gaps empty on every face a wall shows
+# a room (never its outside), bounded by the points inside the wall (jambs, head, sill).
+detect_openings:
+  classes: [wall, ceiling, clutter]  # the points that show faces and reveals (a head seen from below is often ceiling)
+  cell: 0.05                  # the occupancy grid, along the wall and in height
+  close_radius: 0.1           # occupied cells grown by this (the scan's sampling holes); edges corrected by it
+  face_band: 0.06             # a face's points lie within this of the fitted face
+  noise: 0.02                 # a reveal point lies more than this inside a face
+  margin: 0.5                 # points this far beyond a one-faced wall's outer face are seen through its openings
+  floor_clear: 0.05           # lower points are the floor's
+  min_face_points: 30         # a face needs this many points to count as seen
+  min_width: 0.5              # the narrowest opening
+  max_width: 3.0              # the widest
+  min_door_height: 1.6        # a gap from the floor this high is a door
+  min_window_height: 0.3      # a window's gap is at least this high
+  min_sill: 0.2               # a gap starting this high is a window
+  lintel: 0.1                 # the wall above a head is seen over at least this
+  head_tolerance: 0.1         # one opening's columns agree on sill and head within this
+  edge_search: 0.15           # reveal and face points are looked for within this of an edge's grid estimate
+  min_reveal_points: 3        # an edge is taken from its reveal points if it has this many, else from the faces
+  min_evidence: 5             # reveal points or points seen through an opening, at least
+
 # The IFC writer. Openings are filled by an IfcDoor (sill at the wall's base) or IfcWindow, each a
 # thin box in the wall; every file is checked against ids/orthobim_model.ids (metrics/NAME/ids.json).
 export_ifc:
@@ -281,6 +303,8 @@ evaluate:
   merge_gap: 0.02             # and this gap along
   room_iou: 0.5               # a reference room is found when a result space overlaps it with this IoU
   face_tolerance: 0.025       # an exterior wall's interior face is right within this of the reference's
+  opening_centre: 0.10        # a door or window matches a reference one of its kind with its centre within this
+  opening_width: 0.10         # and its width within this (in walls matched at the widest buffer)
 
 # The report page of each dataset (data/NAME/report.html): it shows what the stages wrote, and has no knobs.
 report: {}

@@ -31,6 +31,11 @@ class Evaluate(Settings):
         A reference room counts as found when a result space overlaps it with at least this IoU.
     face_tolerance : float, metres
         An exterior wall's interior face counts as right within this of the reference's.
+    opening_centre : float, metres
+        A door or window matches a reference one of its kind whose centre is within this (in
+        plan), in walls matched at the widest buffer (:mod:`orthobim.evaluate.openings`).
+    opening_width : float, metres
+        And whose width differs by at most this.
     """
 
     GROUP = "evaluate"
@@ -44,6 +49,8 @@ class Evaluate(Settings):
     merge_gap: float = number(low=0, unit="m")
     room_iou: float = number(low=0, low_open=True, high=1)
     face_tolerance: float = number(low=0, low_open=True, unit="m")
+    opening_centre: float = number(low=0, low_open=True, unit="m")
+    opening_width: float = number(low=0, low_open=True, unit="m")
 
     def validate(self, fail):
         if not self.buffers:

@@ -1,0 +1,140 @@
+"""Doors and windows scored against the reference model: matched one to one, then their errors.
+
+Walls are matched first as :mod:`orthobim.evaluate.model` matches them (collinear pieces merged
+in both models, then a one-to-one assignment at the widest buffer), so an opening is only
+compared with the reference openings of the reference wall its own wall matched. Within a
+matched pair of walls a fitted opening is a candidate for a reference one of the same kind
+when their centres (on the centre-lines, in plan) lie within ``centre_tolerance`` and their
+widths differ by at most ``width_tolerance``; the pairs are chosen one to one by the smallest
+total centre distance (:func:`scipy.optimize.linear_sum_assignment`). Per kind: precision
+(matched over found), recall (matched over reference), F1, and the mean absolute errors of
+width, sill and head height of the matched pairs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from orthobim.evaluate.model import _match, _prepare, _storey_order
+from orthobim.model import BuildingModel, Opening, as_model, read_model
+
+KINDS = Opening.KINDS
+
+
+def _centres(model: BuildingModel) -> list[dict]:
+    """Every opening with its centre in plan (world, on its wall's centre-line) and its wall's storey."""
+    walls = {w.id: w for w in model.walls}
+    out = []
+    for k, o in enumerate(model.openings):
+        w = walls[o.wall]
+        start, end = np.asarray(w.start, dtype=np.float64), np.asarray(w.end, dtype=np.float64)
+        length = float(np.hypot(*(end - start)))
+        d = (end - start) / length if length > 0 else np.array([1.0, 0.0])
+        out.append({"index": k, "id": o.extra.get("id", f"{o.wall}/{k}"), "wall": o.wall, "storey": w.storey,
+                    "kind": o.kind, "centre": start + o.position * d, "width": o.width, "sill": o.sill,
+                    "head": o.head})
+    return out
+
+
+def opening_pairs(reference: BuildingModel | Mapping, result: BuildingModel | Mapping, *, settings) -> list[dict]:
+    """One row per reference opening (matched or not), then one per unmatched result opening.
+
+    ``settings`` is the evaluate stage's :class:`~orthobim.evaluate.settings.Evaluate`: its
+    wall matching tolerances (the widest of ``buffers``) and ``opening_centre``,
+    ``opening_width`` (metres). Each row: ``kind``, ``reference`` and ``result`` (opening ids
+    or None), ``matched``, and for matched rows ``d_centre`` (plan distance, metres) and the
+    signed errors result minus reference ``d_width``, ``d_sill``, ``d_head`` (metres).
+    """
+    reference, result = as_model(reference, "reference"), as_model(result, "result")
+    tolerances = dict(match_angle_deg=settings.match_angle_deg, min_coverage=settings.min_coverage,
+                      assignment="hungarian", merge_angle_deg=settings.merge_angle_deg,
+                      merge_offset_fraction=settings.merge_offset_fraction, merge_gap=settings.merge_gap,
+                      merge_thickness=None, min_length=1e-3)
+    ref_walls, res_walls, _ = _prepare(reference, result, tolerances)
+    rows = _match(ref_walls, res_walls, _storey_order(reference, result), max(settings.buffers),
+                  settings.match_angle_deg, settings.min_coverage, "hungarian")
+    # every wall piece to the merged wall it is part of, and merged result walls to their reference
+    ref_group = {piece: w["id"] for w in ref_walls for piece in w["merged_from"]}
+    res_group = {piece: w["id"] for w in res_walls for piece in w["merged_from"]}
+    partner = {r["result"]: r["reference"] for r in rows if r["matched"]}
+    ref_open, res_open = _centres(reference), _centres(result)
+    out, taken = [], set()
+    for kind in KINDS:
+        ref = [o for o in ref_open if o["kind"] == kind]
+        res = [o for o in res_open if o["kind"] == kind]
+        cost = np.full((len(ref), len(res)), np.inf)
+        for a, r in enumerate(ref):
+            for b, f in enumerate(res):
+                if partner.get(res_group.get(f["wall"])) != ref_group.get(r["wall"]):
+                    continue
+                dc = float(np.hypot(*(f["centre"] - r["centre"])))
+                if dc <= settings.opening_centre and abs(f["width"] - r["width"]) <= settings.opening_width:
+                    cost[a, b] = dc
+        chosen = {}
+        if np.isfinite(cost).any():
+            big = 1.0 + 2.0 * float(np.nansum(np.where(np.isfinite(cost), cost, 0.0)))
+            rr, cc = linear_sum_assignment(np.where(np.isfinite(cost), cost, big))
+            chosen = {int(a): int(b) for a, b in zip(rr, cc) if np.isfinite(cost[a, b])}
+        for a, r in enumerate(ref):
+            row = {"kind": kind, "reference": r["id"], "result": None, "matched": False,
+                   "d_centre": None, "d_width": None, "d_sill": None, "d_head": None}
+            if a in chosen:
+                f = res[chosen[a]]
+                taken.add(chosen[a])
+                row.update(result=f["id"], matched=True, d_centre=float(cost[a, chosen[a]]),
+                           d_width=f["width"] - r["width"], d_sill=f["sill"] - r["sill"], d_head=f["head"] - r["head"])
+            out.append(row)
+        out.extend({"kind": kind, "reference": None, "result": f["id"], "matched": False, "d_centre": None,
+                    "d_width": None, "d_sill": None, "d_head": None}
+                   for b, f in enumerate(res) if b not in chosen)
+    return out
+
+
+def _scores(rows: list[dict]) -> dict:
+    n_ref = sum(r["reference"] is not None for r in rows)
+    n_res = sum(r["result"] is not None for r in rows)
+    matched = [r for r in rows if r["matched"]]
+    precision = len(matched) / n_res if n_res else None
+    recall = len(matched) / n_ref if n_ref else None
+    f1 = (2 * precision * recall / (precision + recall) if precision is not None and recall is not None
+          and precision + recall > 0 else (0.0 if precision is not None and recall is not None else None))
+
+    def mae(key):
+        return float(np.mean([abs(r[key]) for r in matched])) if matched else None
+
+    return {"n_reference": n_ref, "n_result": n_res, "n_matched": len(matched), "precision": precision,
+            "recall": recall, "f1": f1, "width": mae("d_width"), "sill": mae("d_sill"), "head": mae("d_head"),
+            "centre": mae("d_centre")}
+
+
+def evaluate_openings(reference: BuildingModel | Mapping, result: BuildingModel | Mapping, *, settings) -> dict:
+    """Precision, recall, F1 and mean absolute errors (metres) of doors and windows, per kind.
+
+    Returns
+    -------
+    dict
+        ``door`` and ``window``: ``n_reference``, ``n_result``, ``n_matched``, ``precision``,
+        ``recall``, ``f1`` (None where there is nothing to divide by), the mean absolute
+        errors ``width``, ``sill``, ``head`` and ``centre`` (metres; None when nothing
+        matched); ``pairs``: :func:`opening_pairs`' rows; ``tolerances``.
+    """
+    rows = opening_pairs(reference, result, settings=settings)
+    out = {kind: _scores([r for r in rows if r["kind"] == kind]) for kind in KINDS}
+    out["pairs"] = rows
+    out["tolerances"] = {"centre": settings.opening_centre, "width": settings.opening_width,
+                         "wall_buffer": max(settings.buffers)}
+    return out
+
+
+def opening_scores(model: BuildingModel, reference_file: str | Path | None, *, name: str, settings) -> dict:
+    """metrics/NAME/openings.json: the model's counts and, where there is a reference, :func:`evaluate_openings`."""
+    result = {"dataset": name, "n_doors": sum(o.kind == "door" for o in model.openings),
+              "n_windows": sum(o.kind == "window" for o in model.openings)}
+    result["has_reference"] = bool(reference_file is not None and Path(reference_file).is_file())
+    if result["has_reference"]:
+        result.update(evaluate_openings(read_model(reference_file), model, settings=settings))
+    return result

@@ -1,0 +1,423 @@
+"""Doors and windows from the scan: gaps through a fitted wall, bounded by what the points show.
+
+Every fitted wall is looked at in its own plane: ``along`` (metres from its start), ``across``
+(metres from its centre-line, + on its left) and ``h`` (metres above its base). Its points
+near each face it has towards a room (the side towards the outside is never a face: outside
+points seen through a window must not close it) are rasterised on a grid of ``cell`` (dilated
+by ``close_radius``, so that the scan's sampling holes close). A cell empty on *every* seen face
+is a gap: a shadow of furniture is empty on one face only, a hole through the wall on both.
+
+Each grid column is then read from the floor up: a door's column is empty from the floor to
+its head, with the wall (a lintel) above; a window's is empty between a sill and a head, wall
+below and above. Neighbouring columns of one kind whose sills and heads agree make one
+opening. Its edges come from the evidence inside the wall, points strictly between its faces:
+a jamb's points give its side, a head's its top, a sill's its bottom (the median of those
+near the grid's estimate), else the face points nearest the gap. An opening needs
+``min_evidence`` such points or points seen through it beyond the wall: a one-faced exterior
+wall's shadow behind furniture has neither. A door-like gap with a sill's points across it at
+a window's height is a window whose wall below was shadowed.
+
+Pure functions on arrays: :func:`detect_openings` for a model and its points,
+:func:`wall_openings` for one wall, :func:`mark_doors` for the adjacency graph.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.ndimage import binary_dilation
+from shapely.geometry import Point, Polygon
+
+from orthobim.fitting import face_position
+from orthobim.model import BuildingModel, Opening, Wall
+from orthobim.schema import PointClass
+from orthobim.settings import Settings, integer, names, number
+
+log = logging.getLogger("orthobim.detect_openings")
+
+
+@dataclass(frozen=True)
+class DetectOpenings(Settings):
+    """Settings of the ``detect_openings`` stage (params group ``detect_openings``).
+
+    Parameters
+    ----------
+    classes : tuple of str
+        The classes of the points that show a wall's faces and reveals (jambs are walls, a
+        head seen from below often ceiling, a sill's edge clutter).
+    cell : float, metres
+        The occupancy grid's cell, along the wall and in height.
+    close_radius : float, metres
+        Occupied cells are grown by this, closing the scan's sampling holes (the estimate of
+        an edge is corrected by it).
+    face_band : float, metres
+        A face's points lie within this of the wall's fitted face.
+    noise : float, metres
+        The scan's range noise: a reveal point lies more than this inside a face.
+    margin : float, metres
+        Points this far beyond a one-faced wall's outer face are seen through its openings.
+    floor_clear : float, metres
+        Points lower than this above the wall's base are the floor's, not the wall's.
+    min_face_points : int, points
+        A face needs this many points to count as seen.
+    min_width, max_width : float, metres
+        The narrowest and widest opening looked for.
+    min_door_height : float, metres
+        A gap from the floor is a door if at least this high.
+    min_window_height : float, metres
+        A window's gap is at least this high.
+    min_sill : float, metres
+        A gap starting this far above the floor is a window.
+    lintel : float, metres
+        The wall above a head is seen over at least this.
+    head_tolerance : float, metres
+        The columns of one opening agree on its sill and head within this.
+    edge_search : float, metres
+        Reveal and face points are looked for within this of an edge's grid estimate.
+    min_reveal_points : int, points
+        An edge is taken from its reveal points if it has this many, else from the faces.
+    min_evidence : int, points
+        An opening needs this many reveal points or points seen through it.
+    """
+
+    GROUP = "detect_openings"
+
+    classes: tuple = names(choices=("ceiling", "floor", "wall", "clutter"))
+    cell: float = number(low=0, low_open=True, unit="m")
+    close_radius: float = number(low=0, unit="m")
+    face_band: float = number(low=0, low_open=True, unit="m")
+    noise: float = number(low=0, low_open=True, unit="m")
+    margin: float = number(low=0, unit="m")
+    floor_clear: float = number(low=0, unit="m")
+    min_face_points: int = integer(low=1, unit="points")
+    min_width: float = number(low=0, low_open=True, unit="m")
+    max_width: float = number(low=0, low_open=True, unit="m")
+    min_door_height: float = number(low=0, low_open=True, unit="m")
+    min_window_height: float = number(low=0, low_open=True, unit="m")
+    min_sill: float = number(low=0, low_open=True, unit="m")
+    lintel: float = number(low=0, low_open=True, unit="m")
+    head_tolerance: float = number(low=0, low_open=True, unit="m")
+    edge_search: float = number(low=0, low_open=True, unit="m")
+    min_reveal_points: int = integer(low=1, unit="points")
+    min_evidence: int = integer(low=1, unit="points")
+
+    def validate(self, fail):
+        if self.max_width <= self.min_width:
+            raise fail("max_width", f"must exceed min_width ({self.min_width} m)")
+
+
+@dataclass(frozen=True)
+class WallPoints:
+    """One wall's points in its own plane, and which of its sides face a room.
+
+    Attributes
+    ----------
+    along, across, h : ndarray of shape (n,), metres
+        From the wall's start along it, from its centre-line to its left, above its base.
+    length, height, thickness : float, metres
+    rooms : (int, int)
+        The space on the wall's right (-1 side of ``across``) and left (+1); -1 outside.
+    """
+
+    along: np.ndarray
+    across: np.ndarray
+    h: np.ndarray
+    length: float
+    height: float
+    thickness: float
+    rooms: tuple[int, int]
+
+
+def wall_axes(wall: Wall) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The wall's start, unit direction, left normal (world xy) and length (metres)."""
+    start, end = np.asarray(wall.start, dtype=np.float64), np.asarray(wall.end, dtype=np.float64)
+    length = float(np.hypot(*(end - start)))
+    d = (end - start) / length if length > 0 else np.array([1.0, 0.0])
+    return start, d, np.array([-d[1], d[0]]), length
+
+
+def side_rooms(wall: Wall, spaces: Sequence) -> tuple[int, int]:
+    """The space on each side of ``wall`` (right, left), probed a hand's width off its faces; -1 outside.
+
+    The model's space polygons answer, not the order of ``wall.spaces``, whose sides depend
+    on how the wall was drawn.
+    """
+    start, d, n, length = wall_axes(wall)
+    polys = [(s.id, Polygon(s.polygon)) for s in spaces if s.storey == wall.storey and len(s.polygon) >= 3]
+    out = []
+    for k in (-1, 1):
+        votes: dict[int, int] = {}
+        for f in (0.25, 0.5, 0.75):
+            p = Point(*(start + f * length * d + k * (wall.thickness / 2.0 + 0.1) * n))
+            hit = next((sid for sid, poly in polys if poly.contains(p)), -1)
+            votes[hit] = votes.get(hit, 0) + 1
+        out.append(int(max(votes, key=lambda s: (votes[s], s >= 0))))
+    return out[0], out[1]
+
+
+def select_wall_points(wall: Wall, xy: np.ndarray, z: np.ndarray, rooms: tuple[int, int], *, margin: float,
+                       face_band: float) -> WallPoints:
+    """The points of ``xy``, ``z`` (world) within the wall's box grown by ``face_band`` (``margin`` outside)."""
+    start, d, n, length = wall_axes(wall)
+    rel = xy - start
+    along, across = rel @ d, rel @ n
+    height = wall.height
+    if wall.face_heights:
+        height = max([height] + [f for f in wall.face_heights if f is not None])
+    h = z - (wall.base if wall.base is not None else 0.0)
+    reach = [wall.thickness / 2.0 + (margin if r < 0 else face_band) for r in rooms]
+    sel = ((along >= 0) & (along <= length) & (h >= 0) & (h <= height)
+           & (across >= -reach[0]) & (across <= reach[1]))
+    return WallPoints(along[sel], across[sel], h[sel], length, float(height), wall.thickness, rooms)
+
+
+def _grid(along: np.ndarray, h: np.ndarray, shape: tuple[int, int], cell: float, h0: float, radius: int) -> np.ndarray:
+    i = np.clip((along / cell).astype(int), 0, shape[0] - 1)
+    j = (h - h0) / cell
+    ok = j >= 0
+    occ = np.zeros(shape, dtype=bool)
+    occ[i[ok], np.clip(j[ok].astype(int), 0, shape[1] - 1)] = True
+    if radius > 0:
+        occ = binary_dilation(occ, structure=np.ones((2 * radius + 1, 2 * radius + 1), dtype=bool))
+    return occ
+
+
+def _runs(col: np.ndarray) -> list[tuple[int, int]]:
+    """Half-open index ranges [a, b) of the True runs of a boolean column."""
+    x = np.concatenate([[False], col, [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(x))
+    return list(zip(edges[0::2].tolist(), edges[1::2].tolist()))
+
+
+def _columns(empty: np.ndarray, p: DetectOpenings) -> list[tuple[str, float, float] | None]:
+    """Each column's gap: ("door", 0, head) or ("window", sill, head) estimates (metres), or None."""
+    nh = empty.shape[1]
+    r = round(p.close_radius / p.cell) * p.cell
+    lintel = max(1, int(np.ceil(p.lintel / p.cell)))
+    out = []
+    for col in empty:
+        found = None
+        for a, b in _runs(col):
+            if b + lintel > nh:  # nothing seen above: a wall's end, its unscanned top, no lintel
+                continue
+            lo, hi = p.floor_clear + a * p.cell - r, p.floor_clear + b * p.cell + r
+            if a == 0:
+                if hi >= p.min_door_height:
+                    found = ("door", 0.0, hi)
+            elif hi - lo >= p.min_window_height and (found is None or hi - lo > found[2] - found[1]):
+                found = ("window", lo, hi)
+        out.append(found)
+    return out
+
+
+def _group(columns: list, p: DetectOpenings) -> list[tuple[str, int, int, float, float]]:
+    """Runs of neighbouring columns of one kind, sill and head: (kind, first, last, sill, head)."""
+    groups, current = [], None
+    for i, c in enumerate(columns + [None]):
+        if current is not None and c is not None and c[0] == current["kind"] \
+                and abs(c[1] - np.median(current["sill"])) <= p.head_tolerance \
+                and abs(c[2] - np.median(current["head"])) <= p.head_tolerance:
+            current["last"] = i
+            current["sill"].append(c[1])
+            current["head"].append(c[2])
+            continue
+        if current is not None:
+            groups.append((current["kind"], current["first"], current["last"],
+                           float(np.median(current["sill"])), float(np.median(current["head"]))))
+        current = None if c is None else {"kind": c[0], "first": i, "last": i, "sill": [c[1]], "head": [c[2]]}
+    return groups
+
+
+def _edge(values: np.ndarray, fallback: float, min_points: int) -> tuple[float, str]:
+    return (float(np.median(values)), "reveal") if len(values) >= min_points else (fallback, "grid")
+
+
+def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
+    """The doors and windows of one wall, from its points (see the module docstring).
+
+    Returns
+    -------
+    list of dict
+        ``kind``, ``position`` (centre, metres from the wall's start), ``width``, ``sill``,
+        ``head`` (metres above its base), ``evidence`` (reveal points, points seen through),
+        ``edges`` (how each of left, right, sill, head was found: ``reveal``, ``face``,
+        ``grid``, ``floor``).
+    """
+    half = wp.thickness / 2.0
+    faces, positions = [], {}
+    for k, room in zip((-1, 1), wp.rooms):
+        if room < 0:
+            continue
+        band = (k * wp.across >= max(half - p.face_band, 0.0)) & (k * wp.across <= half + p.face_band)
+        if band.sum() >= p.min_face_points:
+            positions[k] = face_position(wp.across[band], window=p.face_band)
+            faces.append(band)
+    if not faces:
+        return []
+    # inside the wall: between its seen faces, or from its one seen face to its outer face
+    lo = positions.get(-1, -half) + p.noise
+    hi = positions.get(1, half) - p.noise
+    inside = (wp.across > lo) & (wp.across < hi) & (wp.h >= p.floor_clear)
+    outer = [k for k, room in zip((-1, 1), wp.rooms) if room < 0]
+    beyond = np.zeros(len(wp.across), dtype=bool)
+    for k in outer:
+        beyond |= k * wp.across > half + p.noise
+    radius = round(p.close_radius / p.cell)
+    shape = (max(1, int(np.ceil(wp.length / p.cell))), max(1, int(np.ceil((wp.height - p.floor_clear) / p.cell))))
+    empty = np.ones(shape, dtype=bool)
+    face_any = np.zeros(len(wp.across), dtype=bool)
+    for band in faces:
+        empty &= ~_grid(wp.along[band], wp.h[band], shape, p.cell, p.floor_clear, radius)
+        face_any |= band
+    r = radius * p.cell
+    out = []
+    for kind, i0, i1, sill, head in _group(_columns(empty, p), p):
+        left, right = i0 * p.cell - r, (i1 + 1) * p.cell + r
+        if right - left < p.min_width - 2 * p.cell or right - left > p.max_width + 2 * p.cell:
+            continue
+        s = p.edge_search
+        a, hh, ins = wp.along, wp.h, inside
+        body = (hh >= sill + s) & (hh <= head - s)
+        how = {}
+        for name, est in (("left", left), ("right", right)):
+            near = body & (np.abs(a - est) <= s)
+            value, how[name] = _edge(a[ins & near], est, p.min_reveal_points)
+            if how[name] == "grid":
+                side = a[face_any & near & ((a <= est) if name == "left" else (a >= est))]
+                if len(side):
+                    value, how[name] = (float(side.max()) if name == "left" else float(side.min())), "face"
+            left, right = (value, right) if name == "left" else (left, value)
+        span = (a >= left + p.cell) & (a <= right - p.cell)
+        near = span & (np.abs(hh - head) <= s)
+        head, how["head"] = _edge(hh[ins & near], head, p.min_reveal_points)
+        if how["head"] == "grid":
+            top = hh[face_any & near & (hh >= head)]
+            if len(top):
+                head, how["head"] = float(top.min()), "face"
+        if kind == "door":
+            # a sill's points across the gap: a window whose wall below was shadowed
+            mid = ins & span & (hh >= p.min_sill) & (hh <= head - p.min_window_height)
+            level = _sill_level(hh[mid], a[mid], right - left, p)
+            if level is not None:
+                kind, sill = "window", level
+        if kind == "window":
+            near = span & (np.abs(hh - sill) <= s)
+            sill, how["sill"] = _edge(hh[ins & near], sill, p.min_reveal_points)
+            if how["sill"] == "grid":
+                bottom = hh[face_any & near & (hh <= sill)]
+                if len(bottom):
+                    sill, how["sill"] = float(bottom.max()), "face"
+        else:
+            sill, how["sill"] = 0.0, "floor"
+        rect = (a >= left - s) & (a <= right + s) & (hh >= sill - s) & (hh <= head + s)
+        evidence = {"reveal": int((rect & ins).sum()), "through": int((rect & beyond & (a > left) & (a < right)).sum())}
+        if evidence["reveal"] + evidence["through"] < p.min_evidence:
+            continue
+        if right - left < p.min_width or right - left > p.max_width:
+            continue
+        if kind == "window" and head - sill < p.min_window_height:
+            continue
+        out.append({"kind": kind, "position": 0.5 * (left + right), "width": right - left, "sill": sill,
+                    "head": head, "evidence": evidence, "edges": how})
+    return out
+
+
+def _sill_level(h: np.ndarray, along: np.ndarray, width: float, p: DetectOpenings) -> float | None:
+    """The height of a sill's points: a band of ``2 * noise`` holding ``min_reveal_points`` spread over half the width."""
+    if len(h) < p.min_reveal_points:
+        return None
+    order = np.argsort(h)
+    hs, al = h[order], along[order]
+    upto = np.searchsorted(hs, hs + 2 * p.noise, side="right")
+    best = None
+    for i in range(len(hs)):
+        n = upto[i] - i
+        if n >= p.min_reveal_points and np.ptp(al[i:upto[i]]) >= 0.5 * width:
+            if best is None or n > best[0]:
+                best = (n, float(np.median(hs[i:upto[i]])))
+    return None if best is None else best[1]
+
+
+def detect_openings(model: BuildingModel, xyz: np.ndarray, cls: np.ndarray, storey: np.ndarray, *,
+                    settings: DetectOpenings) -> tuple[BuildingModel, dict]:
+    """Every wall's doors and windows, written into the model; and a report.
+
+    Parameters
+    ----------
+    model : BuildingModel
+        The fitted model (world coordinates).
+    xyz : ndarray of shape (n, 3), metres
+        The classified points (world).
+    cls, storey : ndarray of shape (n,)
+        Their class codes and storeys.
+    settings : DetectOpenings
+
+    Returns
+    -------
+    model : BuildingModel
+        ``model`` with its ``openings``: each with ``id`` (``WALL/k``, numbered along its wall
+        as the IFC numbers them), ``spaces`` (the spaces on its two sides, -1 outside) and the
+        ``evidence`` it stood on.
+    report : dict
+        Counts per kind and per storey, and how the edges were found.
+    """
+    p = settings
+    codes = [int(PointClass[c.upper()]) for c in p.classes]
+    keep = np.isin(cls, codes)
+    openings, how_counts = [], {}
+    by_storey = {}
+    for s in np.unique(storey[keep]):
+        sel = keep & (storey == s)
+        by_storey[int(s)] = (xyz[sel, :2], xyz[sel, 2])
+    for wall in model.walls:
+        if wall.storey not in by_storey or wall_axes(wall)[3] <= 0:
+            continue
+        xy, z = by_storey[wall.storey]
+        rooms = side_rooms(wall, model.spaces)
+        wp = select_wall_points(wall, xy, z, rooms, margin=p.margin, face_band=p.face_band)
+        found = sorted(wall_openings(wp, p), key=lambda o: o["position"])
+        for k, o in enumerate(found):
+            for edge, how in o["edges"].items():
+                how_counts[f"{edge}_{how}"] = how_counts.get(f"{edge}_{how}", 0) + 1
+            openings.append(Opening(wall=wall.id, kind=o["kind"], position=o["position"], width=o["width"],
+                                    sill=o["sill"], head=o["head"],
+                                    extra={"id": f"{wall.id}/{k}", "spaces": [rooms[0], rooms[1]],
+                                           "evidence": o["evidence"]}))
+    storeys = {w.id: w.storey for w in model.walls}
+    report = {"n_openings": len(openings),
+              "n_doors": sum(o.kind == "door" for o in openings),
+              "n_windows": sum(o.kind == "window" for o in openings),
+              "storeys": {}, "edges": dict(sorted(how_counts.items()))}
+    for o in openings:
+        row = report["storeys"].setdefault(str(storeys[o.wall]), {"doors": 0, "windows": 0})
+        row["doors" if o.kind == "door" else "windows"] += 1
+    log.info("%d doors and %d windows in %d walls", report["n_doors"], report["n_windows"], len(model.walls))
+    return replace(model, openings=tuple(openings)), report
+
+
+def mark_doors(graph: Mapping, openings: Sequence[Opening]) -> dict:
+    """The adjacency graph (networkx node-link data) with every door between two spaces on its edge.
+
+    An edge joined by a door gets ``door: true`` and ``doors``, the doors' ids; an edge that
+    the graph lacks is added (``source`` and ``target`` the spaces, ``added_by: "door"``).
+    Other edges get ``door: false``.
+    """
+    out = {**graph, "edges": [dict(e) for e in graph.get("edges", [])]}
+    index = {frozenset((e["source"], e["target"])): e for e in out["edges"]}
+    for e in out["edges"]:
+        e["door"], e["doors"] = False, []
+    for o in openings:
+        a, b = (list(o.extra.get("spaces", [])) + [-1, -1])[:2]
+        if o.kind != "door" or a < 0 or b < 0 or a == b:
+            continue
+        edge = index.get(frozenset((a, b)))
+        if edge is None:
+            edge = {"source": min(a, b), "target": max(a, b), "added_by": "door", "door": False, "doors": []}
+            out["edges"].append(edge)
+            index[frozenset((a, b))] = edge
+        edge["door"] = True
+        edge["doors"].append(o.extra.get("id"))
+    return out
