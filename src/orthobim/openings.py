@@ -28,7 +28,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.ndimage import binary_dilation
+from scipy.ndimage import binary_dilation, convolve
 from shapely.geometry import Point, Polygon
 
 from orthobim.fitting import face_position
@@ -175,14 +175,17 @@ def select_wall_points(wall: Wall, xy: np.ndarray, z: np.ndarray, rooms: tuple[i
 
 
 def _grid(along: np.ndarray, h: np.ndarray, shape: tuple[int, int], cell: float, h0: float, radius: int) -> np.ndarray:
+    """Cells holding a face's points, grown by ``radius`` cells; a point with no other within ``radius`` cells is a stray."""
     i = np.clip((along / cell).astype(int), 0, shape[0] - 1)
     j = (h - h0) / cell
     ok = j >= 0
-    occ = np.zeros(shape, dtype=bool)
-    occ[i[ok], np.clip(j[ok].astype(int), 0, shape[1] - 1)] = True
-    if radius > 0:
-        occ = binary_dilation(occ, structure=np.ones((2 * radius + 1, 2 * radius + 1), dtype=bool))
-    return occ
+    count = np.zeros(shape, dtype=np.int32)
+    np.add.at(count, (i[ok], np.clip(j[ok].astype(int), 0, shape[1] - 1)), 1)
+    if radius <= 0:
+        return count > 0
+    window = np.ones((2 * radius + 1, 2 * radius + 1), dtype=np.int32)
+    near = convolve(count, window, mode="constant")
+    return binary_dilation((count > 0) & (near >= 2), structure=window.astype(bool))
 
 
 def _runs(col: np.ndarray) -> list[tuple[int, int]]:
@@ -213,22 +216,46 @@ def _columns(empty: np.ndarray, p: DetectOpenings) -> list[tuple[str, float, flo
     return out
 
 
-def _group(columns: list, p: DetectOpenings) -> list[tuple[str, int, int, float, float]]:
-    """Runs of neighbouring columns of one kind, sill and head: (kind, first, last, sill, head)."""
-    groups, current = [], None
+def _group(columns: list, p: DetectOpenings, one_face: bool) -> list[tuple[str, int, int, float, float]]:
+    """Runs of neighbouring columns that agree on their head: (kind, first, last, sill, head).
+
+    Two runs that agree and are parted by no more than a grown cell (``2 * close_radius`` and
+    one cell: a stray point in the opening) are one. Furniture below a window shadows the
+    wall under its sill, so a window's columns may reach lower than its sill (the sill is
+    their upper quartile, refined from its points later); on a wall seen from one side only
+    they may reach the floor, and door-like columns beside window-like ones are that window.
+    """
+    runs, current = [], None
     for i, c in enumerate(columns + [None]):
-        if current is not None and c is not None and c[0] == current["kind"] \
-                and abs(c[1] - np.median(current["sill"])) <= p.head_tolerance \
+        if current is not None and c is not None and (one_face or c[0] == current["kind"][0]) \
                 and abs(c[2] - np.median(current["head"])) <= p.head_tolerance:
             current["last"] = i
+            current["kind"].append(c[0])
             current["sill"].append(c[1])
             current["head"].append(c[2])
             continue
         if current is not None:
-            groups.append((current["kind"], current["first"], current["last"],
-                           float(np.median(current["sill"])), float(np.median(current["head"]))))
-        current = None if c is None else {"kind": c[0], "first": i, "last": i, "sill": [c[1]], "head": [c[2]]}
-    return groups
+            runs.append(current)
+        current = None if c is None else {"kind": [c[0]], "first": i, "last": i, "sill": [c[1]], "head": [c[2]]}
+    bridge = 2 * round(p.close_radius / p.cell) + 1
+    merged: list[dict] = []
+    for g in runs:
+        prev = merged[-1] if merged else None
+        if prev is not None and g["first"] - prev["last"] - 1 <= bridge \
+                and abs(np.median(g["head"]) - np.median(prev["head"])) <= p.head_tolerance \
+                and (one_face or set(g["kind"]) == set(prev["kind"])):
+            for key in ("kind", "sill", "head"):
+                prev[key] += g[key]
+            prev["last"] = g["last"]
+            continue
+        merged.append(g)
+    out = []
+    for g in merged:
+        sills = [s for k, s in zip(g["kind"], g["sill"]) if k == "window"]
+        kind = "window" if sills else "door"
+        out.append((kind, g["first"], g["last"], float(np.quantile(sills, 0.75)) if sills else 0.0,
+                    float(np.median(g["head"]))))
+    return out
 
 
 def _edge(values: np.ndarray, fallback: float, min_points: int) -> tuple[float, str]:
@@ -254,7 +281,9 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
         band = (k * wp.across >= max(half - p.face_band, 0.0)) & (k * wp.across <= half + p.face_band)
         if band.sum() >= p.min_face_points:
             positions[k] = face_position(wp.across[band], window=p.face_band)
-            faces.append(band)
+            # the face's own returns and what stands against it; not the jambs and heads inside the wall
+            depth = k * (wp.across - positions[k])
+            faces.append((depth >= -p.noise) & (depth <= p.face_band))
     if not faces:
         return []
     # inside the wall: between its seen faces, or from its one seen face to its outer face
@@ -274,7 +303,7 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
         face_any |= band
     r = radius * p.cell
     out = []
-    for kind, i0, i1, sill, head in _group(_columns(empty, p), p):
+    for kind, i0, i1, sill, head in _group(_columns(empty, p), p, one_face=len(faces) == 1):
         left, right = i0 * p.cell - r, (i1 + 1) * p.cell + r
         if right - left < p.min_width - 2 * p.cell or right - left > p.max_width + 2 * p.cell:
             continue

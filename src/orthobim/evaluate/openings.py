@@ -62,7 +62,7 @@ def opening_pairs(reference: BuildingModel | Mapping, result: BuildingModel | Ma
     res_group = {piece: w["id"] for w in res_walls for piece in w["merged_from"]}
     partner = {r["result"]: r["reference"] for r in rows if r["matched"]}
     ref_open, res_open = _centres(reference), _centres(result)
-    out, taken = [], set()
+    out = []
     for kind in KINDS:
         ref = [o for o in ref_open if o["kind"] == kind]
         res = [o for o in res_open if o["kind"] == kind]
@@ -84,13 +84,12 @@ def opening_pairs(reference: BuildingModel | Mapping, result: BuildingModel | Ma
                    "d_centre": None, "d_width": None, "d_sill": None, "d_head": None}
             if a in chosen:
                 f = res[chosen[a]]
-                taken.add(chosen[a])
                 row.update(result=f["id"], matched=True, d_centre=float(cost[a, chosen[a]]),
                            d_width=f["width"] - r["width"], d_sill=f["sill"] - r["sill"], d_head=f["head"] - r["head"])
             out.append(row)
         out.extend({"kind": kind, "reference": None, "result": f["id"], "matched": False, "d_centre": None,
                     "d_width": None, "d_sill": None, "d_head": None}
-                   for b, f in enumerate(res) if b not in chosen)
+                   for b, f in enumerate(res) if b not in set(chosen.values()))
     return out
 
 
