@@ -263,7 +263,9 @@ detect_openings:
   head_tolerance: 0.1         # one opening's columns agree on sill and head within this
   edge_search: 0.15           # reveal and face points are looked for within this of an edge's grid estimate
   min_reveal_points: 3        # an edge is taken from its reveal points if it has this many, else from the faces
-  min_evidence: 5             # reveal points or points seen through an opening, at least
+  reveal_spread: 0.5          # a jamb's points span this share of the opening's height, a head's or sill's of its width
+  min_window_head: 1.2        # a window's head is at least this high (a gap under a desk is none)
+  min_evidence: 1             # edges seen inside the wall (jambs, head, sill; points seen through count as one)
 
 # The IFC writer. Openings are filled by an IfcDoor (sill at the wall's base) or IfcWindow, each a
 # thin box in the wall; every file is checked against ids/orthobim_model.ids (metrics/NAME/ids.json).

@@ -79,8 +79,13 @@ class DetectOpenings(Settings):
         Reveal and face points are looked for within this of an edge's grid estimate.
     min_reveal_points : int, points
         An edge is taken from its reveal points if it has this many, else from the faces.
-    min_evidence : int, points
-        An opening needs this many reveal points or points seen through it.
+    reveal_spread : float, fraction
+        A jamb's points span this share of the opening's height, a head's or sill's of its width.
+    min_window_head : float, metres
+        A window's head is at least this high (a gap under a desk is none).
+    min_evidence : int, edges
+        An opening needs this many of its edges (jambs, head, sill) seen inside the wall, or
+        points seen through it beyond a one-faced wall counting as one more.
     """
 
     GROUP = "detect_openings"
@@ -102,7 +107,9 @@ class DetectOpenings(Settings):
     head_tolerance: float = number(low=0, low_open=True, unit="m")
     edge_search: float = number(low=0, low_open=True, unit="m")
     min_reveal_points: int = integer(low=1, unit="points")
-    min_evidence: int = integer(low=1, unit="points")
+    reveal_spread: float = number(low=0, high=1, unit="fraction")
+    min_window_head: float = number(low=0, unit="m")
+    min_evidence: int = integer(low=0, unit="edges")
 
     def validate(self, fail):
         if self.max_width <= self.min_width:
@@ -258,10 +265,6 @@ def _group(columns: list, p: DetectOpenings, one_face: bool) -> list[tuple[str, 
     return out
 
 
-def _edge(values: np.ndarray, fallback: float, min_points: int) -> tuple[float, str]:
-    return (float(np.median(values)), "reveal") if len(values) >= min_points else (fallback, "grid")
-
-
 def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
     """The doors and windows of one wall, from its points (see the module docstring).
 
@@ -309,64 +312,79 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
             continue
         s = p.edge_search
         a, hh, ins = wp.along, wp.h, inside
-        body = (hh >= sill + s) & (hh <= head - s)
         how = {}
+        body = ins & (hh >= sill + s) & (hh <= head - s)
         for name, est in (("left", left), ("right", right)):
-            near = body & (np.abs(a - est) <= s)
-            value, how[name] = _edge(a[ins & near], est, p.min_reveal_points)
-            if how[name] == "grid":
-                side = a[face_any & near & ((a <= est) if name == "left" else (a >= est))]
+            near = np.abs(a - est) <= s
+            # a jamb: inside points at one position along, spread over the opening's height
+            value = _plane(a[body & near], hh[body & near], p.reveal_spread * (head - sill - 2 * s), p)
+            how[name] = "reveal" if value is not None else "grid"
+            if value is None:
+                value = est
+                side = a[face_any & near & (hh >= sill + s) & (hh <= head - s) & ((a <= est) if name == "left" else (a >= est))]
                 if len(side):
                     value, how[name] = (float(side.max()) if name == "left" else float(side.min())), "face"
             left, right = (value, right) if name == "left" else (left, value)
         span = (a >= left + p.cell) & (a <= right - p.cell)
         near = span & (np.abs(hh - head) <= s)
-        head, how["head"] = _edge(hh[ins & near], head, p.min_reveal_points)
-        if how["head"] == "grid":
+        # a head: inside points at one height, spread over the opening's width
+        value = _plane(hh[ins & near], a[ins & near], p.reveal_spread * (right - left), p)
+        how["head"] = "reveal" if value is not None else "grid"
+        if value is None:
             top = hh[face_any & near & (hh >= head)]
             if len(top):
-                head, how["head"] = float(top.min()), "face"
+                value, how["head"] = float(top.min()), "face"
+        head = value if value is not None else head
         if kind == "door":
             # a sill's points across the gap: a window whose wall below was shadowed
             mid = ins & span & (hh >= p.min_sill) & (hh <= head - p.min_window_height)
-            level = _sill_level(hh[mid], a[mid], right - left, p)
+            level = _plane(hh[mid], a[mid], p.reveal_spread * (right - left), p)
             if level is not None:
                 kind, sill = "window", level
         if kind == "window":
             near = span & (np.abs(hh - sill) <= s)
-            sill, how["sill"] = _edge(hh[ins & near], sill, p.min_reveal_points)
-            if how["sill"] == "grid":
+            value = _plane(hh[ins & near], a[ins & near], p.reveal_spread * (right - left), p)
+            how["sill"] = "reveal" if value is not None else "grid"
+            if value is None:
                 bottom = hh[face_any & near & (hh <= sill)]
                 if len(bottom):
-                    sill, how["sill"] = float(bottom.max()), "face"
+                    value, how["sill"] = float(bottom.max()), "face"
+            sill = value if value is not None else sill
         else:
             sill, how["sill"] = 0.0, "floor"
-        rect = (a >= left - s) & (a <= right + s) & (hh >= sill - s) & (hh <= head + s)
-        evidence = {"reveal": int((rect & ins).sum()), "through": int((rect & beyond & (a > left) & (a < right)).sum())}
-        if evidence["reveal"] + evidence["through"] < p.min_evidence:
+        through = int((beyond & (a > left) & (a < right) & (hh > sill) & (hh < head)).sum())
+        evidence = {"reveals": sorted(k for k, v in how.items() if v == "reveal"), "through": through}
+        if len(evidence["reveals"]) + (through >= p.min_reveal_points) < p.min_evidence:
             continue
         if right - left < p.min_width or right - left > p.max_width:
             continue
-        if kind == "window" and head - sill < p.min_window_height:
+        if kind == "window" and (head - sill < p.min_window_height or head < p.min_window_head):
             continue
         out.append({"kind": kind, "position": 0.5 * (left + right), "width": right - left, "sill": sill,
                     "head": head, "evidence": evidence, "edges": how})
     return out
 
 
-def _sill_level(h: np.ndarray, along: np.ndarray, width: float, p: DetectOpenings) -> float | None:
-    """The height of a sill's points: a band of ``2 * noise`` holding ``min_reveal_points`` spread over half the width."""
-    if len(h) < p.min_reveal_points:
+def _plane(values: np.ndarray, spread: np.ndarray, min_spread: float, p: DetectOpenings) -> float | None:
+    """Where a reveal's face is: the densest band ``2 * noise`` wide of ``values`` holding
+    ``min_reveal_points``, whose points spread over ``min_spread`` in the other direction (a
+    jamb over the height, a head or sill over the width); its median, or None.
+
+    >>> p = DetectOpenings.from_params()
+    >>> h = np.array([0.9, 0.9, 0.91, 0.9, 1.5])
+    >>> _plane(h, np.array([0.0, 0.4, 0.8, 1.2, 0.5]), 0.6, p)
+    0.9
+    """
+    if len(values) < p.min_reveal_points:
         return None
-    order = np.argsort(h)
-    hs, al = h[order], along[order]
-    upto = np.searchsorted(hs, hs + 2 * p.noise, side="right")
+    order = np.argsort(values, kind="stable")
+    v, w = values[order], spread[order]
+    upto = np.searchsorted(v, v + 2 * p.noise, side="right")
     best = None
-    for i in range(len(hs)):
+    for i in range(len(v)):
         n = upto[i] - i
-        if n >= p.min_reveal_points and np.ptp(al[i:upto[i]]) >= 0.5 * width:
-            if best is None or n > best[0]:
-                best = (n, float(np.median(hs[i:upto[i]])))
+        if n >= p.min_reveal_points and (best is None or n > best[0]) and np.ptp(w[i:upto[i]]) >= min_spread:
+            best = (n, float(np.median(v[i:upto[i]])))
     return None if best is None else best[1]
 
 
