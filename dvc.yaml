@@ -323,7 +323,7 @@ stages:
     do:
       cmd: >-
         PYTHONPATH=src python stages/fit_model.py --name ${key} data/${key}/spaces.parquet data/${key}/floorplan.geojson
-        data/${key}/storeys.json data/${key}/model.json data/${key}/model.geojson --picture data/${key}/plan.png
+        data/${key}/storeys.json data/${key}/fitted_model.json data/${key}/model.geojson --picture data/${key}/plan.png
         --metrics metrics/${key}/fit_model.json
       deps:
         - stages/fit_model.py
@@ -344,12 +344,45 @@ stages:
       params:
         - fit_model
       outs:
-        - data/${key}/model.json
+        - data/${key}/fitted_model.json
         - data/${key}/model.geojson
         - metrics/${key}/fit_model.json:
             cache: false
       plots:
         - data/${key}/plan.png
+
+  # Doors and windows: gaps through each fitted wall that every face it shows a room shares,
+  # bounded by the jambs, head and sill inside it; the model with them is model.json.
+  detect_openings:
+    foreach: ${datasets}
+    do:
+      cmd: >-
+        PYTHONPATH=src python stages/detect_openings.py data/${key}/spaces.parquet data/${key}/fitted_model.json
+        data/${key}/adjacency.json data/${key}/model.json data/${key}/adjacency_doors.json
+        --metrics metrics/${key}/detect_openings.json
+      deps:
+        - stages/detect_openings.py
+        - src/orthobim/__init__.py
+        - src/orthobim/errors.py
+        - src/orthobim/fitting.py
+        - src/orthobim/footprints.py
+        - src/orthobim/frame.py
+        - src/orthobim/io.py
+        - src/orthobim/model.py
+        - src/orthobim/openings.py
+        - src/orthobim/pipeline.py
+        - src/orthobim/schema.py
+        - src/orthobim/settings.py
+        - data/${key}/spaces.parquet
+        - data/${key}/fitted_model.json
+        - data/${key}/adjacency.json
+      params:
+        - detect_openings
+      outs:
+        - data/${key}/model.json
+        - data/${key}/adjacency_doors.json
+        - metrics/${key}/detect_openings.json:
+            cache: false
 
   export_ifc:
     foreach: ${datasets}
@@ -389,6 +422,7 @@ stages:
         --spaces-json metrics/${key}/spaces.json
         --model data/${key}/model.json --raw data/raw/${key} --model-json metrics/${key}/model.json
         --headline metrics/${key}/headline.json --ingest-json metrics/${key}/ingest.json --storeys data/${key}/storeys.json
+        --openings-json metrics/${key}/openings.json
       deps:
         - stages/evaluate.py
         - src/orthobim/__init__.py
@@ -397,6 +431,7 @@ stages:
         - src/orthobim/evaluate/classification.py
         - src/orthobim/evaluate/headline.py
         - src/orthobim/evaluate/model.py
+        - src/orthobim/evaluate/openings.py
         - src/orthobim/evaluate/settings.py
         - src/orthobim/evaluate/spaces.py
         - src/orthobim/frame.py
@@ -422,6 +457,8 @@ stages:
         - metrics/${key}/spaces.json:
             cache: false
         - metrics/${key}/model.json:
+            cache: false
+        - metrics/${key}/openings.json:
             cache: false
       metrics:
         - metrics/${key}/headline.json:

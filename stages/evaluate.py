@@ -26,6 +26,7 @@ from orthobim.errors import ParamsError
 from orthobim.evaluate.settings import Evaluate
 from orthobim.evaluate.headline import headline
 from orthobim.evaluate.model import model_scores
+from orthobim.evaluate.openings import opening_scores
 from orthobim.evaluate.spaces import space_metrics
 from orthobim.io import read_json, read_points, write_metrics
 from orthobim.model import read_model
@@ -138,6 +139,29 @@ def run_model(args, context):
     write_metrics(args.model_json, result)
 
 
+# --- doors and windows ------------------------------------------------------------------------
+
+
+def add_openings_arguments(parser):
+    parser.add_argument("--openings-json", help="door and window scores to write (JSON); needs --model and --raw")
+
+
+def run_openings(args, context):
+    if not args.openings_json:
+        return
+    if not args.model:
+        raise ParamsError("evaluate --openings-json needs --model too (see dvc.yaml)")
+    reference = Path(args.raw) / "reference.json" if args.raw else None
+    result = opening_scores(read_model(args.model), reference, name=context.name, settings=context.settings)
+    for kind in ("door", "window"):
+        if kind in result:
+            r = result[kind]
+            log.info("%s: %ss: %d of %d found (%d found in all), F1 %s, width %s, sill %s, head %s", context.name, kind,
+                     r["n_matched"], r["n_reference"], r["n_result"], _score(r["f1"]),
+                     *(_score(r[k]) for k in ("width", "sill", "head")))
+    write_metrics(args.openings_json, result)
+
+
 # --- the headline: the handful of numbers `dvc exp show` compares ----------------------------
 
 
@@ -169,6 +193,7 @@ SECTIONS = (
     (add_classification_arguments, run_classification),
     (add_spaces_arguments, run_spaces),
     (add_model_arguments, run_model),
+    (add_openings_arguments, run_openings),
     (add_headline_arguments, run_headline),
 )
 

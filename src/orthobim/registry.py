@@ -25,6 +25,7 @@ STAGES = {
     "extract_footprints": "orthobim.footprints:ExtractFootprints",
     "place_floorplan": "orthobim.floorplan:PlaceFloorplan",
     "fit_model": "orthobim.fitting:FitModel",
+    "detect_openings": "orthobim.openings:DetectOpenings",
     "export_ifc": "orthobim.ifc:ExportIfc",
     "evaluate": "orthobim.evaluate.settings:Evaluate",
     "baseline": "orthobim.baseline:Baseline",
