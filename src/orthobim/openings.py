@@ -362,7 +362,17 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
             continue
         out.append({"kind": kind, "position": 0.5 * (left + right), "width": right - left, "sill": sill,
                     "head": head, "evidence": evidence, "edges": how})
-    return out
+    return _distinct(out)
+
+
+def _distinct(found: list[dict]) -> list[dict]:
+    """One opening per stretch of wall: runs of columns that refined to overlapping edges are one, the best shown kept."""
+    kept: list[dict] = []
+    for o in sorted(found, key=lambda o: (-len(o["evidence"]["reveals"]), -o["width"])):
+        lo, hi = o["position"] - o["width"] / 2, o["position"] + o["width"] / 2
+        if all(min(hi, k["position"] + k["width"] / 2) - max(lo, k["position"] - k["width"] / 2) <= 0 for k in kept):
+            kept.append(o)
+    return sorted(kept, key=lambda o: o["position"])
 
 
 def _plane(values: np.ndarray, spread: np.ndarray, min_spread: float, p: DetectOpenings) -> float | None:

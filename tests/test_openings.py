@@ -1,0 +1,240 @@
+"""Doors and windows from the points of a fitted wall (orthobim.openings), on small hand-built scenes.
+
+Each scene is one straight wall 6 m long along x, its centre-line on y = 0, 2.8 m high on a
+floor at z = 0, with a room on each side (an interior wall) or a room on +y and the outside
+on -y (an exterior wall). Its faces are sampled every 5 cm with 3 mm range noise, as the
+pipeline's subsampled scans are, less the openings cut through it; the openings' jambs, head
+and sill are sampled across the wall's thickness. Then each test adds what a real scan does:
+a door leaf standing open in the room, outside points seen through a window, furniture
+shadowing one face.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from orthobim.io import read_json, write_json, write_points
+from orthobim.model import BuildingModel, Opening, Space, Storey, Wall, read_model, write_model
+from orthobim.openings import DetectOpenings, detect_openings, mark_doors
+from orthobim.schema import PointClass
+
+SETTINGS = DetectOpenings.from_params()
+LENGTH, HEIGHT, STEP, NOISE = 6.0, 2.8, 0.05, 0.003
+WALL, CEILING, CLUTTER, FLOOR = (int(c) for c in (PointClass.WALL, PointClass.CEILING, PointClass.CLUTTER, PointClass.FLOOR))
+
+
+def _model(thickness: float, exterior: bool) -> BuildingModel:
+    half = thickness / 2.0
+    spaces = [Space(id=1, storey=0, polygon=((0.0, half), (LENGTH, half), (LENGTH, 4.0), (0.0, 4.0)), floor=0.0,
+                    ceiling=HEIGHT)]
+    if not exterior:
+        spaces.append(Space(id=2, storey=0, polygon=((0.0, -4.0), (LENGTH, -4.0), (LENGTH, -half), (0.0, -half)),
+                            floor=0.0, ceiling=HEIGHT))
+    wall = Wall(id="w0", storey=0, start=(0.0, 0.0), end=(LENGTH, 0.0), thickness=thickness, height=HEIGHT, base=0.0,
+                spaces=(-1 if exterior else 2, 1), exterior=exterior)
+    return BuildingModel(storeys=(Storey(id=0, elevation=0.0, ceiling=HEIGHT),), walls=(wall,), spaces=tuple(spaces))
+
+
+class Scene:
+    """The points of one wall with its openings (x0, x1, sill, head), and what is added to them."""
+
+    def __init__(self, thickness=0.2, exterior=False, openings=(), seed=0):
+        self.rng = np.random.default_rng(seed)
+        self.t, self.exterior, self.openings = thickness, exterior, list(openings)
+        self.model = _model(thickness, exterior)
+        self.parts = []
+        grid_x, grid_z = np.meshgrid(np.arange(0.0, LENGTH, STEP) + STEP / 2, np.arange(0.0, HEIGHT, STEP) + STEP / 2)
+        x, z = grid_x.ravel(), grid_z.ravel()
+        solid = np.ones(len(x), dtype=bool)
+        for x0, x1, sill, head in self.openings:
+            solid &= ~((x > x0) & (x < x1) & (z > sill) & (z < head))
+        for side in ((1,) if exterior else (1, -1)):
+            self.add(x[solid], np.full(solid.sum(), side * thickness / 2.0), z[solid], WALL)
+        across = np.arange(-thickness / 2.0 + 0.025, thickness / 2.0, STEP)
+        for x0, x1, sill, head in self.openings:
+            for jamb in (x0, x1):  # jambs: one position along, across the thickness, over the height
+                a, zz = np.meshgrid(across, np.arange(sill + 0.025, head, STEP))
+                self.add(np.full(a.size, jamb), a.ravel(), zz.ravel(), WALL)
+            for level, cls in ((head, CEILING), (sill, CLUTTER)):  # a head seen from below, a sill's edge
+                if level == 0.0:
+                    continue
+                a, xx = np.meshgrid(across, np.arange(x0 + 0.025, x1, STEP))
+                self.add(xx.ravel(), a.ravel(), np.full(a.size, level), cls)
+        # the floor on both sides and under the doors: floor points, never faces
+        fx, fy = np.meshgrid(np.arange(0.0, LENGTH, 0.1), np.arange(-1.0, 1.0, 0.1))
+        self.add(fx.ravel(), fy.ravel(), np.zeros(fx.size), FLOOR)
+
+    def add(self, x, y, z, cls):
+        n = len(x)
+        self.parts.append(pd.DataFrame({"x": np.asarray(x, float), "y": np.asarray(y, float) + self.rng.normal(0, NOISE, n),
+                                        "z": np.asarray(z, float), "class": np.full(n, cls, dtype=np.int8)}))
+
+    def shadow(self, side, x0, x1, z0, z1):
+        """Take away one face's points in a box: what furniture in front of it hides."""
+        for k, part in enumerate(self.parts):
+            hit = ((np.sign(part["y"]) == side) & (np.abs(part["y"]) > self.t / 2 - 0.02) & (part["x"] > x0)
+                   & (part["x"] < x1) & (part["z"] > z0) & (part["z"] < z1) & (part["class"] == WALL))
+            self.parts[k] = part[~hit]
+
+    def points(self) -> pd.DataFrame:
+        pts = pd.concat(self.parts, ignore_index=True)
+        pts["storey"] = np.zeros(len(pts), dtype=np.int16)
+        return pts
+
+    def detect(self, **overrides):
+        pts = self.points()
+        settings = DetectOpenings.from_params(**overrides) if overrides else SETTINGS
+        model, report = detect_openings(self.model, pts[["x", "y", "z"]].to_numpy(), pts["class"].to_numpy(),
+                                        pts["storey"].to_numpy(), settings=settings)
+        return model.openings, report
+
+
+def _check(opening, kind, x0, x1, sill, head, tol=0.01):
+    assert opening.kind == kind
+    assert opening.position == pytest.approx((x0 + x1) / 2, abs=tol)
+    assert opening.width == pytest.approx(x1 - x0, abs=tol)
+    assert opening.sill == pytest.approx(sill, abs=tol)
+    assert opening.head == pytest.approx(head, abs=tol)
+
+
+DOOR = (2.0, 2.9, 0.0, 2.1)
+WINDOW = (1.5, 3.0, 0.9, 2.3)
+
+
+def test_a_doorway_with_no_door_between_two_rooms():
+    """An empty doorway in an interior wall: one door, its jambs and head where they are, the two rooms on its sides."""
+    (door,), report = Scene(openings=[DOOR]).detect()
+    _check(door, "door", *DOOR)
+    assert door.extra["id"] == "w0/0"
+    assert door.extra["spaces"] == [2, 1]
+    assert {"left", "right", "head"} <= set(door.extra["evidence"]["reveals"])
+    assert report["n_doors"] == 1 and report["n_windows"] == 0
+
+
+def test_a_plain_wall_has_no_openings():
+    openings, report = Scene().detect()
+    assert openings == () and report["n_openings"] == 0
+
+
+def test_a_door_standing_open_with_its_leaf_in_the_room():
+    """The leaf (clutter, 4 cm thick, 0.9 m into the room, hinged just inside the jamb) and the face it hides
+    beside the opening do not move the jambs."""
+    scene = Scene(openings=[DOOR])
+    x0 = DOOR[0]
+    ly, lz = np.meshgrid(np.arange(0.1, 1.0, 0.03), np.arange(0.0, 2.08, 0.03))
+    for dx in (0.0, 0.04):
+        scene.add(np.full(ly.size, x0 + dx), ly.ravel(), lz.ravel(), CLUTTER)  # hinged inside the opening
+    scene.shadow(1, 1.0, x0 - 0.01, 0.0, 2.1)  # the leaf hides the room's face beside the opening
+    (door,), _ = scene.detect()
+    _check(door, "door", *DOOR)
+
+
+def test_a_window_with_outside_points_seen_through_it():
+    """Outside points beyond an exterior wall (a tree, a façade across the street) neither close the window nor move it."""
+    scene = Scene(thickness=0.35, exterior=True, openings=[WINDOW])
+    ox, oz = np.meshgrid(np.arange(1.0, 3.5, 0.04), np.arange(0.5, 2.6, 0.04))
+    for depth in (0.2, 0.4):  # just outside the wall's outer face, and a little farther
+        scene.add(ox.ravel(), np.full(ox.size, -0.175 - depth), oz.ravel(), CLUTTER)
+    (window,), _ = scene.detect()
+    _check(window, "window", *WINDOW)
+    assert window.extra["spaces"] == [-1, 1]
+    assert window.extra["evidence"]["through"] > 0
+    (window_alone,), _ = Scene(thickness=0.35, exterior=True, openings=[WINDOW]).detect()
+    assert window_alone.extra["evidence"]["through"] == 0
+
+
+def test_a_window_shadowed_below_by_a_desk_is_a_window_not_a_door():
+    """A desk hides the wall under part of the window down to the floor: the sill's points still say window."""
+    scene = Scene(thickness=0.35, exterior=True, openings=[WINDOW])
+    scene.shadow(1, 1.2, 2.6, 0.0, 0.95)
+    (window,), _ = scene.detect()
+    _check(window, "window", *WINDOW)
+
+
+def test_a_door_partly_occluded_on_one_face():
+    """A cabinet hides one face beside the door and a third of its nearer jamb: the door keeps its width."""
+    scene = Scene(openings=[DOOR])
+    scene.shadow(-1, 2.9, 3.8, 0.0, 1.9)
+    scene.parts = [p[~((np.abs(p["x"] - 2.9) < 0.01) & (p["y"] < -0.03) & (p["z"] < 0.7))] for p in scene.parts]
+    (door,), _ = scene.detect()
+    _check(door, "door", *DOOR)
+
+
+@pytest.mark.parametrize("exterior", [False, True])
+def test_a_shadow_of_furniture_is_no_opening(exterior):
+    """A bookshelf's shadow on one face: on an interior wall the other face shows the wall; on an exterior wall
+    nothing inside the wall (no jamb, head or sill) bounds it."""
+    scene = Scene(thickness=0.3 if exterior else 0.2, exterior=exterior)
+    scene.shadow(1, 1.0, 2.2, 0.0, 2.0)
+    openings, _ = scene.detect()
+    assert openings == ()
+
+
+def test_two_openings_are_numbered_along_their_wall():
+    scene = Scene(thickness=0.35, exterior=True, openings=[(0.5, 1.4, 0.0, 2.1), (3.0, 4.5, 0.9, 2.3)])
+    door, window = scene.detect()[0]
+    _check(door, "door", 0.5, 1.4, 0.0, 2.1)
+    _check(window, "window", 3.0, 4.5, 0.9, 2.3)
+    assert [door.extra["id"], window.extra["id"]] == ["w0/0", "w0/1"]
+
+
+def test_a_gap_narrower_than_min_width_is_no_opening():
+    narrow = (2.0, 2.6, 0.0, 2.1)
+    (door,), _ = Scene(openings=[narrow]).detect()
+    _check(door, "door", *narrow)
+    openings, _ = Scene(openings=[narrow]).detect(min_width=0.7)
+    assert openings == ()
+
+
+def test_runs_of_columns_that_refine_to_one_opening_give_one():
+    """A 0.4 m doorway loses most of its columns to the grown jambs; what is left is one door, not one per run."""
+    slot = (2.0, 2.4, 0.0, 2.1)
+    openings, _ = Scene(openings=[slot]).detect(min_width=0.3)
+    assert len(openings) == 1
+    assert openings[0].width == pytest.approx(0.4, abs=0.01)
+
+
+def test_mark_doors_puts_each_door_on_its_edge_and_adds_a_missing_one():
+    graph = {"directed": False, "multigraph": False, "graph": {}, "nodes": [{"id": 1}, {"id": 2}, {"id": 3}],
+             "edges": [{"source": 1, "target": 2, "distance": 0.01}, {"source": 2, "target": 3}]}
+    wall = "w0"
+    doors = [Opening(wall=wall, kind="door", position=1.0, width=0.9, sill=0.0, head=2.1,
+                     extra={"id": "w0/0", "spaces": [2, 1]}),
+             Opening(wall=wall, kind="window", position=3.0, width=1.0, sill=0.9, head=2.2,
+                     extra={"id": "w0/1", "spaces": [3, 1]}),
+             Opening(wall=wall, kind="door", position=5.0, width=0.9, sill=0.0, head=2.1,
+                     extra={"id": "w0/2", "spaces": [3, 1]}),
+             Opening(wall=wall, kind="door", position=5.5, width=0.9, sill=0.0, head=2.1,
+                     extra={"id": "w0/3", "spaces": [-1, 1]})]
+    out = mark_doors(graph, doors)
+    edges = {(e["source"], e["target"]): e for e in out["edges"]}
+    assert edges[(1, 2)] == {"source": 1, "target": 2, "distance": 0.01, "door": True, "doors": ["w0/0"]}
+    assert edges[(2, 3)]["door"] is False and edges[(2, 3)]["doors"] == []
+    assert edges[(1, 3)] == {"source": 1, "target": 3, "added_by": "door", "door": True, "doors": ["w0/2"]}
+    assert len(out["edges"]) == 3  # the entrance door (to the outside) is on no edge
+    assert graph["edges"][0] == {"source": 1, "target": 2, "distance": 0.01}  # the input is left as it was
+
+
+def test_the_stage_writes_the_model_with_its_openings_and_the_marked_graph(tmp_path, monkeypatch):
+    """stages/detect_openings.py on the doorway scene: model.json carries the door, the graph's edge says so."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("detect_openings_stage", root / "stages" / "detect_openings.py")
+    stage = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(stage)
+    scene = Scene(openings=[DOOR])
+    write_points(tmp_path / "spaces.parquet", scene.points())
+    write_model(tmp_path / "fitted.json", scene.model)
+    write_json(tmp_path / "adjacency.json", {"directed": False, "multigraph": False, "graph": {},
+                                             "nodes": [{"id": 1}, {"id": 2}], "edges": [{"source": 1, "target": 2}]})
+    monkeypatch.chdir(root)
+    out = [str(tmp_path / f) for f in ("spaces.parquet", "fitted.json", "adjacency.json", "model.json", "doors.json")]
+    stage.main(out + ["--metrics", str(tmp_path / "metrics.json")])
+    (door,) = read_model(tmp_path / "model.json").openings
+    _check(door, "door", *DOOR)
+    assert read_json(tmp_path / "doors.json")["edges"] == [{"source": 1, "target": 2, "door": True, "doors": ["w0/0"]}]
+    assert read_json(tmp_path / "metrics.json")["n_doors"] == 1
