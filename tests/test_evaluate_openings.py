@@ -1,0 +1,139 @@
+"""Doors and windows scored against a reference (orthobim.evaluate.openings), on hand-built models with exact answers."""
+
+from __future__ import annotations
+
+import pytest
+
+from orthobim.evaluate.openings import evaluate_openings, opening_scores
+from orthobim.evaluate.settings import Evaluate
+from orthobim.io import write_json
+from orthobim.model import BuildingModel
+
+SETTINGS = Evaluate.from_params()
+
+
+def _wall(wid, start, end, thickness=0.2):
+    return {"id": wid, "storey": 0, "start": list(start), "end": list(end), "thickness": thickness, "height": 2.8,
+            "base": 0.0, "spaces": [1, -1], "exterior": True}
+
+
+def _reference(openings):
+    """One 10 m wall along x (two pieces, as the simulator splits walls), a parallel wall 1 m away; openings by centre."""
+    return BuildingModel.from_dict({
+        "storeys": [{"id": 0, "elevation": 0.0}],
+        "walls": [_wall("R1", (0, 0), (4, 0)), _wall("R2", (4, 0), (10, 0)), _wall("R3", (0, 1), (10, 1))],
+        "openings": openings,
+    }, "reference")
+
+
+def _result(openings, walls=None):
+    """The same wall fitted as one piece running the other way (from x = 10 to 0), 1 cm off; openings by position."""
+    return BuildingModel.from_dict({
+        "storeys": [{"id": 0, "floor": 0.0}],
+        "walls": walls or [_wall("f1", (10, 0.01), (0, 0.01)), _wall("f3", (0, 1.0), (10, 1.0))],
+        "openings": openings,
+    }, "result")
+
+
+REFERENCE = _reference([
+    {"wall": "R1", "kind": "door", "centre": [2.0, 0.0], "width": 0.9, "height": 2.1, "sill": 0.0},
+    {"wall": "R2", "kind": "window", "centre": [6.0, 0.0], "width": 1.5, "height": 1.4, "sill": 0.9},
+    {"wall": "R2", "kind": "window", "centre": [8.5, 0.0], "width": 1.0, "height": 1.4, "sill": 0.9},
+])
+
+
+def _opening(kind, x, width, sill, head, wall="f1", start=10.0):
+    """An opening centred at x on a result wall running from x = start towards 0."""
+    return {"wall": wall, "kind": kind, "position": start - x, "width": width, "sill": sill, "head": head}
+
+
+def test_scores_per_kind_with_exact_errors():
+    """The door within 3 cm of centre and 2 cm of width matches; one window matches, one found 20 cm off does not."""
+    result = _result([
+        _opening("door", 2.03, 0.92, 0.0, 2.08),
+        _opening("window", 6.05, 1.45, 0.92, 2.33),
+        _opening("window", 8.7, 1.0, 0.9, 2.3),
+    ])
+    scores = evaluate_openings(REFERENCE, result, settings=SETTINGS)
+    door, window = scores["door"], scores["window"]
+    assert (door["n_reference"], door["n_result"], door["n_matched"]) == (1, 1, 1)
+    assert door["precision"] == door["recall"] == door["f1"] == 1.0
+    assert door["width"] == pytest.approx(0.02)
+    assert door["sill"] == 0.0
+    assert door["head"] == pytest.approx(0.02)
+    assert door["centre"] == pytest.approx((0.03 ** 2 + 0.01 ** 2) ** 0.5)
+    assert (window["n_reference"], window["n_result"], window["n_matched"]) == (2, 2, 1)
+    assert window["precision"] == window["recall"] == window["f1"] == 0.5
+    assert window["width"] == pytest.approx(0.05)
+    assert window["sill"] == pytest.approx(0.02)
+    assert window["head"] == pytest.approx(0.03)
+    unmatched = {(r["reference"], r["result"]) for r in scores["pairs"] if not r["matched"]}
+    assert unmatched == {(None, "f1/2"), ("R2/2", None)}
+
+
+def test_a_width_or_kind_off_is_no_match():
+    result = _result([_opening("door", 2.0, 1.02, 0.0, 2.1), _opening("door", 6.0, 1.5, 0.0, 2.3)])
+    scores = evaluate_openings(REFERENCE, result, settings=SETTINGS)
+    assert scores["door"]["n_matched"] == 0 and scores["door"]["precision"] == 0.0 and scores["door"]["f1"] == 0.0
+    assert scores["window"]["recall"] == 0.0 and scores["window"]["precision"] is None
+    assert scores["window"]["width"] is None
+
+
+def test_one_to_one_the_nearer_of_two_candidates_matches():
+    result = _result([_opening("door", 2.06, 0.9, 0.0, 2.1), _opening("door", 1.98, 0.9, 0.0, 2.1)])
+    scores = evaluate_openings(REFERENCE, result, settings=SETTINGS)
+    assert (scores["door"]["n_matched"], scores["door"]["n_result"]) == (1, 2)
+    assert scores["door"]["precision"] == 0.5 and scores["door"]["recall"] == 1.0
+    assert scores["door"]["f1"] == pytest.approx(2 / 3)
+    (match,) = [r for r in scores["pairs"] if r["matched"]]
+    assert match["result"] == "f1/1"
+
+
+def test_an_opening_in_a_wall_matched_to_another_reference_wall_does_not_match():
+    """A door 8 cm from the reference door's centre, but in a short wall beside the reference wall that the
+    one-to-one wall matching leaves unmatched (the long fitted wall takes the reference wall): no match."""
+    walls = [_wall("f1", (10, 0.01), (0, 0.01)), _wall("f3", (0, 1.0), (10, 1.0)), _wall("f9", (1.5, 0.08), (2.5, 0.08))]
+    door = {"wall": "f9", "kind": "door", "position": 0.5, "width": 0.9, "sill": 0.0, "head": 2.1}  # at x = 2.0
+    scores = evaluate_openings(REFERENCE, _result([door], walls=walls), settings=SETTINGS)
+    assert (scores["door"]["n_result"], scores["door"]["n_matched"]) == (1, 0)
+    moved = {**door, "wall": "f1", "position": 8.0}  # the same door in the matched wall matches
+    scores = evaluate_openings(REFERENCE, _result([moved], walls=walls), settings=SETTINGS)
+    assert scores["door"]["n_matched"] == 1
+
+
+def test_opening_scores_without_a_reference_gives_counts(tmp_path):
+    result = _result([_opening("door", 2.0, 0.9, 0.0, 2.1)])
+    out = opening_scores(result, tmp_path / "none.json", name="x", settings=SETTINGS)
+    assert out == {"dataset": "x", "n_doors": 1, "n_windows": 0, "has_reference": False}
+    write_json(tmp_path / "reference.json", REFERENCE.to_dict())
+    out = opening_scores(result, tmp_path / "reference.json", name="x", settings=SETTINGS)
+    assert out["has_reference"] and out["door"]["f1"] == 1.0 and out["window"]["recall"] == 0.0
+
+
+def test_the_evaluate_stage_writes_openings_json(tmp_path, monkeypatch):
+    """stages/evaluate.py with --openings-json: metrics/NAME/openings.json from the model and the raw folder's reference."""
+    import importlib.util
+    from pathlib import Path
+
+    import numpy as np
+    import pandas as pd
+
+    from orthobim.io import read_json, write_points
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("evaluate_stage", root / "stages" / "evaluate.py")
+    stage = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(stage)
+    raw = tmp_path / "raw"
+    raw.mkdir()
+    write_json(raw / "reference.json", REFERENCE.to_dict())
+    write_json(tmp_path / "model.json", _result([_opening("door", 2.03, 0.92, 0.0, 2.08)]).to_dict())
+    write_points(tmp_path / "points.parquet", pd.DataFrame({"x": np.zeros(3), "y": np.zeros(3), "z": np.zeros(3),
+                                                             "class": np.full(3, 2, dtype=np.int8)}))
+    monkeypatch.chdir(root)
+    stage.main(["--name", "tiny", str(tmp_path / "points.parquet"), str(tmp_path / "c.json"), str(tmp_path / "c.png"),
+                "--model", str(tmp_path / "model.json"), "--raw", str(raw), "--openings-json", str(tmp_path / "o.json")])
+    out = read_json(tmp_path / "o.json")
+    assert out["has_reference"] and out["n_doors"] == 1
+    assert out["door"]["f1"] == 1.0 and out["door"]["width"] == pytest.approx(0.02)
+    assert out["window"]["recall"] == 0.0 and out["window"]["n_reference"] == 2
