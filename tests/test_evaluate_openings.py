@@ -123,6 +123,7 @@ def test_the_evaluate_stage_writes_openings_json(tmp_path, monkeypatch):
     root = Path(__file__).resolve().parents[1]
     spec = importlib.util.spec_from_file_location("evaluate_stage", root / "stages" / "evaluate.py")
     stage = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(__import__("sys").modules, spec.name, stage)  # its dataclass looks itself up there
     spec.loader.exec_module(stage)
     raw = tmp_path / "raw"
     raw.mkdir()
