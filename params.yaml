@@ -251,7 +251,7 @@ detect_openings:
   close_radius: 0.1           # occupied cells grown by this (the scan's sampling holes); edges corrected by it
   face_band: 0.06             # a face's points lie within this of the fitted face
   noise: 0.02                 # a reveal point lies more than this inside a face
-  margin: 0.5                 # points this far beyond a one-faced wall's outer face are seen through its openings
+  margin: 0.5                 # points this far beyond a one-faced wall's outer face are seen through its openings; and above its fitted top
   floor_clear: 0.05           # lower points are the floor's
   min_face_points: 30         # a face needs this many points to count as seen
   min_width: 0.5              # the narrowest opening

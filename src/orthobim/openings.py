@@ -58,7 +58,8 @@ class DetectOpenings(Settings):
     noise : float, metres
         The scan's range noise: a reveal point lies more than this inside a face.
     margin : float, metres
-        Points this far beyond a one-faced wall's outer face are seen through its openings.
+        Points this far beyond a one-faced wall's outer face are seen through its openings;
+        and a wall's points are looked for this far above its fitted top.
     floor_clear : float, metres
         Points lower than this above the wall's base are the floor's, not the wall's.
     min_face_points : int, points
@@ -167,7 +168,7 @@ def side_rooms(wall: Wall, spaces: Sequence) -> tuple[int, int]:
 
 def select_wall_points(wall: Wall, xy: np.ndarray, z: np.ndarray, rooms: tuple[int, int], *, margin: float,
                        face_band: float) -> WallPoints:
-    """The points of ``xy``, ``z`` (world) within the wall's box grown by ``face_band`` (``margin`` outside)."""
+    """The points of ``xy``, ``z`` (world) within the wall's box grown by ``face_band`` (``margin`` outside and above)."""
     start, d, n, length = wall_axes(wall)
     rel = xy - start
     along, across = rel @ d, rel @ n
@@ -176,8 +177,11 @@ def select_wall_points(wall: Wall, xy: np.ndarray, z: np.ndarray, rooms: tuple[i
         height = max([height] + [f for f in wall.face_heights if f is not None])
     h = z - (wall.base if wall.base is not None else 0.0)
     reach = [wall.thickness / 2.0 + (margin if r < 0 else face_band) for r in rooms]
-    sel = ((along >= 0) & (along <= length) & (h >= 0) & (h <= height)
+    # above its fitted top too: a wall fitted short (no ceiling seen) still shows its lintels
+    sel = ((along >= 0) & (along <= length) & (h >= 0) & (h <= height + margin)
            & (across >= -reach[0]) & (across <= reach[1]))
+    if sel.any():
+        height = max(height, float(h[sel].max()))
     return WallPoints(along[sel], across[sel], h[sel], length, float(height), wall.thickness, rooms)
 
 

@@ -1,9 +1,12 @@
 """Doors and windows scored against the reference model: matched one to one, then their errors.
 
-Walls are matched first as :mod:`orthobim.evaluate.model` matches them (collinear pieces merged
-in both models, then a one-to-one assignment at the widest buffer), so an opening is only
-compared with the reference openings of the reference wall its own wall matched. Within a
-matched pair of walls a fitted opening is a candidate for a reference one of the same kind
+Walls are paired first by the rule :mod:`orthobim.evaluate.model` matches them by (collinear
+pieces merged in both models; a fitted wall lies on a reference wall when both its ends are in
+the reference's rectangle grown by the widest buffer and the two are parallel), so an opening
+is only compared with the reference openings of a reference wall its own wall lies on. The
+walls' one-to-one assignment is left out here: where a wall was fitted in two pieces, both lie
+on it, and the doors in the piece that lost the assignment are still that wall's. Within such
+a pair of walls a fitted opening is a candidate for a reference one of the same kind
 when their centres (on the centre-lines, in plan) lie within ``centre_tolerance`` and their
 widths differ by at most ``width_tolerance``; the pairs are chosen one to one by the smallest
 total centre distance (:func:`scipy.optimize.linear_sum_assignment`). Per kind: precision
@@ -19,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from orthobim.evaluate.model import _match, _prepare, _storey_order
+from orthobim.evaluate.model import _arrays, _candidates, _prepare, _storey_order
 from orthobim.model import BuildingModel, Opening, as_model, read_model
 
 KINDS = Opening.KINDS
@@ -44,7 +47,8 @@ def opening_pairs(reference: BuildingModel | Mapping, result: BuildingModel | Ma
     """One row per reference opening (matched or not), then one per unmatched result opening.
 
     ``settings`` is the evaluate stage's :class:`~orthobim.evaluate.settings.Evaluate`: its
-    wall matching tolerances (the widest of ``buffers``) and ``opening_centre``,
+    wall matching tolerances (the widest of ``buffers``, ``match_angle_deg``, ``min_coverage``,
+    ``merge_*``) and ``opening_centre``,
     ``opening_width`` (metres). Each row: ``kind``, ``reference`` and ``result`` (opening ids
     or None), ``matched``, and for matched rows ``d_centre`` (plan distance, metres) and the
     signed errors result minus reference ``d_width``, ``d_sill``, ``d_head`` (metres).
@@ -55,12 +59,18 @@ def opening_pairs(reference: BuildingModel | Mapping, result: BuildingModel | Ma
                       merge_offset_fraction=settings.merge_offset_fraction, merge_gap=settings.merge_gap,
                       merge_thickness=None, min_length=1e-3)
     ref_walls, res_walls, _ = _prepare(reference, result, tolerances)
-    rows = _match(ref_walls, res_walls, _storey_order(reference, result), max(settings.buffers),
-                  settings.match_angle_deg, settings.min_coverage, "hungarian")
-    # every wall piece to the merged wall it is part of, and merged result walls to their reference
+    buffer = max(settings.buffers)
+    # every wall piece to the merged wall it is part of; a merged result wall lies on a merged
+    # reference wall if it is a candidate of the wall matching (both ends in its buffer, parallel)
     ref_group = {piece: w["id"] for w in ref_walls for piece in w["merged_from"]}
     res_group = {piece: w["id"] for w in res_walls for piece in w["merged_from"]}
-    partner = {r["result"]: r["reference"] for r in rows if r["matched"]}
+    on = set()
+    for storey in _storey_order(reference, result):
+        ref = [w for w in ref_walls if w["storey"] == storey]
+        res = [w for w in res_walls if w["storey"] == storey]
+        if ref and res:
+            i, j, _, _ = _candidates(_arrays(ref), _arrays(res), buffer, settings.match_angle_deg, settings.min_coverage)
+            on.update((ref[a]["id"], res[b]["id"]) for a, b in zip(i.tolist(), j.tolist()))
     ref_open, res_open = _centres(reference), _centres(result)
     out = []
     for kind in KINDS:
@@ -69,7 +79,7 @@ def opening_pairs(reference: BuildingModel | Mapping, result: BuildingModel | Ma
         cost = np.full((len(ref), len(res)), np.inf)
         for a, r in enumerate(ref):
             for b, f in enumerate(res):
-                if partner.get(res_group.get(f["wall"])) != ref_group.get(r["wall"]):
+                if (ref_group.get(r["wall"]), res_group.get(f["wall"])) not in on:
                     continue
                 dc = float(np.hypot(*(f["centre"] - r["centre"])))
                 if dc <= settings.opening_centre and abs(f["width"] - r["width"]) <= settings.opening_width:
