@@ -89,16 +89,19 @@ def test_one_to_one_the_nearer_of_two_candidates_matches():
     assert match["result"] == "f1/1"
 
 
-def test_an_opening_in_a_wall_matched_to_another_reference_wall_does_not_match():
-    """A door 8 cm from the reference door's centre, but in a short wall beside the reference wall that the
-    one-to-one wall matching leaves unmatched (the long fitted wall takes the reference wall): no match."""
-    walls = [_wall("f1", (10, 0.01), (0, 0.01)), _wall("f3", (0, 1.0), (10, 1.0)), _wall("f9", (1.5, 0.08), (2.5, 0.08))]
+def test_an_opening_counts_in_any_piece_lying_on_its_wall_and_in_no_other_wall():
+    """A short piece beside the long fitted wall (which the one-to-one wall matching takes) still lies on the
+    reference wall: its door matches. The same door in a wall across the reference wall, its centre exactly on
+    the reference door's, does not."""
+    piece = _wall("f9", (1.5, 0.08), (2.5, 0.08))
+    across = _wall("f8", (2.0, -0.5), (2.0, 0.5))
     door = {"wall": "f9", "kind": "door", "position": 0.5, "width": 0.9, "sill": 0.0, "head": 2.1}  # at x = 2.0
+    walls = [_wall("f1", (10, 0.01), (0, 0.01)), _wall("f3", (0, 1.0), (10, 1.0)), piece, across]
     scores = evaluate_openings(REFERENCE, _result([door], walls=walls), settings=SETTINGS)
+    assert (scores["door"]["n_result"], scores["door"]["n_matched"]) == (1, 1)
+    assert scores["door"]["centre"] == pytest.approx(0.08)
+    scores = evaluate_openings(REFERENCE, _result([{**door, "wall": "f8"}], walls=walls), settings=SETTINGS)
     assert (scores["door"]["n_result"], scores["door"]["n_matched"]) == (1, 0)
-    moved = {**door, "wall": "f1", "position": 8.0}  # the same door in the matched wall matches
-    scores = evaluate_openings(REFERENCE, _result([moved], walls=walls), settings=SETTINGS)
-    assert scores["door"]["n_matched"] == 1
 
 
 def test_opening_scores_without_a_reference_gives_counts(tmp_path):
