@@ -12,6 +12,11 @@ stage does (:func:`orthobim.evaluate.openings.evaluate_openings`) against
 reference, matched, precision, recall, F1 and the mean absolute width, sill and head errors
 (metres). ``-S min_evidence=2`` changes a detect_openings param for the run; nothing is
 written under DATA.
+
+``--fresh SEED ...`` instead simulates a new one-storey building per seed (the project's layout
+and scanner params, as ``bench_exterior_thickness.py`` makes them), fits it on its points' true
+classes and spaces (so the classifier and the space parser are not what is measured) and scores
+its openings the same way: buildings nothing was tuned on.
 """
 
 from __future__ import annotations
@@ -46,6 +51,39 @@ def run(data: Path, name: str, overrides: dict) -> dict:
             "pairs": scores["pairs"]}
 
 
+def run_fresh(seed: int, overrides: dict, *, rooms: int, size) -> dict:
+    """A fresh simulated building: fitted on its true labels, its openings detected and scored."""
+    import numpy as np
+
+    from bench_exterior_thickness import building
+    from orthobim.fitting import FitModel, fit_model
+    from orthobim.floorplan import PlaceFloorplan, place_floorplan
+    from orthobim.footprints import ExtractFootprints, extract_footprints
+    from orthobim.frame import Frame
+    from orthobim.model import assemble_model
+    from orthobim.pipeline import load_params
+
+    params = load_params()
+    layout = params["synthesize"]["layout"]
+    points, reference = building(params, seed, rooms=rooms, size=size, noise=params["synthesize"]["scanner"]["range_noise"],
+                                 windows=layout["windows_per_metre"], doors=layout["entrance_doors"])
+    xyz = points[["x", "y", "z"]].to_numpy()
+    cls, space, storey = points["gt_class"].to_numpy(), points["gt_space"].to_numpy(), points["gt_storey"].to_numpy()
+    footprints = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, settings=ExtractFootprints.from_dict(params))
+    edges = sorted({tuple(sorted(w["spaces"])) for w in reference["walls"] if -1 not in w["spaces"]})
+    plans, _ = place_floorplan(xyz[:, :2], cls, space, footprints, edges, np.random.default_rng(params["seed"]),
+                               settings=PlaceFloorplan.from_dict(params))
+    storeys = [{"id": s["id"], "floor": s["elevation"], "ceiling": s["ceiling"]} for s in reference["storeys"]]
+    walls, spaces, slabs, report = fit_model(plans, xyz, cls, space, storey, storeys, 0.0, settings=FitModel.from_dict(params))
+    model = assemble_model(f"seed{seed}", Frame(0.0, (0.0, 0.0, 0.0)), storeys, walls, spaces, slabs, report)
+    start = time.perf_counter()
+    found, report = detect_openings(model, xyz, cls, storey, settings=DetectOpenings.from_params(**overrides))
+    seconds = time.perf_counter() - start
+    scores = evaluate_openings(reference, found, settings=Evaluate.from_params())
+    return {"dataset": f"seed {seed}", "seconds": seconds, "edges": report["edges"], **{k: scores[k] for k in KINDS},
+            "pairs": scores["pairs"]}
+
+
 def total(rows: list[dict]) -> dict:
     """Counts summed over datasets; errors weighted by matches."""
     out = {}
@@ -72,17 +110,21 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--data", default="data", help="the pipeline's data folder (read only)")
     parser.add_argument("--datasets", nargs="+", default=["demo"])
+    parser.add_argument("--fresh", type=int, nargs="+", help="simulate and fit these seeds instead (true labels)")
+    parser.add_argument("--rooms", type=int, default=6, help="rooms of a fresh building")
+    parser.add_argument("--size", type=float, nargs=2, default=(18.0, 12.0), help="a fresh building's size, metres")
     parser.add_argument("-S", dest="overrides", action="append", default=[], help="detect_openings key=value")
     parser.add_argument("--out", help="write the results here (JSON)")
     parser.add_argument("--detail", action="store_true", help="print every unmatched or off opening")
     args = parser.parse_args(argv)
     overrides = {k: json.loads(v) for k, v in (o.split("=", 1) for o in args.overrides)}
     rows = []
-    for name in args.datasets:
-        row = run(Path(args.data), name, overrides)
+    for name in args.fresh or args.datasets:
+        row = (run_fresh(name, overrides, rooms=args.rooms, size=args.size) if args.fresh
+               else run(Path(args.data), name, overrides))
         rows.append(row)
         for kind in KINDS:
-            print(f"{name:18s} {kind:6s} {_fmt(row[kind])}")
+            print(f"{row['dataset']:18s} {kind:6s} {_fmt(row[kind])}", flush=True)
         if args.detail:
             for p in row["pairs"]:
                 if not p["matched"] or max(abs(p[k]) for k in ("d_width", "d_sill", "d_head")) > 0.03:
