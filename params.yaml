@@ -249,7 +249,8 @@ detect_openings:
   classes: [wall, ceiling, clutter]  # the points that show faces and reveals (a head seen from below is often ceiling)
   cell: 0.05                  # the occupancy grid, along the wall and in height
   close_radius: 0.1           # occupied cells grown by this (the scan's sampling holes); edges corrected by it
-  face_band: 0.06             # a face's points lie within this of the fitted face
+  face_band: 0.06             # a face's points lie within this of the face (its returns, what stands against it)
+  face_search: 0.15           # the face is looked for within this of the wall's fitted face (the fit may be off)
   noise: 0.02                 # a reveal point lies more than this inside a face
   margin: 0.5                 # points this far beyond a one-faced wall's outer face are seen through its openings; and above its fitted top
   floor_clear: 0.05           # lower points are the floor's
@@ -257,7 +258,7 @@ detect_openings:
   min_width: 0.5              # the narrowest opening
   max_width: 3.0              # the widest
   min_door_height: 1.6        # a gap from the floor this high is a door
-  min_window_height: 0.3      # a window's gap is at least this high
+  min_window_height: 0.5      # a window's gap is at least this high (a sparse scan's holes are smaller)
   min_sill: 0.2               # a gap starting this high is a window
   lintel: 0.1                 # the wall above a head is seen over at least this
   head_tolerance: 0.1         # one opening's columns agree on sill and head within this

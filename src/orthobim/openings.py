@@ -54,7 +54,10 @@ class DetectOpenings(Settings):
         Occupied cells are grown by this, closing the scan's sampling holes (the estimate of
         an edge is corrected by it).
     face_band : float, metres
-        A face's points lie within this of the wall's fitted face.
+        A face's points lie within this of the face (its own returns and what stands against it).
+    face_search : float, metres
+        A face is looked for within this of the wall's fitted face (the fit may be off by some
+        centimetres, a wall seen from one side more).
     noise : float, metres
         The scan's range noise: a reveal point lies more than this inside a face.
     margin : float, metres
@@ -95,6 +98,7 @@ class DetectOpenings(Settings):
     cell: float = number(low=0, low_open=True, unit="m")
     close_radius: float = number(low=0, unit="m")
     face_band: float = number(low=0, low_open=True, unit="m")
+    face_search: float = number(low=0, low_open=True, unit="m")
     noise: float = number(low=0, low_open=True, unit="m")
     margin: float = number(low=0, unit="m")
     floor_clear: float = number(low=0, unit="m")
@@ -285,7 +289,7 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
     for k, room in zip((-1, 1), wp.rooms):
         if room < 0:
             continue
-        band = (k * wp.across >= max(half - p.face_band, 0.0)) & (k * wp.across <= half + p.face_band)
+        band = (k * wp.across >= max(half - p.face_search, 0.0)) & (k * wp.across <= half + p.face_search)
         if band.sum() >= p.min_face_points:
             positions[k] = face_position(wp.across[band], window=p.face_band)
             # the face's own returns and what stands against it; not the jambs and heads inside the wall
@@ -438,7 +442,7 @@ def detect_openings(model: BuildingModel, xyz: np.ndarray, cls: np.ndarray, stor
             continue
         xy, z = by_storey[wall.storey]
         rooms = side_rooms(wall, model.spaces)
-        wp = select_wall_points(wall, xy, z, rooms, margin=p.margin, face_band=p.face_band)
+        wp = select_wall_points(wall, xy, z, rooms, margin=p.margin, face_band=p.face_search + p.face_band)
         found = sorted(wall_openings(wp, p), key=lambda o: o["position"])
         for k, o in enumerate(found):
             for edge, how in o["edges"].items():
