@@ -141,3 +141,18 @@ def test_the_evaluate_stage_writes_openings_json(tmp_path, monkeypatch):
     assert out["has_reference"] and out["n_doors"] == 1
     assert out["door"]["f1"] == 1.0 and out["door"]["width"] == pytest.approx(0.02)
     assert out["window"]["recall"] == 0.0 and out["window"]["n_reference"] == 2
+
+
+def test_a_fitted_wall_running_past_its_reference_walls_end_still_holds_their_doors():
+    """The reference cuts a wall at a junction (its pieces 5 cm apart do not merge); the fitted wall runs through:
+    both ends of it lie in neither piece's rectangle, yet each door in it is that piece's."""
+    reference = BuildingModel.from_dict({
+        "storeys": [{"id": 0, "elevation": 0.0}],
+        "walls": [_wall("R1", (0, 0), (4, 0)), _wall("R2", (4.05, 0), (10, 0))],
+        "openings": [{"wall": "R1", "kind": "door", "centre": [2.0, 0.0], "width": 0.9, "height": 2.1, "sill": 0.0},
+                     {"wall": "R2", "kind": "door", "centre": [7.0, 0.0], "width": 0.9, "height": 2.1, "sill": 0.0}],
+    }, "reference")
+    result = _result([_opening("door", 2.0, 0.9, 0.0, 2.1), _opening("door", 7.02, 0.9, 0.0, 2.1)])
+    scores = evaluate_openings(reference, result, settings=SETTINGS)
+    assert (scores["door"]["n_matched"], scores["door"]["f1"]) == (2, 1.0)
+    assert scores["door"]["centre"] == pytest.approx((0.01 + (0.02 ** 2 + 0.01 ** 2) ** 0.5) / 2)

@@ -1,14 +1,15 @@
 """Doors and windows scored against the reference model: matched one to one, then their errors.
 
-Walls are paired first by the rule :mod:`orthobim.evaluate.model` matches them by (collinear
-pieces merged in both models; a fitted wall lies on a reference wall when both its ends are in
-the reference's rectangle grown by the widest buffer and the two are parallel), so an opening
-is only compared with the reference openings of a reference wall its own wall lies on. The
-walls' one-to-one assignment is left out here: where a wall was fitted in two pieces, both lie
-on it, and the doors in the piece that lost the assignment are still that wall's. Within such
+Walls are paired by the rule :mod:`orthobim.evaluate.model` matches them by, applied where the
+opening is: collinear pieces are merged in both models, and a fitted opening may match a
+reference one only if its wall is parallel to the reference wall (``match_angle_deg``) and the
+fitted opening lies in the reference wall's rectangle grown by the widest buffer. Not the
+walls' one-to-one assignment, nor both of a wall's ends in the rectangle: where the two
+models split a wall differently (a fitted corridor wall running past a junction the reference
+cuts it at, a wall fitted in two pieces), the doors in it are still that wall's. Within such
 a pair of walls a fitted opening is a candidate for a reference one of the same kind
-when their centres (on the centre-lines, in plan) lie within ``centre_tolerance`` and their
-widths differ by at most ``width_tolerance``; the pairs are chosen one to one by the smallest
+when their centres (on the centre-lines, in plan) lie within ``opening_centre`` and their
+widths differ by at most ``opening_width``; the pairs are chosen one to one by the smallest
 total centre distance (:func:`scipy.optimize.linear_sum_assignment`). Per kind: precision
 (matched over found), recall (matched over reference), F1, and the mean absolute errors of
 width, sill and head height of the matched pairs.
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from orthobim.evaluate.model import _arrays, _candidates, _prepare, _storey_order
+from orthobim.evaluate.model import _in_frame, _prepare, _sine
 from orthobim.model import BuildingModel, Opening, as_model, read_model
 
 KINDS = Opening.KINDS
@@ -47,8 +48,7 @@ def opening_pairs(reference: BuildingModel | Mapping, result: BuildingModel | Ma
     """One row per reference opening (matched or not), then one per unmatched result opening.
 
     ``settings`` is the evaluate stage's :class:`~orthobim.evaluate.settings.Evaluate`: its
-    wall matching tolerances (the widest of ``buffers``, ``match_angle_deg``, ``min_coverage``,
-    ``merge_*``) and ``opening_centre``,
+    wall matching tolerances (the widest of ``buffers``, ``match_angle_deg``, ``merge_*``) and ``opening_centre``,
     ``opening_width`` (metres). Each row: ``kind``, ``reference`` and ``result`` (opening ids
     or None), ``matched``, and for matched rows ``d_centre`` (plan distance, metres) and the
     signed errors result minus reference ``d_width``, ``d_sill``, ``d_head`` (metres).
@@ -60,17 +60,21 @@ def opening_pairs(reference: BuildingModel | Mapping, result: BuildingModel | Ma
                       merge_thickness=None, min_length=1e-3)
     ref_walls, res_walls, _ = _prepare(reference, result, tolerances)
     buffer = max(settings.buffers)
-    # every wall piece to the merged wall it is part of; a merged result wall lies on a merged
-    # reference wall if it is a candidate of the wall matching (both ends in its buffer, parallel)
-    ref_group = {piece: w["id"] for w in ref_walls for piece in w["merged_from"]}
-    res_group = {piece: w["id"] for w in res_walls for piece in w["merged_from"]}
-    on = set()
-    for storey in _storey_order(reference, result):
-        ref = [w for w in ref_walls if w["storey"] == storey]
-        res = [w for w in res_walls if w["storey"] == storey]
-        if ref and res:
-            i, j, _, _ = _candidates(_arrays(ref), _arrays(res), buffer, settings.match_angle_deg, settings.min_coverage)
-            on.update((ref[a]["id"], res[b]["id"]) for a, b in zip(i.tolist(), j.tolist()))
+    ref_wall = {piece: w for w in ref_walls for piece in w["merged_from"]}
+    res_wall = {piece: w for w in res_walls for piece in w["merged_from"]}
+
+    def on(r: dict, f: dict) -> bool:
+        """Whether result opening f's wall lies along r's reference wall where f is (parallel, f within the buffer)."""
+        rw, fw = ref_wall.get(r["wall"]), res_wall.get(f["wall"])
+        if rw is None or fw is None:
+            return False
+        unit = [(w["end"] - w["start"]) / np.hypot(*(w["end"] - w["start"])) for w in (rw, fw)]
+        if _sine(unit[0][None], unit[1][None])[0] > np.sin(np.radians(settings.match_angle_deg)):
+            return False
+        along, across = _in_frame(f["centre"][None], rw["start"], unit[0][None])
+        length = float(np.hypot(*(rw["end"] - rw["start"])))
+        return bool(-buffer <= along[0] <= length + buffer and abs(across[0]) <= buffer)
+
     ref_open, res_open = _centres(reference), _centres(result)
     out = []
     for kind in KINDS:
@@ -79,7 +83,7 @@ def opening_pairs(reference: BuildingModel | Mapping, result: BuildingModel | Ma
         cost = np.full((len(ref), len(res)), np.inf)
         for a, r in enumerate(ref):
             for b, f in enumerate(res):
-                if (ref_group.get(r["wall"]), res_group.get(f["wall"])) not in on:
+                if r["storey"] != f["storey"] or not on(r, f):
                     continue
                 dc = float(np.hypot(*(f["centre"] - r["centre"])))
                 if dc <= settings.opening_centre and abs(f["width"] - r["width"]) <= settings.opening_width:
