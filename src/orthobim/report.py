@@ -129,7 +129,7 @@ def read_times(folder: Path | None, name: str) -> dict[str, float]:
 PIPELINE_ORDER = (
     "synthesize", "ingest", "subsample", "remove_noise", "separate_levels", "compute_features",
     "train_classifier", "classify_points", "parse_spaces", "extract_footprints", "place_floorplan",
-    "fit_model", "export_ifc", "evaluate", "report",
+    "fit_model", "detect_openings", "export_ifc", "evaluate", "report",
 )
 
 
