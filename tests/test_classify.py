@@ -580,6 +580,8 @@ evaluate:
   merge_gap: 0.02
   room_iou: 0.5
   face_tolerance: 0.025
+  opening_centre: 0.10
+  opening_width: 0.10
 """
 
 

@@ -225,7 +225,7 @@ def test_a_sweep_reruns_only_what_its_parameter_affects(tmp_path):
         "extract_footprints": {f"extract_footprints@{d}" for d in DATASETS},
     }
     graph = _lock_graph(project)
-    chain = ["parse_spaces", "extract_footprints", "place_floorplan", "fit_model", "evaluate"]
+    chain = ["parse_spaces", "extract_footprints", "place_floorplan", "fit_model", "detect_openings", "evaluate"]
     expected = {
         "depth": {"train_classifier"},
         "radius": {f"compute_features@{d}" for d in TRAINING} | {f"sample_training@{d}" for d in TRAINING}
