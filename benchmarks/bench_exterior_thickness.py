@@ -46,7 +46,7 @@ def building(params: dict, seed: int, *, rooms: int, size, noise: float, windows
 
 
 def fit(params: dict, points, reference, overrides: dict):
-    """fit_model's walls and report, on the points' true classes and spaces (local frame = scan frame)."""
+    """fit_model's walls, spaces, slabs and report, on the points' true classes and spaces (local frame = scan frame)."""
     xyz = points[["x", "y", "z"]].to_numpy()
     cls, space, storey = points["gt_class"].to_numpy(), points["gt_space"].to_numpy(), points["gt_storey"].to_numpy()
     footprints = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, settings=ExtractFootprints.from_dict(params))
@@ -54,9 +54,7 @@ def fit(params: dict, points, reference, overrides: dict):
     plans, _ = place_floorplan(xyz[:, :2], cls, space, footprints, edges, np.random.default_rng(params["seed"]),
                                settings=PlaceFloorplan.from_dict(params))
     storeys = [{"id": s["id"], "floor": s["elevation"], "ceiling": s["ceiling"]} for s in reference["storeys"]]
-    walls, _, _, report = fit_model(plans, xyz, cls, space, storey, storeys, 0.0,
-                                    settings=FitModel.from_dict(params, **overrides))
-    return walls, report
+    return fit_model(plans, xyz, cls, space, storey, storeys, 0.0, settings=FitModel.from_dict(params, **overrides))
 
 
 def score(walls, reference) -> list[dict]:
@@ -109,7 +107,7 @@ def main(argv=None):
         started = time.perf_counter()
         points, reference = building(params, seed, rooms=args.rooms, size=args.size, noise=args.noise,
                                      windows=args.windows, doors=args.entrance_doors)
-        walls, _ = fit(params, points, reference, overrides)
+        walls, *_ = fit(params, points, reference, overrides)
         rows = score(walls, reference)
         every += rows
         print(f"seed {seed} (exterior {reference['building']['exterior_thickness']} m, "

@@ -53,12 +53,7 @@ def run(data: Path, name: str, overrides: dict) -> dict:
 
 def run_fresh(seed: int, overrides: dict, *, rooms: int, size) -> dict:
     """A fresh simulated building: fitted on its true labels, its openings detected and scored."""
-    import numpy as np
-
-    from bench_exterior_thickness import building
-    from orthobim.fitting import FitModel, fit_model
-    from orthobim.floorplan import PlaceFloorplan, place_floorplan
-    from orthobim.footprints import ExtractFootprints, extract_footprints
+    from bench_exterior_thickness import building, fit
     from orthobim.frame import Frame
     from orthobim.model import assemble_model
     from orthobim.pipeline import load_params
@@ -68,13 +63,9 @@ def run_fresh(seed: int, overrides: dict, *, rooms: int, size) -> dict:
     points, reference = building(params, seed, rooms=rooms, size=size, noise=params["synthesize"]["scanner"]["range_noise"],
                                  windows=layout["windows_per_metre"], doors=layout["entrance_doors"])
     xyz = points[["x", "y", "z"]].to_numpy()
-    cls, space, storey = points["gt_class"].to_numpy(), points["gt_space"].to_numpy(), points["gt_storey"].to_numpy()
-    footprints = extract_footprints(xyz[:, :2], xyz[:, 2], cls, space, storey, settings=ExtractFootprints.from_dict(params))
-    edges = sorted({tuple(sorted(w["spaces"])) for w in reference["walls"] if -1 not in w["spaces"]})
-    plans, _ = place_floorplan(xyz[:, :2], cls, space, footprints, edges, np.random.default_rng(params["seed"]),
-                               settings=PlaceFloorplan.from_dict(params))
+    cls, storey = points["gt_class"].to_numpy(), points["gt_storey"].to_numpy()
     storeys = [{"id": s["id"], "floor": s["elevation"], "ceiling": s["ceiling"]} for s in reference["storeys"]]
-    walls, spaces, slabs, report = fit_model(plans, xyz, cls, space, storey, storeys, 0.0, settings=FitModel.from_dict(params))
+    walls, spaces, slabs, report = fit(params, points, reference, {})
     model = assemble_model(f"seed{seed}", Frame(0.0, (0.0, 0.0, 0.0)), storeys, walls, spaces, slabs, report)
     start = time.perf_counter()
     found, report = detect_openings(model, xyz, cls, storey, settings=DetectOpenings.from_params(**overrides))
