@@ -212,6 +212,35 @@ stages:
     plots:
       - data/classifier/confusion.png
 
+  # Table 6: naive Bayes and the SVM beside the tree, on its split. Its own stage, so a sweep of
+  # the tree's settings leaves libsvm's minutes cached.
+  compare_classifiers:
+    cmd: PYTHONPATH=src python stages/compare_classifiers.py data/training metrics/train/compare_classifiers.json data/classifier/compare.png
+    deps:
+      - stages/compare_classifiers.py
+      - src/orthobim/__init__.py
+      - src/orthobim/classify.py
+      - src/orthobim/errors.py
+      - src/orthobim/evaluate/__init__.py
+      - src/orthobim/evaluate/classification.py
+      - src/orthobim/io.py
+      - src/orthobim/pipeline.py
+      - src/orthobim/plots.py
+      - src/orthobim/schema.py
+      - src/orthobim/settings.py
+      - data/training
+    params:
+      - seed
+      - compare_classifiers
+      - sample_training.datasets
+      - train_classifier.test_size
+      - train_classifier.ceiling_datasets
+    outs:
+      - metrics/train/compare_classifiers.json:
+          cache: false
+    plots:
+      - data/classifier/compare.png
+
   classify_points:
     foreach: ${datasets}
     do:

@@ -148,12 +148,15 @@ train_classifier:
   # two training rows are guesses, and the real S3DIS room put a fifth of its ceiling in one.
   min_samples_leaf: 100
   test_size: 0.2              # the paper's 80/20 split
-  svm_max_train: 20000        # the Table 6 SVM trains on a stratified sample of this many rows (libsvm is quadratic)
   # Ours: a second tree, of only these datasets' samples (buildings scanned with their ceilings),
   # for the points under a seen ceiling (see classify_points); the first tree, of every dataset's,
   # classifies the rest. The column features mean something else where nothing was seen overhead,
   # and one tree of both kinds is worse at each. [] for one tree everywhere, as the paper.
   ceiling_datasets: [train_1, train_2, train_3]
+
+# Table 6: naive Bayes and the SVM beside the tree, on its split (seed, test_size) and rows.
+compare_classifiers:
+  svm_max_train: 20000        # the Table 6 SVM trains on a stratified sample of this many rows (libsvm is quadratic)
 
 # Which tree classifies a point, by the evidence overhead: the share of the plan cells within
 # cover_radius of it whose highest point is a ceiling (a surface seen from below: oriented n_z

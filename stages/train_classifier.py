@@ -1,19 +1,17 @@
-"""Stage train_classifier: fit the decision tree (and Table 6's comparison models) on the training samples."""
+"""Stage train_classifier: fit the pipeline's decision trees on the training samples (Table 6's others: compare_classifiers)."""
 
 from __future__ import annotations
 
 import argparse
 import logging
 import sys
-from pathlib import Path
 
 import numpy as np
 
 from orthobim.classify import (
-    MODELS, TrainClassifier, combine_training_tables, save_classifier, train_ceiling_tree, train_classifiers, training_features,
+    MODELS, TrainClassifier, read_training_samples, save_classifier, train_ceiling_tree, train_classifiers,
 )
-from orthobim.errors import EmptyInputError
-from orthobim.io import read_points, write_metrics
+from orthobim.io import write_metrics
 from orthobim.pipeline import run_stage
 from orthobim.plots import plot_confusion
 from orthobim.schema import CLASSES
@@ -25,7 +23,7 @@ def parse_args(argv):
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("training", help="folder of training samples, NAME.parquet per dataset (from sample_training)")
     parser.add_argument("model", help="the decision tree's model file to write (joblib)")
-    parser.add_argument("report", help="training report to write (JSON): split, class counts, every model's test scores")
+    parser.add_argument("report", help="training report to write (JSON): split, class counts, the trees' test scores")
     parser.add_argument("picture", help="confusion matrices on the test part to write (PNG)")
     return parser.parse_args(argv)
 
@@ -33,16 +31,9 @@ def parse_args(argv):
 def main(argv=None):
     args = parse_args(argv)
     settings = TrainClassifier.from_params()
-    # only the datasets listed now: a sample left behind by a dataset since removed is ignored
     names = list(settings.datasets)
-    if not names:
-        raise EmptyInputError("sample_training.datasets in params.yaml is empty: list the labelled datasets to train on")
-    tables = {name: read_points(Path(args.training) / f"{name}.parquet", required=("gt_class",)) for name in names}
-    for name, table in tables.items():
-        log.info("read %s: %d rows", name, len(table))
-    table = combine_training_tables(tables)
-    features = training_features(table)
-    log.info("training on %d rows of %d datasets, features %s", len(table), len(tables), ", ".join(features))
+    table, features = read_training_samples(args.training, names)
+    log.info("training on %d rows of %d datasets, features %s", len(table), len(names), ", ".join(features))
     rng = np.random.default_rng(settings.seed)
     # The ceiling tree first: with the seed's first draws it is the tree these datasets alone
     # always gave, so where a ceiling was seen nothing changes; then the tree of every dataset.
@@ -51,7 +42,7 @@ def main(argv=None):
     ceiling_tree, ceiling_report = train_ceiling_tree(table, features, rng, settings=settings)
     if ceiling_tree is not None:
         log.info("the tree of every dataset: training on %s", ", ".join(names))
-    models, report = train_classifiers(table, features, rng, settings=settings)
+    models, report = train_classifiers(table, features, rng, settings=settings, models=("decision_tree",))
     if ceiling_tree is not None:
         report["ceiling_tree"] = ceiling_report
     save_classifier(args.model, models["decision_tree"], features, ceiling_model=ceiling_tree)

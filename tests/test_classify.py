@@ -23,8 +23,10 @@ from sklearn.metrics import accuracy_score, precision_recall_fscore_support
 
 from conftest import settings
 from orthobim.classify import (
+    COMPARED,
     UNDEFINED_FEATURES_CLASS,
     ClassifyPoints,
+    CompareClassifiers,
     SampleTraining,
     TrainClassifier,
     ceiling_cover,
@@ -32,6 +34,7 @@ from orthobim.classify import (
     train_ceiling_tree,
     classify_points,
     combine_training_tables,
+    draw_seeds,
     load_classifier,
     sample_training,
     save_classifier,
@@ -60,6 +63,11 @@ def training(**overrides):
     a stump; 1 was the library's default they were written against.
     """
     return settings(TrainClassifier, **{"min_samples_leaf": 1, "ceiling_datasets": [], **overrides})
+
+
+def comparing(**overrides):
+    """The pipeline's compare_classifiers settings (Table 6's naive Bayes and SVM)."""
+    return settings(CompareClassifiers, **{"ceiling_datasets": [], **overrides})
 CEILING, FLOOR, WALL, CLUTTER, OUTLIER, UNLABELLED = (
     int(PointClass.CEILING), int(PointClass.FLOOR), int(PointClass.WALL),
     int(PointClass.CLUTTER), int(PointClass.OUTLIER), int(PointClass.UNLABELLED),
@@ -177,10 +185,20 @@ def room():
 
 
 @pytest.fixture(scope="module")
-def trained(room):
-    """The three models and their report, trained on a capped sample of the room."""
-    sample = sample_training(room, np.random.default_rng(1), settings=sampling(3000))
-    return train_classifiers(sample, FEATURES, np.random.default_rng(2), settings=training(svm_max_train=2000))
+def sample(room):
+    return sample_training(room, np.random.default_rng(1), settings=sampling(3000))
+
+
+@pytest.fixture(scope="module")
+def trained(sample):
+    """The tree and its report, trained on a capped sample of the room."""
+    return train_classifiers(sample, FEATURES, np.random.default_rng(2), settings=training())
+
+
+@pytest.fixture(scope="module")
+def compared(sample):
+    """Table 6's naive Bayes and SVM and their report, on the same sample and seed as the tree."""
+    return train_classifiers(sample, FEATURES, np.random.default_rng(2), settings=comparing(svm_max_train=2000), models=COMPARED)
 
 
 def _bundle(model, features=FEATURES):
@@ -349,26 +367,48 @@ def test_the_tree_separates_a_furnished_room(room, trained):
     assert scene["per_class"]["clutter"]["f1"] > 0.6
 
 
-def test_training_report_says_what_was_used(trained):
+def test_training_report_says_what_was_used(trained, compared):
     _, report = trained
+    _, comparison = compared
     assert report["features"] == FEATURES and report["classes"] == list(CLASSES)
     assert report["split"]["stratified"] and report["split"]["n_test"] == pytest.approx(0.2 * report["n_used"], abs=1)
     assert report["class_counts"]["used"] == {"ceiling": 3000, "floor": 3000, "wall": 3000, "clutter": 3000}
-    svm = report["models"]["svm"]
+    assert set(report["models"]) == {"decision_tree"} and set(comparison["models"]) == {"gaussian_nb", "svm"}
+    svm = comparison["models"]["svm"]
     assert svm["subsampled"] and svm["n_train"] == 2000 and "subsample" in svm["note"]
-    for key in ("decision_tree", "gaussian_nb", "svm"):
-        model = report["models"][key]
-        assert model["class_weight"] in ("none", "balanced")
-        assert set(model["class_weight_validation_macro_f1"]) == {"none", "balanced"}
-        assert model["test"]["n_scored"] == report["split"]["n_test"]
-        assert report["overall_accuracy"][key] == model["test"]["overall_accuracy"]
-    json.dumps(report, allow_nan=False)  # JSON-ready
+    for rep in (report, comparison):
+        for key, model in rep["models"].items():
+            assert model["class_weight"] in ("none", "balanced")
+            assert set(model["class_weight_validation_macro_f1"]) == {"none", "balanced"}
+            assert model["test"]["n_scored"] == rep["split"]["n_test"]
+            assert rep["overall_accuracy"][key] == model["test"]["overall_accuracy"]
+        json.dumps(rep, allow_nan=False)  # JSON-ready
+
+
+def test_table_6_scores_every_model_on_the_trees_held_out_rows(sample, trained, compared):
+    # Table 6 compares models on one test part: the comparison, fitted apart, split as the tree did
+    assert compared[1]["split"] == trained[1]["split"]
+    other_seed = train_classifiers(sample, FEATURES, np.random.default_rng(3), settings=comparing(), models=("gaussian_nb",))[1]
+    assert other_seed["split"]["test_rows"] != trained[1]["split"]["test_rows"]  # the digest tells splits apart
+    # after a ceiling tree on the same rng, draw_seeds puts the comparison where the second tree was
+    rng = np.random.default_rng(4)
+    train_classifiers(sample, FEATURES, rng, settings=training())
+    second = train_classifiers(sample, FEATURES, rng, settings=training())[1]
+    skipped = np.random.default_rng(4)
+    draw_seeds(skipped)
+    assert train_classifiers(sample, FEATURES, skipped, settings=comparing(), models=("gaussian_nb",))[1]["split"] == second["split"]
+    # one model with or without the other beside it
+    alone = train_classifiers(sample, FEATURES, np.random.default_rng(2), settings=comparing(svm_max_train=2000), models=("gaussian_nb",))[1]
+    assert alone["models"]["gaussian_nb"] == compared[1]["models"]["gaussian_nb"]
 
 
 def test_training_is_deterministic(room):
     sample = sample_training(room, np.random.default_rng(1), settings=sampling(500))
-    _, a = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training(svm_max_train=300))
-    _, b = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training(svm_max_train=300))
+    _, a = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training())
+    _, b = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training())
+    assert a == b
+    _, a = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=comparing(svm_max_train=300), models=COMPARED)
+    _, b = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=comparing(svm_max_train=300), models=COMPARED)
     assert a == b
 
 
@@ -379,14 +419,14 @@ def test_training_needs_every_class_and_enough_rows():
         train_classifiers(table, FEATURES, np.random.default_rng(0), settings=training())
     table = _labelled_table({CEILING: 50, FLOOR: 50, WALL: 50, CLUTTER: 50})
     with pytest.raises(EmptyInputError, match="SVM's subsample"):
-        train_classifiers(table, FEATURES, np.random.default_rng(0), settings=training(svm_max_train=3))
+        train_classifiers(table, FEATURES, np.random.default_rng(0), settings=comparing(svm_max_train=3), models=("svm",))
     with pytest.raises(ParamsError, match=r"train_classifier.test_size = 20: must be a number > 0 and < 1"):
         train_classifiers(table, FEATURES, np.random.default_rng(0), settings=training(test_size=20))
 
 
 def test_min_samples_leaf_keeps_every_leaf_that_large(room):
     sample = sample_training(room, np.random.default_rng(1), settings=sampling(500))
-    models, report = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training(svm_max_train=300, min_samples_leaf=40))
+    models, report = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training(min_samples_leaf=40))
     tree = models["decision_tree"].tree_
     leaves = tree.children_left == -1
     # 1,600 training rows (80% of 4 x 500) in leaves of at least 40
@@ -394,7 +434,7 @@ def test_min_samples_leaf_keeps_every_leaf_that_large(room):
     assert int(tree.n_node_samples[leaves].min()) >= 40
     assert report["models"]["decision_tree"]["min_samples_leaf"] == 40
     assert report["models"]["decision_tree"]["n_leaves"] <= 1600 // 40
-    _, plain = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training(svm_max_train=300))
+    _, plain = train_classifiers(sample, FEATURES, np.random.default_rng(5), settings=training())
     assert plain["models"]["decision_tree"]["min_samples_leaf"] == 1
     assert plain["models"]["decision_tree"]["n_leaves"] > report["models"]["decision_tree"]["n_leaves"]
     with pytest.raises(ParamsError, match=r"train_classifier.min_samples_leaf = 0: must be a whole number >= 1"):
@@ -564,8 +604,9 @@ train_classifier:
   max_depth: 10
   min_samples_leaf: 1
   test_size: 0.2
-  svm_max_train: 1000
   ceiling_datasets: []
+compare_classifiers:
+  svm_max_train: 1000
 classify_points:
   cover_cell: 0.25
   cover_radius: 3.0
@@ -606,6 +647,7 @@ def pipeline(tmp_path_factory, room):
     for name in ("room_a", "room_b"):
         runs[f"sample_{name}"] = run_stage(work, "sample_training", "--name", name, f"{name}.parquet", f"training/{name}.parquet")
     runs["train"] = run_stage(work, "train_classifier", "training", "model/tree.joblib", "metrics/classifier.json", "model/confusion.png")
+    runs["compare"] = run_stage(work, "compare_classifiers", "training", "metrics/compare.json", "model/compare.png")
     for name in ("room_a", "unseen"):
         runs[f"classify_{name}"] = run_stage(work, "classify_points", f"{name}.parquet", "model/tree.joblib",
                                              f"classified/{name}.parquet", f"metrics/classify_{name}.json")
@@ -634,7 +676,9 @@ def test_stages_run_end_to_end(pipeline):
     report = read_json(work / "metrics" / "classifier.json")
     assert report["datasets"].keys() == {"room_a", "room_b"}
     assert report["models"]["decision_tree"]["test"]["overall_accuracy"] > 0.9
-    assert report["models"]["svm"]["n_train"] == 1000
+    comparison = read_json(work / "metrics" / "compare.json")
+    assert comparison["models"]["svm"]["n_train"] == 1000 and comparison["split"] == report["split"]
+    assert (work / "model" / "compare.png").stat().st_size > 0
     assert load_classifier(work / "model" / "tree.joblib")["features"] == FEATURES
     # one tree (ceiling_datasets: []), as the paper: it classified every point, no cover measured
     assert "ceiling_tree" not in report and load_classifier(work / "model" / "tree.joblib")["ceiling_model"] is None

@@ -33,7 +33,7 @@ def test_dvc_repro_builds_a_tiny_building_to_a_valid_ifc(tmp_path):
     params["datasets"] = {"tiny": {"unit_scale": 1.0, "labels": "none"}}
     params["sample_training"]["datasets"] = ["tiny"]
     params["sample_training"]["per_class"] = 5000
-    params["train_classifier"]["svm_max_train"] = 2000
+    params["compare_classifiers"]["svm_max_train"] = 2000
     params["train_classifier"]["ceiling_datasets"] = ["tiny"]  # both trees: the same building
     params["remove_noise"]["min_points"] = 5000
     params["separate_levels"]["min_segment_points"] = 2000

@@ -7,8 +7,10 @@ a sigmoid kernel (Table 6). Here the steps are:
 
 1. :func:`sample_training` draws a capped, seeded sample of labelled points from one dataset;
 2. :func:`combine_training_tables` joins the samples of all training datasets;
-3. :func:`train_classifiers` splits, fits the three models and scores them on the held-out
-   part; the tree is the pipeline's model, the other two are the comparison;
+3. :func:`train_classifiers` splits, fits the models asked for and scores them on the held-out
+   part: the tree, the pipeline's model (stage ``train_classifier``), and Table 6's two others,
+   the comparison (stage ``compare_classifiers``, which splits the rows as the tree's training
+   did, so every model is scored on the same held-out rows; a tree-depth sweep leaves it cached);
 4. :func:`save_classifier` / :func:`load_classifier` write and read the model file;
 5. :func:`ceiling_cover` measures, per point, how much ceiling was seen overhead around it, and
    :func:`classify` gives every point of a feature table a class.
@@ -42,6 +44,7 @@ scan's. Per-dataset scores on all points come from the evaluate stage.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
 from collections.abc import Mapping, Sequence
@@ -61,7 +64,7 @@ from sklearn.tree import DecisionTreeClassifier
 
 from orthobim.errors import EmptyInputError, ParamsError, ScanReadError, SchemaError
 from orthobim.evaluate.classification import classification_metrics
-from orthobim.io import atomic_path
+from orthobim.io import atomic_path, read_points
 from orthobim.schema import CLASSES, XYZ, PointClass
 from orthobim.settings import Settings, choice, integer, names, number
 
@@ -83,6 +86,8 @@ MODELS: dict[str, str] = {
     "gaussian_nb": "Gaussian naive Bayes",
     "svm": "SVM (sigmoid kernel)",
 }
+#: Table 6's models beside the pipeline's tree (stage ``compare_classifiers``).
+COMPARED = ("gaussian_nb", "svm")
 
 _CODES = np.arange(len(CLASSES))
 #: Fewest usable training rows per class: with an 80/20 split, then an 80/20 inner split of the
@@ -137,8 +142,6 @@ class TrainClassifier(Settings):
         Fewest training rows in a leaf (1 reproduces the paper's tree).
     test_size : float, in (0, 1)
         Fraction held out for testing (the paper's 80/20 split: 0.2).
-    svm_max_train : int, rows
-        The Table 6 SVM trains on a stratified sample of at most this many rows.
     ceiling_datasets : tuple of str
         Training datasets scanned with their ceilings, some of ``datasets``: a second tree is
         trained on their samples alone, for the points under a seen ceiling (see the module
@@ -153,7 +156,6 @@ class TrainClassifier(Settings):
     max_depth: int | None = integer(low=1, nullable=True)
     min_samples_leaf: int = integer(low=1, unit="rows")
     test_size: float = number(low=0, high=1, low_open=True, high_open=True)
-    svm_max_train: int = integer(low=1, unit="rows")
     ceiling_datasets: tuple = names()
 
     def validate(self, fail):
@@ -165,6 +167,38 @@ class TrainClassifier(Settings):
                 "the ceiling tree trains on some of the training datasets",
             )
 
+
+@dataclass(frozen=True)
+class CompareClassifiers(Settings):
+    """Settings of the ``compare_classifiers`` stage (params group ``compare_classifiers``): Table 6.
+
+    Gaussian naive Bayes and the SVM, fitted on the rows the pipeline's tree of every dataset
+    trained on and scored on the same held-out part (same seed, split and ``test_size``; the
+    ceiling tree's draws skipped when there is one). A sweep of the tree's settings leaves this
+    stage, by far the slower of the two (libsvm), cached.
+
+    Parameters
+    ----------
+    seed : int
+        The project's seed (params ``seed``).
+    datasets : tuple of str
+        The training datasets (``sample_training.datasets``).
+    test_size : float, in (0, 1)
+        The tree's held-out fraction (``train_classifier.test_size``).
+    ceiling_datasets : tuple of str
+        ``train_classifier.ceiling_datasets``: whether the tree stage fitted a ceiling tree first
+        on the same seed, whose draws this stage skips.
+    svm_max_train : int, rows
+        The SVM trains on a stratified sample of at most this many rows (libsvm is quadratic).
+    """
+
+    GROUP = "compare_classifiers"
+
+    seed: int = integer(low=0, param="seed")
+    datasets: tuple = names(param="sample_training.datasets")
+    test_size: float = number(low=0, high=1, low_open=True, high_open=True, param="train_classifier.test_size")
+    ceiling_datasets: tuple = names(param="train_classifier.ceiling_datasets")
+    svm_max_train: int = integer(low=1, unit="rows")
 
 @dataclass(frozen=True)
 class ClassifyPoints(Settings):
@@ -360,6 +394,25 @@ def combine_training_tables(tables: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True)
 
 
+def read_training_samples(folder: str | os.PathLike, names: Sequence[str]) -> tuple[pd.DataFrame, list[str]]:
+    """The training samples ``folder/NAME.parquet`` of the datasets ``names``, joined
+    (:func:`combine_training_tables`), and their feature columns (:func:`training_features`).
+
+    Only the datasets listed are read: a sample left behind by a dataset since removed is ignored.
+
+    Raises
+    ------
+    EmptyInputError
+        If ``names`` is empty.
+    """
+    if not names:
+        raise EmptyInputError("sample_training.datasets in params.yaml is empty: list the labelled datasets to train on")
+    tables = {name: read_points(Path(folder) / f"{name}.parquet", required=("gt_class",)) for name in names}
+    for name, table in tables.items():
+        log.info("read %s: %d rows", name, len(table))
+    table = combine_training_tables(tables)
+    return table, training_features(table)
+
 # ---------------------------------------------------------------------------------------------
 # Training
 # ---------------------------------------------------------------------------------------------
@@ -369,9 +422,24 @@ def _seed(rng: np.random.Generator) -> int:
     return int(rng.integers(0, 2**31 - 1))
 
 
-def _candidates(key: str, criterion: str, max_depth: int | None, seed: int | None, min_samples_leaf: int) -> dict:
+def _digest(X: np.ndarray, y: np.ndarray) -> str:
+    """A short digest of rows and their classes: equal digests, the same rows in the same order."""
+    digest = hashlib.sha256(np.ascontiguousarray(X).tobytes())
+    digest.update(np.ascontiguousarray(y).tobytes())
+    return digest.hexdigest()[:16]
+
+
+def draw_seeds(rng: np.random.Generator) -> tuple[int, int, int, int, int]:
+    """The seeds of one :func:`train_classifiers` call, drawn in a fixed order: split, tree, SVM,
+    SVM subsample, class-weight validation. A stage that must split rows as an earlier fit on the
+    same ``rng`` did (``compare_classifiers`` after the ceiling tree) draws past it with this."""
+    return tuple(_seed(rng) for _ in range(5))
+
+
+def _candidates(key: str, settings, seed: int | None) -> dict:
     """Factories of each model without and with class balancing, "none" first (it wins ties)."""
     if key == "decision_tree":
+        criterion, max_depth, min_samples_leaf = settings.criterion, settings.max_depth, settings.min_samples_leaf
 
         def make(weight):
             return DecisionTreeClassifier(
@@ -421,9 +489,9 @@ def train_classifiers(
     rng: np.random.Generator,
     *,
     settings: TrainClassifier,
-    models: Sequence[str] = tuple(MODELS),
+    models: Sequence[str] = ("decision_tree",),
 ) -> tuple[dict, dict]:
-    """Fit the decision tree and the two comparison models of Table 6; score them on held-out data.
+    """Fit the decision tree and/or the two comparison models of Table 6; score them on held-out data.
 
     The labelled rows are split once, stratified by class, into a training and a test part
     (``test_size``, 0.2 in the paper). Each model chooses between plain fitting and balanced
@@ -444,16 +512,18 @@ def train_classifiers(
         Feature columns, in model order.
     rng : numpy.random.Generator
         The only source of randomness (splits, subsample, the tree's tie-breaking).
-    settings : TrainClassifier
-        ``criterion`` and ``max_depth`` of the tree, ``min_samples_leaf`` (fewest training
-        rows in a leaf: one or two rows are a guess about a corner of feature space the
-        training scans barely reach, and a real scan can land there in thousands),
+    settings : TrainClassifier or CompareClassifiers
         ``test_size`` (the fraction held out for testing, also that of the inner validation
-        split that chooses the class weighting) and ``svm_max_train`` (cap on the SVM's
-        training rows).
+        split that chooses the class weighting); for the tree (a :class:`TrainClassifier`)
+        ``criterion``, ``max_depth`` and ``min_samples_leaf`` (fewest training rows in a leaf:
+        one or two rows are a guess about a corner of feature space the training scans barely
+        reach, and a real scan can land there in thousands); for the SVM (a
+        :class:`CompareClassifiers`) ``svm_max_train`` (cap on its training rows).
     models : sequence of str
-        Which of :data:`MODELS` to fit (all three by default; the seeds are drawn alike either
-        way, so the tree is the same with or without the comparison models).
+        Which of :data:`MODELS` to fit: the tree (the default) or :data:`COMPARED`, or all three
+        with settings that have both kinds' fields. The seeds are drawn alike either way, so the
+        split and each model are the same whichever others are fitted beside it; the report's
+        ``split.test_rows`` (a digest of the held-out rows) shows two reports scored the same rows.
 
     Returns
     -------
@@ -474,8 +544,7 @@ def train_classifiers(
         If a class has fewer than :data:`MIN_ROWS_PER_CLASS` usable rows, or a split leaves a
         part without some class.
     """
-    criterion, max_depth, test_size = settings.criterion, settings.max_depth, settings.test_size
-    svm_max_train, min_samples_leaf = settings.svm_max_train, settings.min_samples_leaf
+    test_size = settings.test_size
     if "gt_class" not in table.columns:
         raise SchemaError("the training table has no gt_class column: rerun sample_training")
     check_feature_columns(table, feature_names, name="the training table")
@@ -497,30 +566,31 @@ def train_classifiers(
             "datasets to sample_training.datasets or raise sample_training.per_class"
         )
 
+    wanted = list(models)
+    unknown = [key for key in wanted if key not in MODELS]
+    if unknown:
+        raise ValueError(f"unknown models {unknown}; the models are {', '.join(MODELS)}")
+
     # Every seed is drawn up front, in a fixed order, so one model's settings never shift another's.
-    split_seed, tree_seed, svm_seed, subsample_seed, inner_seed = (_seed(rng) for _ in range(5))
+    split_seed, tree_seed, svm_seed, subsample_seed, inner_seed = draw_seeds(rng)
     X_train, X_test, y_train, y_test = _stratified_split(X, y, split_seed, "the test split", test_size=test_size)
     log.info("split %d rows into %d training and %d test rows (stratified)", y.size, y_train.size, y_test.size)
 
     svm_rows = y_train.size
     X_svm, y_svm = X_train, y_train
-    if y_train.size > svm_max_train:
+    if "svm" in wanted and y_train.size > settings.svm_max_train:
         X_svm, _, y_svm, _ = _stratified_split(
-            X_train, y_train, subsample_seed, "the SVM's subsample", train_size=svm_max_train
+            X_train, y_train, subsample_seed, "the SVM's subsample", train_size=settings.svm_max_train
         )
         svm_rows = y_svm.size
 
     seeds = {"decision_tree": tree_seed, "gaussian_nb": None, "svm": svm_seed}  # naive Bayes draws nothing
     fit_data = {"decision_tree": (X_train, y_train), "gaussian_nb": (X_train, y_train), "svm": (X_svm, y_svm)}
-    wanted = list(models)
-    unknown = [key for key in wanted if key not in MODELS]
-    if unknown:
-        raise ValueError(f"unknown models {unknown}; the models are {', '.join(MODELS)}")
     models, model_reports = {}, {}
     for key in wanted:
         label = MODELS[key]
         Xk, yk = fit_data[key]
-        candidates = _candidates(key, criterion, max_depth, seeds[key], min_samples_leaf)
+        candidates = _candidates(key, settings, seeds[key])
         log.info("%s: choosing the class weighting on an inner split of %d rows", label, yk.size)
         weighting, validation = _choose_weighting(candidates, Xk, yk, test_size, inner_seed)
         model = candidates[weighting]().fit(Xk, yk)
@@ -547,7 +617,7 @@ def train_classifiers(
             kernel="sigmoid",
             standardized=True,
             subsampled=bool(svm_rows < y_train.size),
-            svm_max_train=int(svm_max_train),
+            svm_max_train=int(settings.svm_max_train),
             note=(
                 f"trained on a stratified subsample of {svm_rows} of the {y_train.size} training rows "
                 "(libsvm is at least quadratic in the rows); scored on the full test part"
@@ -571,6 +641,7 @@ def train_classifiers(
             "stratified": True,
             "n_train": int(y_train.size),
             "n_test": int(y_test.size),
+            "test_rows": _digest(X_test, y_test),
         },
         "class_balance": (
             "sample_training caps every class at sample_training.per_class rows per dataset; each model "

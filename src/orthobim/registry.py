@@ -20,6 +20,7 @@ STAGES = {
     "compute_features": "orthobim.features:ComputeFeatures",
     "sample_training": "orthobim.classify:SampleTraining",
     "train_classifier": "orthobim.classify:TrainClassifier",
+    "compare_classifiers": "orthobim.classify:CompareClassifiers",
     "classify_points": "orthobim.classify:ClassifyPoints",
     "parse_spaces": "orthobim.spaces:ParseSpaces",
     "extract_footprints": "orthobim.footprints:ExtractFootprints",
