@@ -273,6 +273,11 @@ detect_openings:
 export_ifc:
   filling_depth: 0.05         # thickness of a door's or window's box (m): the scan gives its opening, not its leaf
   on_ids_failure: fail        # a model that breaks the IDS stops the stage; warn: log it and go on
+  picture:                    # model_3d.png: the written IFC as ifcopenshell triangulates it, a panel per storey
+    elev: 35.0                # camera elevation above the horizon (degrees)
+    azim: -60.0               # camera azimuth, counter-clockwise from the x axis (degrees)
+    panel_size: [7.0, 4.5]    # one storey's panel, width and height (inches)
+    dpi: 110                  # resolution (dots per inch)
 
 # Section 5.1, Table 12: the comparison method of Wu et al. [32], run on our classifier's wall
 # points and scored by `evaluate`'s rules (metrics/NAME/baseline.json beside metrics/NAME/model.json).

@@ -147,7 +147,8 @@ from orthobim.errors import EmptyInputError, ModelError, ScanReadError
 from orthobim.frame import Frame
 from orthobim.io import atomic_path
 from orthobim.model import BuildingModel, Opening, Slab, Space, Wall, as_model
-from orthobim.settings import Settings, choice, number
+from orthobim.ifc_render import IfcPicture
+from orthobim.settings import Settings, choice, group, number
 
 
 @dataclass(frozen=True)
@@ -163,12 +164,16 @@ class ExportIfc(Settings):
         What the stage does when the IFC file breaks a specification of the project's IDS
         (``ids/orthobim_model.ids``, see :func:`check_ids`): fail (the default: a model that
         breaks its promises is not handed on), or log a warning and go on.
+    picture : IfcPicture
+        How the stage draws the written file (``export_ifc.picture``, see
+        :mod:`orthobim.ifc_render`): camera angles, panel size, resolution.
     """
 
     GROUP = "export_ifc"
 
     filling_depth: float = number(low=0, low_open=True, unit="m")
     on_ids_failure: str = choice("fail", "warn")
+    picture: IfcPicture = group(IfcPicture, param="export_ifc.picture")
 
 
 #: Namespace of every GlobalId this module writes: ``uuid5(NAMESPACE_URL, "orthobim:ifc")``, fixed
