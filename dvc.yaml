@@ -396,10 +396,10 @@ stages:
         - src/orthobim/errors.py
         - src/orthobim/frame.py
         - src/orthobim/ifc.py
+        - src/orthobim/ifc_render.py
         - src/orthobim/io.py
         - src/orthobim/model.py
         - src/orthobim/pipeline.py
-        - src/orthobim/plots.py
         - src/orthobim/schema.py
         - src/orthobim/settings.py
         - data/${key}/model.json

@@ -8,10 +8,10 @@ import sys
 
 from orthobim.errors import ModelError
 from orthobim.ifc import ExportIfc, check_ids, check_model, ids_failures, validate_ifc, write_ifc
+from orthobim.ifc_render import render_ifc_png
 from orthobim.io import write_metrics
 from orthobim.model import read_model
 from orthobim.pipeline import run_stage
-from orthobim.plots import render_model_png
 
 log = logging.getLogger("orthobim.export_ifc")
 
@@ -21,7 +21,7 @@ def parse_args(argv):
     parser.add_argument("model", help="building model written by fit_model (JSON)")
     parser.add_argument("out_ifc", help="the IFC4 file to write")
     parser.add_argument("--name", required=True, help="dataset name; seeds every IFC GlobalId")
-    parser.add_argument("--picture", help="also write a 3D picture of the model here (PNG)")
+    parser.add_argument("--picture", help="also draw the written IFC file here (PNG), as ifcopenshell triangulates it")
     parser.add_argument("--ids", help="check the file against this IDS 1.0 file (what every model promises)")
     parser.add_argument("--ids-report", help="write the IDS check's summary here (JSON); needs --ids")
     args = parser.parse_args(argv)
@@ -48,7 +48,13 @@ def main(argv=None):
     else:
         log.info("%s is valid IFC4 (schema and EXPRESS rules)", args.out_ifc)
     if args.picture:
-        render_model_png(model.to_dict(), args.picture)
+        # drawn from the file, not the model: a void that did not cut its wall, or a door that
+        # does not triangulate, shows in the picture as it would in a viewer
+        drawn = render_ifc_png(args.out_ifc, args.picture, settings=settings.picture)
+        log.info("%s: %s", args.picture, "; ".join(p["title"] for p in drawn["panels"]))
+        if drawn["failed"]:
+            log.warning("%s: ifcopenshell could not triangulate %d elements, missing from the picture: %s",
+                        args.out_ifc, len(drawn["failed"]), ", ".join(drawn["failed"][:10]))
     if args.ids:
         report = check_ids(args.out_ifc, args.ids)
         if args.ids_report:

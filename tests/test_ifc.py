@@ -647,26 +647,21 @@ def test_two_storeys_get_their_elevations(tmp_path, two_room_model):
     assert validate_ifc(path, express_rules=False) == []
 
 
-def test_render_model_png(tmp_path, two_room_model):
-    from orthobim.plots import render_model_png
-
-    path = tmp_path / "model.png"
-    render_model_png(_transformed(two_room_model, 30.0, (690000.0, 5335000.0, 500.0)), path)
-    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert path.stat().st_size > 10_000
-
-
 @pytest.mark.slow
 def test_stage_writes_the_file_and_refuses_no_walls(tmp_path, two_room_model):
     from orthobim.io import write_json
 
     write_json(tmp_path / "model.json", two_room_model)
     run = [sys.executable, str(ROOT / "stages" / "export_ifc.py")]
-    done = subprocess.run(run + [str(tmp_path / "model.json"), str(tmp_path / "out" / "m.ifc"), "--name", DATASET],
-                          capture_output=True, text=True, cwd=ROOT)
+    picture = tmp_path / "out" / "m.png"
+    done = subprocess.run(run + [str(tmp_path / "model.json"), str(tmp_path / "out" / "m.ifc"), "--name", DATASET,
+                                 "--picture", str(picture)], capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     assert "7 walls" in done.stderr and "valid IFC4" in done.stderr
     assert (tmp_path / "out" / "m.ifc").is_file()
+    # the picture is drawn from the file: every element the IFC holds triangulated, the ceilings left out
+    assert f"{picture}: Storey 0 at +0.00 m: 7 walls, 1 door, 1 window, 2 slabs" in done.stderr
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     write_json(tmp_path / "empty.json", dict(two_room_model, walls=[], openings=[]))
     done = subprocess.run(run + [str(tmp_path / "empty.json"), str(tmp_path / "out" / "e.ifc"), "--name", DATASET],
