@@ -68,6 +68,14 @@ TARGETS = [
     ("model.matching_5cm", ">=", 0.90, OBSERVABLE),
     ("model.interior_matching_10cm", ">=", 0.95, "all"),
     ("model.exterior_faces_within", ">=", 0.95, "all"),
+    # issue 14's, where the building has doors and windows
+    ("openings.door.f1", ">=", 0.95, "all"),
+    ("openings.door.width", "<=", 0.03, "all"),
+    ("openings.door.head", "<=", 0.03, "all"),
+    ("openings.window.f1", ">=", 0.90, OBSERVABLE),
+    ("openings.window.width", "<=", 0.03, OBSERVABLE),
+    ("openings.window.head", "<=", 0.03, OBSERVABLE),
+    ("openings.window.sill", "<=", 0.03, OBSERVABLE),
 ]
 #: Across cells: the exact number of spaces on at least this share of the buildings.
 EXACT_SPACES_SHARE = 0.90
@@ -89,6 +97,9 @@ def _read(path: Path) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+_OPENING_KEYS = ("n_reference", "n_result", "n_matched", "precision", "recall", "f1", "width", "sill", "head", "centre")
+
+
 def summarise(work: Path, name: str) -> dict:
     """Every score of one cell, and the choices the stages made on its evidence."""
     out = summarise_building(work, name)
@@ -102,6 +113,14 @@ def summarise(work: Path, name: str) -> dict:
     out["model"]["exterior_faces_within"] = faces.get("within")
     out["model"]["exterior_faces_error"] = faces.get("mean_error")
     out["model"]["rooms_found"] = _get(model, "spaces.rooms_found")
+    # the doors and windows (issue 14), per kind: P/R/F1 at 10 cm, mean errors of width, sill, head
+    openings = _read(metrics / "openings.json") or {}
+    out["openings"] = {
+        kind: {key: openings[kind].get(key) for key in _OPENING_KEYS}
+        for kind in ("door", "window") if kind in openings
+    }
+    # the [32] baseline beside ours, scored by the same evaluation (issue 12)
+    out["baseline"] = _read(metrics / "baseline.json")
     # what each stage chose on the evidence the scan had
     out["choices"] = {
         "spaces": (_read(metrics / "parse_spaces.json") or {}).get("storeys"),
