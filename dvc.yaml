@@ -279,6 +279,7 @@ stages:
         - src/orthobim/__init__.py
         - src/orthobim/errors.py
         - src/orthobim/io.py
+        - src/orthobim/parallel.py
         - src/orthobim/pipeline.py
         - src/orthobim/plots.py
         - src/orthobim/schema.py
@@ -287,6 +288,7 @@ stages:
         - data/${key}/classified.parquet
       params:
         - parse_spaces
+        - parallel
       outs:
         - data/${key}/spaces.parquet
         - data/${key}/adjacency.json
@@ -332,6 +334,7 @@ stages:
         - src/orthobim/frame.py
         - src/orthobim/io.py
         - src/orthobim/model.py
+        - src/orthobim/parallel.py
         - src/orthobim/pipeline.py
         - src/orthobim/schema.py
         - src/orthobim/settings.py

@@ -6,6 +6,17 @@
 # Seed of every random choice outside the simulator (train/test split, sampling).
 seed: 20241212
 
+# Where work that splits (a building's storeys, in parse_spaces) runs: none (in the stage's
+# process), local (a Dask cluster of this machine's cores, one single-threaded worker process
+# each, or `workers` of them; started for the stage) or a running Dask scheduler's address
+# (tcp://HOST:8786; its workers need this project installed). Below min_points points in all, or
+# with one storey, the stage's own process does it: a cluster costs seconds to start. The
+# results are the same bytes wherever they ran.
+parallel:
+  scheduler: local
+  workers: 0
+  min_points: 2000000
+
 # Every scan the pipeline builds: `dvc repro` builds them all, `dvc repro <stage>@NAME` one.
 # `orthobim add PATH --name NAME` adds an entry here and puts the scan in data/raw/NAME/.
 #   unit_scale: multiply coordinates by this to get metres (0.001 for mm, 0.3048 for ft)

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -67,6 +68,8 @@ class Check:
     unit: str = ""
     settings: type | None = None
     param: str | None = None
+    pattern: str | None = None  # text: a regular expression the whole value matches
+    describe: str = ""  # text: what a valid value is, in words
 
     # --- what is allowed, in words ------------------------------------------------------------
 
@@ -99,6 +102,8 @@ class Check:
             text = "a list of names" + (" (known: " + ", ".join(self.choices) + ")" if self.choices else "")
         elif self.kind == "group":
             text = f"a group of settings ({self.settings.__name__})"
+        elif self.kind == "text":
+            text = self.describe or "a text"
         else:  # pragma: no cover - a class declared a kind this module does not know
             raise AssertionError(self.kind)
         return text + (" or null" if self.nullable else "")
@@ -156,6 +161,10 @@ class Check:
             if unknown:
                 raise _Invalid(f"{unknown[0]!r} is unknown: must be {self.allowed()}")
             return tuple(value)
+        if self.kind == "text":
+            if not isinstance(value, str) or (self.pattern is not None and not re.fullmatch(self.pattern, value)):
+                raise _Invalid(f"must be {self.allowed()}")
+            return value
         if self.kind == "group":
             if isinstance(value, self.settings):
                 return value
@@ -201,6 +210,12 @@ def numbers(*, size=None, low=None, high=None, low_open=False, ordered=False, un
 def names(*, choices=None, param=None):
     """A list of strings (a tuple), each one of ``choices`` if given."""
     return _field(Check("names", choices=None if choices is None else tuple(choices), param=param))
+
+
+def text(*, pattern=None, describe="", nullable=False, param=None):
+    """A string, matching the regular expression ``pattern`` whole if given; ``describe`` says
+    what a valid one is in the error (e.g. ``'none, local or a scheduler address'``)."""
+    return _field(Check("text", pattern=pattern, describe=describe, nullable=nullable, param=param))
 
 
 def group(settings: type, *, param=None):

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping
+from functools import partial
 from dataclasses import dataclass
 
 import networkx as nx
@@ -35,7 +36,8 @@ from sklearn.cluster import DBSCAN
 
 from orthobim.errors import EmptyInputError
 from orthobim.schema import PointClass
-from orthobim.settings import Settings, integer, number
+from orthobim.parallel import Parallel, map_parts
+from orthobim.settings import Settings, group, integer, number
 
 log = logging.getLogger("orthobim.parse_spaces")
 
@@ -92,6 +94,9 @@ class ParseSpaces(Settings):
         Free-space cores smaller than this are not rooms.
     adjacency_distance : float, metres
         Spaces whose points come this close are adjacent (Table 14 (8): 1 m).
+    parallel : Parallel
+        Where the storeys are parsed (params group ``parallel``, :mod:`orthobim.parallel`): in
+        the process or on a Dask cluster, with the same result.
     """
 
     GROUP = "parse_spaces"
@@ -116,6 +121,7 @@ class ParseSpaces(Settings):
     door_radius: float = number(low=0, low_open=True, unit="m")
     min_seed_area: float = number(low=0, unit="m2")
     adjacency_distance: float = number(low=0, low_open=True, unit="m")
+    parallel: Parallel = group(Parallel, param="parallel")
 
 
 def ceiling_away_from_walls(ceiling_xyz: np.ndarray, wall_xyz: np.ndarray, distance: float) -> np.ndarray:
@@ -747,15 +753,19 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
     storeys = sorted(int(s) for s in np.unique(out["storey"]) if s >= 0)
     if not storeys:
         raise EmptyInputError("no point has a storey: run separate_levels first")
-    for storey in storeys:
-        index = np.flatnonzero(out["storey"].to_numpy() == storey)
-        part = out.iloc[index]
-        if settings.label_cell <= 0 and not (part["class"].to_numpy() == PointClass.CEILING).any():
+    indices = {storey: np.flatnonzero(out["storey"].to_numpy() == storey) for storey in storeys}
+    for storey, index in indices.items():
+        if settings.label_cell <= 0 and not (out["class"].to_numpy()[index] == PointClass.CEILING).any():
             raise EmptyInputError(
                 f"storey {storey} has no ceiling points, so its rooms cannot be told apart by Algorithm 1 "
                 "(label_cell 0): set label_cell > 0 to parse its free space instead"
             )
-        local, local2, d_second, report = parse_storey(part, settings=settings)
+    # the storeys are independent: parsed here or on a Dask cluster (settings.parallel), alike
+    parsed = map_parts(
+        partial(parse_storey, settings=settings), [out.iloc[index] for index in indices.values()],
+        settings=settings.parallel, n_points=len(out), what="storeys",
+    )
+    for (storey, index), (local, local2, d_second, report) in zip(indices.items(), parsed):
         graph.graph["storeys"][str(storey)] = {**report, "n_spaces": int(local.max()) + 1}
         ids = next_id + local
         ids2 = np.where(local2 >= 0, next_id + local2, -1)
