@@ -15,14 +15,15 @@ import shutil
 import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from orthobim.errors import ScanReadError, SchemaError
 from orthobim.schema import XYZ, arrow_schema, conform
+
+if TYPE_CHECKING:  # imported by the point-table functions: a stage that writes JSON only never loads them
+    import pandas as pd
 
 
 @contextlib.contextmanager
@@ -79,6 +80,9 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
 
 def write_points(path: str | os.PathLike, points: pd.DataFrame) -> None:
     """Write a point table to Parquet (zstd), known columns in their canonical types."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     table = conform(points, name=Path(path).name)
     arrow = pa.Table.from_pandas(table, schema=arrow_schema(table), preserve_index=False)
     with atomic_path(path) as tmp:
@@ -106,6 +110,9 @@ def read_points(
     SchemaError
         If a required column is missing or of the wrong type.
     """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     path = Path(path)
     if not path.is_file():
         raise ScanReadError(f"{path} does not exist: run the stage that makes it first (dvc repro)")

@@ -16,8 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components as _csgraph_components
 
 from orthobim.errors import EmptyInputError, ParamsError, SchemaError
 from orthobim.pipeline import positive_length
@@ -283,6 +281,10 @@ def connected_components(xyz: np.ndarray, distance: float) -> np.ndarray:
     >>> connected_components(xyz, 0.25).tolist()
     [0, 0, 0, 1]
     """
+    # imported here: subsampling and the features, which import this module too, never need it
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components as _csgraph_components
+
     distance = positive_length(distance, "distance")
     xyz = np.asarray(xyz, dtype=np.float64)
     n = len(xyz)

@@ -12,12 +12,16 @@ in every integer label column.
 from __future__ import annotations
 
 from enum import IntEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
-import pyarrow as pa
 
 from orthobim.errors import SchemaError
+
+if TYPE_CHECKING:  # pandas and pyarrow are imported where a table is checked or written: a
+    # stage that reads and writes JSON only (export_ifc, evaluate_baseline) never loads them
+    import pandas as pd
+    import pyarrow as pa
 
 
 class PointClass(IntEnum):
@@ -38,30 +42,31 @@ CLASSES: tuple[str, ...] = ("ceiling", "floor", "wall", "clutter")
 #: Names of every class code, including ground-truth-only ones.
 CLASS_NAMES: dict[int, str] = {int(c): c.name.lower() for c in PointClass}
 
-#: Arrow type of every known column. Unknown extra columns are allowed and kept.
-COLUMNS: dict[str, pa.DataType] = {
-    "x": pa.float64(),
-    "y": pa.float64(),
-    "z": pa.float64(),
-    "intensity": pa.float32(),
-    "red": pa.uint8(),
-    "green": pa.uint8(),
-    "blue": pa.uint8(),
-    "gt_class": pa.int8(),
-    "gt_space": pa.int32(),
-    "gt_storey": pa.int16(),
-    "class": pa.int8(),
-    "space": pa.int32(),
-    "space2": pa.int32(),
-    "storey": pa.int16(),
+#: Type of every known column, named as numpy and pyarrow both name it (``pyarrow.float64()``
+#: in the Parquet file, ``numpy.float64`` in the table). Unknown extra columns are allowed and kept.
+COLUMNS: dict[str, str] = {
+    "x": "float64",
+    "y": "float64",
+    "z": "float64",
+    "intensity": "float32",
+    "red": "uint8",
+    "green": "uint8",
+    "blue": "uint8",
+    "gt_class": "int8",
+    "gt_space": "int32",
+    "gt_storey": "int16",
+    "class": "int8",
+    "space": "int32",
+    "space2": "int32",
+    "storey": "int16",
     # normals and per-point features (section 3.3.1), float32: they are unitless in [-1, 1]
-    "nx": pa.float32(),
-    "ny": pa.float32(),
-    "nz": pa.float32(),
-    "planarity": pa.float32(),
-    "verticality": pa.float32(),
-    "normal_z": pa.float32(),
-    "normal_change_rate": pa.float32(),
+    "nx": "float32",
+    "ny": "float32",
+    "nz": "float32",
+    "planarity": "float32",
+    "verticality": "float32",
+    "normal_z": "float32",
+    "normal_change_rate": "float32",
 }
 
 XYZ: tuple[str, str, str] = ("x", "y", "z")
@@ -71,7 +76,7 @@ COLOUR: tuple[str, str, str] = ("red", "green", "blue")
 
 def numpy_dtype(column: str) -> np.dtype:
     """The numpy dtype of a known column, e.g. ``float64`` for ``x``."""
-    return np.dtype(COLUMNS[column].to_pandas_dtype())
+    return np.dtype(COLUMNS[column])
 
 
 def conform(df: pd.DataFrame, name: str = "point table", required=XYZ) -> pd.DataFrame:
@@ -97,6 +102,8 @@ def conform(df: pd.DataFrame, name: str = "point table", required=XYZ) -> pd.Dat
     SchemaError
         If a required column is missing, or a known column cannot be cast losslessly.
     """
+    import pandas as pd
+
     missing = [c for c in required if c not in df.columns]
     if missing:
         raise SchemaError(
@@ -128,10 +135,13 @@ def conform(df: pd.DataFrame, name: str = "point table", required=XYZ) -> pd.Dat
 
 def arrow_schema(df: pd.DataFrame) -> pa.Schema:
     """The Arrow schema for writing ``df``: canonical types for known columns, inferred for others."""
+    import pandas as pd
+    import pyarrow as pa
+
     fields = []
     for column in df.columns:
         if column in COLUMNS:
-            fields.append(pa.field(column, COLUMNS[column], nullable=False))
+            fields.append(pa.field(column, getattr(pa, COLUMNS[column])(), nullable=False))
         elif pd.api.types.is_string_dtype(df[column]) or df[column].dtype == object:
             fields.append(pa.field(column, pa.string()))
         else:

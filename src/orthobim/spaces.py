@@ -31,7 +31,6 @@ import pandas as pd
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
-from sklearn.cluster import DBSCAN
 
 from orthobim.errors import EmptyInputError
 from orthobim.schema import PointClass
@@ -154,6 +153,10 @@ def cluster_ceiling(ceiling_xy: np.ndarray, eps: float, min_samples: int, min_po
     Clusters of at most ``min_points`` points (counted on the full cloud) become noise, as in
     Algorithm 1.
     """
+    # imported here: scikit-learn takes a second to load, and place_floorplan imports this
+    # module for the graph alone
+    from sklearn.cluster import DBSCAN
+
     if len(ceiling_xy) == 0:
         return np.empty(0, dtype=np.int64)
     kept, inverse = thin_xy(ceiling_xy, eps / 3.0)

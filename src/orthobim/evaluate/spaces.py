@@ -3,7 +3,66 @@
 from __future__ import annotations
 
 import numpy as np
-from sklearn.metrics import adjusted_rand_score, rand_score
+
+
+def pair_confusion(labels_true, labels_pred) -> np.ndarray:
+    """The 2 x 2 pair confusion matrix of two labellings, as int64.
+
+    ``C[0, 0]`` counts the ordered pairs of distinct points both keep apart, ``C[1, 1]`` those
+    both put together, ``C[0, 1]`` those only the prediction puts together, ``C[1, 0]`` those
+    only the truth does. It is scikit-learn's ``pair_confusion_matrix`` computed the same way
+    (the same int64 sums), so the indices below are the same floats; done here because the
+    whole of scikit-learn takes a second to import, far longer than the sums.
+
+    >>> pair_confusion([0, 0, 1], [0, 0, 0]).tolist()
+    [[0, 4], [0, 2]]
+    """
+    labels_true, labels_pred = np.asarray(labels_true), np.asarray(labels_pred)
+    if labels_true.ndim != 1 or labels_true.shape != labels_pred.shape:
+        raise ValueError(f"labellings of shapes {labels_true.shape} and {labels_pred.shape}: want two of the same length")
+    n = np.int64(len(labels_true))
+    _, true_idx = np.unique(labels_true, return_inverse=True)
+    pred_idx = np.unique(labels_pred, return_inverse=True)[1].astype(np.int64)
+    n_pred = int(pred_idx.max()) + 1 if n else 0
+    cell_counts = np.unique(true_idx.astype(np.int64) * n_pred + pred_idx, return_counts=True)[1].astype(np.int64)
+    n_c = np.bincount(true_idx).astype(np.int64)  # points per true label
+    n_k = np.bincount(pred_idx).astype(np.int64)  # points per predicted label
+    sum_squares = (cell_counts**2).sum()
+    out = np.empty((2, 2), dtype=np.int64)
+    out[1, 1] = sum_squares - n
+    out[0, 1] = (n_k**2).sum() - sum_squares  # sum over cells of count * its predicted label's size
+    out[1, 0] = (n_c**2).sum() - sum_squares
+    out[0, 0] = n**2 - out[0, 1] - out[1, 0] - sum_squares
+    return out
+
+
+def rand_score(labels_true, labels_pred) -> float:
+    """The Rand Index: the share of pairs of points the two labellings agree on (1.0 for fewer
+    than two points, as scikit-learn's ``rand_score``).
+
+    >>> rand_score([0, 0, 1, 1], [0, 0, 1, 2])
+    0.8333333333333334
+    """
+    contingency = pair_confusion(labels_true, labels_pred)
+    numerator = contingency.diagonal().sum()
+    denominator = contingency.sum()
+    if numerator == denominator or denominator == 0:
+        return 1.0
+    return float(numerator / denominator)
+
+
+def adjusted_rand_score(labels_true, labels_pred) -> float:
+    """The Rand Index adjusted for chance (Hubert and Arabie), as scikit-learn's
+    ``adjusted_rand_score``: 1.0 for the same partition, about 0 for a random one.
+
+    >>> adjusted_rand_score([0, 0, 1, 1], [0, 1, 0, 1])
+    -0.5
+    """
+    (tn, fp), (fn, tp) = pair_confusion(labels_true, labels_pred)
+    tn, fp, fn, tp = int(tn), int(fp), int(fn), int(tp)  # Python integers: no overflow
+    if fn == 0 and fp == 0:
+        return 1.0
+    return 2.0 * (tp * tn - fn * fp) / ((tp + fn) * (fn + tn) + (tp + fp) * (fp + tn))
 
 
 def space_metrics(gt_space, space, gt_storey=None, storey=None) -> dict:
