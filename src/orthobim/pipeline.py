@@ -4,8 +4,8 @@ A stage reads its params through its settings class (:mod:`orthobim.settings`), 
 every value of the groups it declares in ``dvc.yaml`` before any work; :func:`load_params`
 reads the file for it. :func:`stage_params` returns one group as a read-only attribute mapping
 for code outside the stages. :func:`run_stage` turns the project's expected errors into one
-line on stderr and exit code 2, with no traceback, and logs how long a stage run by DVC took
-(:data:`TIMES_DIR`).
+line on stderr and exit code 2, with no traceback, and logs what a stage run by DVC cost
+(:data:`TIMES_DIR`): wall time, CPU time, peak memory and its start-up.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ from orthobim.errors import OrthobimError, ParamsError
 
 PARAMS_FILE = "params.yaml"
 
-#: Where :func:`run_stage` logs each stage's duration, under the project (``DVC_ROOT``): one
-#: ``STAGE@NAME.json`` per stage DVC ran, as ``dvc repro`` names it. Beside the pipeline, never
+#: Where :func:`run_stage` logs each stage's cost, under the project (``DVC_ROOT``): one
+#: ``STAGE@NAME.json`` per stage DVC ran, as ``dvc repro`` names it (:func:`log_stage_time`). Beside the pipeline, never
 #: in it: not a declared output, not in git, so the same inputs still give the same bytes
 #: (dvc.lock hashes every declared output, ``cache: false`` or not). ``orthobim report`` reads it.
 TIMES_DIR = Path("logs") / "times"
@@ -131,8 +131,12 @@ def setup_logging(verbose: bool = False) -> None:
 
 
 def run_stage(main: Callable[[list[str] | None], None], argv: list[str] | None = None) -> int:
-    """Run a stage's ``main``; expected failures become one line on stderr and exit code 2."""
+    """Run a stage's ``main``; expected failures become one line on stderr and exit code 2.
+
+    A stage DVC ran successfully logs its cost (:func:`log_stage_time`, :func:`process_usage`).
+    """
     setup_logging()
+    startup = seconds_since_process_start()
     start = time.perf_counter()
     try:
         main(argv)
@@ -140,25 +144,65 @@ def run_stage(main: Callable[[list[str] | None], None], argv: list[str] | None =
         prog = Path(sys.argv[0]).stem or "orthobim"
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
-    log_stage_time(time.perf_counter() - start)
+    log_stage_time(time.perf_counter() - start, usage={**process_usage(), "startup_seconds": startup})
     return 0
 
 
-def log_stage_time(seconds: float, environ: Mapping[str, str] = os.environ) -> Path | None:
-    """Log a stage's wall-clock duration (seconds) to :data:`TIMES_DIR`, if DVC ran it.
+def seconds_since_process_start() -> float | None:
+    """Wall seconds since this process started, or None where that cannot be read.
+
+    Called as a stage's ``main`` begins, it is the stage's start-up: the interpreter and the
+    imports of its script. Linux only: the process's start in clock ticks since boot
+    (``/proc/self/stat``, field 22; ticks of 10 ms as a rule) against the boot-time clock it is
+    counted on.
+    """
+    try:
+        after_name = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()
+        started = int(after_name[19]) / os.sysconf("SC_CLK_TCK")  # field 22; field 3 is after_name[0]
+        elapsed = time.clock_gettime(time.CLOCK_BOOTTIME) - started
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
+    return elapsed if 0 <= elapsed < 86_400 else None
+
+
+def process_usage() -> dict[str, float | int]:
+    """What this process and the children it waited for have used so far.
+
+    Returns
+    -------
+    dict
+        ``cpu_seconds``: user and system CPU time of the process and its children (more than
+        the wall time where threads ran side by side); ``peak_memory_bytes``: the largest
+        resident set of the process or of any one child (``ru_maxrss``).
+    """
+    import resource
+
+    me, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = me.ru_utime + me.ru_stime + children.ru_utime + children.ru_stime
+    unit = 1 if sys.platform == "darwin" else 1024  # ru_maxrss is bytes on macOS, KiB on Linux
+    return {"cpu_seconds": cpu, "peak_memory_bytes": max(me.ru_maxrss, children.ru_maxrss) * unit}
+
+
+def log_stage_time(seconds: float, environ: Mapping[str, str] = os.environ,
+                   usage: Mapping[str, float | int | None] | None = None) -> Path | None:
+    """Log a stage's wall-clock duration (seconds) and cost to :data:`TIMES_DIR`, if DVC ran it.
 
     DVC names the stage (``DVC_STAGE``, e.g. ``fit_model@demo``) and the project (``DVC_ROOT``)
     in the environment of every command it runs; a script run by hand, or by a test, logs
     nothing. A queued or ``--temp`` experiment logs into its temporary copy, which goes.
-    Returns the file written, or None.
+    ``usage`` adds fields to the record (as :func:`run_stage` logs them: ``cpu_seconds``,
+    ``peak_memory_bytes``, ``startup_seconds``); ``seconds`` is the time of the stage's ``main``,
+    after its start-up. Returns the file written, or None.
     """
     stage, root = environ.get("DVC_STAGE"), environ.get("DVC_ROOT")
     if not stage or not root:
         return None
     path = Path(root) / TIMES_DIR / f"{stage}.json"
+    extra = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in (usage or {}).items()}
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        record = {"stage": stage, "seconds": round(seconds, 2), "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        record = {"stage": stage, "seconds": round(seconds, 2), **extra,
+                  "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
         path.write_text(json.dumps(record) + "\n", encoding="utf-8")
     except OSError as exc:  # a read-only project still gets its outputs; the log is a convenience
         log.warning("could not log the stage's time to %s: %s", path, exc)
