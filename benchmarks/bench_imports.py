@@ -1,11 +1,13 @@
 """Benchmark: what each stage script costs before it does any work (its imports).
 
-    python benchmarks/bench_imports.py [--repeat 3] [--out FILE.json]
+    python benchmarks/bench_imports.py [--repeat 3] [--root DIR] [--out FILE.json]
 
 For every script in stages/, ``python stages/X.py --help`` is run ``--repeat`` times with
 ``PYTHONPATH=src`` (as dvc.yaml runs it) and its best wall time kept (the machine is shared, so
 the best of a few runs is the least noisy); one more run with ``-X importtime`` tells how much
-of it each heavy library took (the self time of all its modules). A table is printed; ``--out`` writes it as JSON too.
+of it each heavy library took (the self time of all its modules). A table is printed; ``--out``
+writes it as JSON too. ``--root`` measures another checkout's stages/ and src/ (an older
+commit's, say, unpacked with ``git archive``), so that before and after run side by side.
 """
 
 from __future__ import annotations
@@ -82,9 +84,10 @@ def table(rows: list[dict]) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="runs of each --help (best kept)")
+    parser.add_argument("--root", type=Path, default=ROOT, help="the checkout whose stages/ and src/ are measured")
     parser.add_argument("--out", help="also write the rows as JSON here")
     args = parser.parse_args(argv)
-    rows = measure(repeat=args.repeat)
+    rows = measure(args.root.resolve(), repeat=args.repeat)
     print(table(rows))
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
