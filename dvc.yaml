@@ -277,6 +277,7 @@ stages:
       deps:
         - stages/parse_spaces.py
         - src/orthobim/__init__.py
+        - src/orthobim/cluster.py
         - src/orthobim/errors.py
         - src/orthobim/io.py
         - src/orthobim/pipeline.py
@@ -326,6 +327,7 @@ stages:
       deps:
         - stages/place_floorplan.py
         - src/orthobim/__init__.py
+        - src/orthobim/cluster.py
         - src/orthobim/errors.py
         - src/orthobim/floorplan.py
         - src/orthobim/footprints.py
@@ -508,6 +510,7 @@ stages:
         - stages/baseline.py
         - src/orthobim/__init__.py
         - src/orthobim/baseline.py
+        - src/orthobim/cluster.py
         - src/orthobim/errors.py
         - src/orthobim/frame.py
         - src/orthobim/io.py

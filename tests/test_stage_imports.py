@@ -39,7 +39,7 @@ MAY_IMPORT: dict[str, dict[str, str]] = {
     "sample_training": {"sklearn": "its module, orthobim.classify, holds the training too", **POINTS},
     "train_classifier": {"sklearn": "fits the trees", "matplotlib": "draws the confusion matrix", **POINTS},
     "classify_points": {"sklearn": "the trees it loads are scikit-learn's", **POINTS},
-    "parse_spaces": {"sklearn": "DBSCAN of the ceiling", "matplotlib": "draws spaces.png", **POINTS},
+    "parse_spaces": {"matplotlib": "draws spaces.png", **POINTS},  # DBSCAN: orthobim.cluster
     "extract_footprints": {**POINTS},
     "place_floorplan": {**POINTS},
     "fit_model": {"matplotlib": "draws plan.png", **POINTS},
@@ -47,8 +47,7 @@ MAY_IMPORT: dict[str, dict[str, str]] = {
     "export_ifc": {"ifcopenshell": "writes and validates the IFC", "ifctester": "checks it against the IDS",
                    "matplotlib": "draws model_3d.png"},
     "evaluate": {"matplotlib": "draws confusion.png", **POINTS},
-    "baseline": {"open3d": "RANSAC planes", "sklearn": "DBSCAN of the faces", "matplotlib": "draws baseline_plan.png",
-                 **POINTS},
+    "baseline": {"open3d": "RANSAC planes", "matplotlib": "draws baseline_plan.png", **POINTS},
     "evaluate_baseline": {},
     "report": {},
 }

@@ -18,7 +18,7 @@ of each; the paper runs it on its own classifier's wall points and scores it lik
 3. **Instances** (:func:`face_instances`). A plane holds every face on its line (a corridor
    wall and the room walls in line with it) and a strip of every wall crossing it, whose points
    are left out by their own normals (``normal_angle_deg``; the strip would stretch a face
-   past its end). DBSCAN (scikit-learn) on the others' position along the plane and height
+   past its end). DBSCAN (:func:`orthobim.cluster.dbscan`: scikit-learn's labels) on the others' position along the plane and height
    splits them into faces; clusters of fewer than ``min_instance_points`` points or shorter
    than ``min_length`` are dropped.
 4. **Pairing** (:func:`pair_faces`). Each face is linked to the nearest parallel face between
@@ -54,6 +54,7 @@ import pandas as pd
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from orthobim.cluster import dbscan
 from orthobim.errors import EmptyInputError
 from orthobim.frame import manhattan_frame, rotate_xy
 from orthobim.model import BuildingModel, model_to_world
@@ -235,16 +236,12 @@ def face_instances(xyz: np.ndarray, normals: np.ndarray, axis: int, *, settings:
         distance of its points to the face), ``facing`` (+1 or -1: the side across the face its
         points' normals point to on average, 0 if they cancel).
     """
-    from sklearn.cluster import DBSCAN
-
     own = np.abs(normals[:, 1 - axis]) >= math.cos(math.radians(settings.normal_angle_deg))
     xyz, normals = xyz[own], normals[own]
     if len(xyz) == 0:
         return []
     along, across = xyz[:, axis], xyz[:, 1 - axis]
-    labels = DBSCAN(eps=settings.dbscan_eps, min_samples=settings.dbscan_min_samples).fit_predict(
-        np.column_stack([along, xyz[:, 2]])
-    )
+    labels = dbscan(np.column_stack([along, xyz[:, 2]]), eps=settings.dbscan_eps, min_samples=settings.dbscan_min_samples)
     faces = []
     for label in np.unique(labels[labels >= 0]):
         sel = labels == label

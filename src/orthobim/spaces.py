@@ -32,6 +32,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from orthobim.cluster import dbscan
 from orthobim.errors import EmptyInputError
 from orthobim.schema import PointClass
 from orthobim.settings import Settings, integer, number
@@ -153,14 +154,10 @@ def cluster_ceiling(ceiling_xy: np.ndarray, eps: float, min_samples: int, min_po
     Clusters of at most ``min_points`` points (counted on the full cloud) become noise, as in
     Algorithm 1.
     """
-    # imported here: scikit-learn takes a second to load, and place_floorplan imports this
-    # module for the graph alone
-    from sklearn.cluster import DBSCAN
-
     if len(ceiling_xy) == 0:
         return np.empty(0, dtype=np.int64)
     kept, inverse = thin_xy(ceiling_xy, eps / 3.0)
-    reps = DBSCAN(eps=eps, min_samples=min_samples).fit_predict(ceiling_xy[kept])
+    reps = dbscan(ceiling_xy[kept], eps=eps, min_samples=min_samples)
     labels = reps[inverse]
     ids, counts = np.unique(labels[labels >= 0], return_counts=True)
     big = ids[counts > min_points]
