@@ -38,6 +38,7 @@ MAY_IMPORT: dict[str, dict[str, str]] = {
     # this stage runs for the training datasets only, never for a user's scan
     "sample_training": {"sklearn": "its module, orthobim.classify, holds the training too", **POINTS},
     "train_classifier": {"sklearn": "fits the trees", "matplotlib": "draws the confusion matrix", **POINTS},
+    "compare_classifiers": {"sklearn": "fits naive Bayes and the SVM", "matplotlib": "draws compare.png", **POINTS},
     "classify_points": {"sklearn": "the trees it loads are scikit-learn's", **POINTS},
     "parse_spaces": {"matplotlib": "draws spaces.png", **POINTS},  # DBSCAN: orthobim.cluster
     "extract_footprints": {**POINTS},
