@@ -28,6 +28,7 @@ bench: setup
 	$(VENV)/bin/dvc repro train_classifier
 	$(VENV)/bin/python benchmarks/bench_buildings.py
 	$(VENV)/bin/python benchmarks/bench_matrix.py
+	$(VENV)/bin/python benchmarks/bench_speed.py
 	$(VENV)/bin/python benchmarks/bench_real.py
 
 # re-resolve the pinned dependency set (requirements.lock) from pyproject.toml's ranges
