@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping
-from functools import partial
 from dataclasses import dataclass
+from functools import partial
 
 import networkx as nx
 import numpy as np
@@ -35,8 +35,8 @@ from scipy.spatial import cKDTree
 
 from orthobim.cluster import dbscan
 from orthobim.errors import EmptyInputError
-from orthobim.schema import PointClass
 from orthobim.parallel import Parallel, map_parts
+from orthobim.schema import PointClass
 from orthobim.settings import Settings, group, integer, number
 
 log = logging.getLogger("orthobim.parse_spaces")
