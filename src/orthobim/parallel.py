@@ -95,7 +95,9 @@ def map_parts(fn: Callable[[Any], T], parts: Sequence[Any], *, settings: Paralle
 def _run(client, fn, parts: Sequence[Any], what: str) -> list:
     from distributed import as_completed
 
-    futures = client.map(fn, parts, pure=False)
+    # the parts go to the workers as data of their own, not inside the task graph (a storey is
+    # hundreds of MB of points: distributed warns of, and is slow with, graphs that large)
+    futures = client.map(fn, client.scatter(list(parts)), pure=False)
     index = {future.key: i for i, future in enumerate(futures)}
     done = 0
     for future in as_completed(futures):
