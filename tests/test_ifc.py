@@ -226,7 +226,15 @@ def test_opening_voids_the_shared_wall_at_the_door(written):
     matrix = ifcopenshell.util.placement.get_local_placement(opening.ObjectPlacement)
     assert matrix[:3, 3] == pytest.approx((4.0, 2.5, 0.0))
     profile = opening.Representation.Representations[0].Items[0].SweptArea
-    assert (profile.XDim, profile.YDim) == pytest.approx((0.9, 0.15 + 2 * orthobim.ifc.OPENING_OVERCUT))
+    assert (profile.XDim, profile.YDim) == pytest.approx((0.9, 0.15 + 2 * SETTINGS.opening_overcut))
+
+
+def test_the_opening_overcut_is_the_params_value(tmp_path, two_room_model):
+    path = tmp_path / "flush.ifc"
+    write_ifc(two_room_model, path, DATASET, settings=settings(ExportIfc, opening_overcut=0.0))
+    opening = ifcopenshell.open(str(path)).by_type("IfcOpeningElement")[0]
+    profile = opening.Representation.Representations[0].Items[0].SweptArea
+    assert (profile.XDim, profile.YDim) == pytest.approx((0.9, 0.15))  # flush with the 0.15 m wall's faces
 
 
 def test_shared_wall_bounds_both_spaces(written):

@@ -18,8 +18,8 @@ What is written, and why
   representation (its centre-line from (0, 0) to (length, 0) in the wall's own frame) and a
   ``Body``: an IfcRectangleProfileDef of length x thickness centred on the axis, extruded by the
   wall's height (SweptSolid). The wall's placement is its start point at its base, x along the
-  wall. Openings become IfcOpeningElement voids (IfcRelVoidsElement), boxes a little thicker than
-  the wall so that every viewer's boolean cuts clean through.
+  wall. Openings become IfcOpeningElement voids (IfcRelVoidsElement), boxes thicker than the
+  wall by ``opening_overcut`` on each side, so that every viewer's boolean cuts clean through.
 * **Layers and types.** Every wall is an occurrence of an IfcWallType (STANDARD) named after its
   thickness, "Wall 213.4 mm" (walls of equal thickness, to the micrometre, share it), declared in
   the project and holding an IfcMaterialLayerSet of the same name: one IfcMaterialLayer of the
@@ -160,6 +160,10 @@ class ExportIfc(Settings):
     filling_depth : float, metres
         Thickness of the box that stands for a door's or window's leaf (its Body), centred in
         the wall: the scan gives an opening's width and height, not what fills it.
+    opening_overcut : float, metres
+        How far an opening's box (IfcOpeningElement) reaches beyond each face of its wall, so
+        that a viewer's boolean cut goes clean through it; 0 cuts flush with the faces, which
+        some kernels leave as a skin.
     on_ids_failure : {"fail", "warn"}
         What the stage does when the IFC file breaks a specification of the project's IDS
         (``ids/orthobim_model.ids``, see :func:`check_ids`): fail (the default: a model that
@@ -172,6 +176,7 @@ class ExportIfc(Settings):
     GROUP = "export_ifc"
 
     filling_depth: float = number(low=0, low_open=True, unit="m")
+    opening_overcut: float = number(low=0, unit="m")
     on_ids_failure: str = choice("fail", "warn")
     picture: IfcPicture = group(IfcPicture, param="export_ifc.picture")
 
@@ -186,9 +191,6 @@ FIXED_TIMESTAMP = "1970-01-01T00:00:00"
 #: IfcProjectedCRS.Name when the model has no ``crs``: not an EPSG code, so no reader mistakes the
 #: local scan frame for a real map projection.
 PLACEHOLDER_CRS = "orthobim:unknown-scan-crs"
-
-#: How far (metres) an opening's box reaches beyond each face of its wall, so boolean cuts are clean.
-OPENING_OVERCUT = 0.05
 
 #: IfcMaterial.Name of the one material every layer is made of: a scan measures thicknesses, not
 #: materials. Layer sets are named after their element and thickness ("Wall 213.4 mm"), never so.
@@ -805,7 +807,7 @@ class _Writer:
                 at = start + u * direction
                 self.place(opening, (at[0], at[1], w.base + o.sill - self.height), direction)
                 self.represent(opening, _box_representation(
-                    self.f, self.body, o.width, thickness + 2 * OPENING_OVERCUT, o.height, 0.0))
+                    self.f, self.body, o.width, thickness + 2 * self.settings.opening_overcut, o.height, 0.0))
                 self.add_filling(opening, o, f"{wall_id}/{k}", w, start, direction)
 
     def add_filling(self, opening, o: Opening, key: str, w: Wall, start, direction) -> None:
