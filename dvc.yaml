@@ -393,7 +393,7 @@ stages:
       cmd: >-
         PYTHONPATH=src python stages/detect_openings.py data/${key}/spaces.parquet data/${key}/fitted_model.json
         data/${key}/adjacency.json data/${key}/model.json data/${key}/adjacency_doors.json
-        --metrics metrics/${key}/detect_openings.json
+        --metrics metrics/${key}/detect_openings.json --picture data/${key}/openings.png
       deps:
         - stages/detect_openings.py
         - src/orthobim/__init__.py
@@ -404,6 +404,7 @@ stages:
         - src/orthobim/io.py
         - src/orthobim/model.py
         - src/orthobim/openings.py
+        - src/orthobim/openings_plots.py
         - src/orthobim/pipeline.py
         - src/orthobim/schema.py
         - src/orthobim/settings.py
@@ -417,6 +418,8 @@ stages:
         - data/${key}/adjacency_doors.json
         - metrics/${key}/detect_openings.json:
             cache: false
+      plots:
+        - data/${key}/openings.png
 
   export_ifc:
     foreach: ${datasets}
@@ -595,6 +598,8 @@ stages:
         - metrics/${key}/spaces.json
         - metrics/${key}/fit_model.json
         - metrics/${key}/model.json
+        - metrics/${key}/detect_openings.json
+        - metrics/${key}/openings.json
         - metrics/${key}/baseline_scores.json
         - metrics/sweeps
         - data/${key}/storeys.json
@@ -603,5 +608,6 @@ stages:
         - data/${key}/spaces.png
         - data/${key}/plan.png
         - data/${key}/model_3d.png
+        - data/${key}/openings.png
       outs:
         - data/${key}/report.html

@@ -281,6 +281,11 @@ detect_openings:
   reveal_spread: 0.5          # a jamb's points span this share of the opening's height, a head's or sill's of its width
   min_window_head: 1.2        # a window's head is at least this high (a gap under a desk is none)
   min_evidence: 1             # edges seen inside the wall (jambs, head, sill; points seen through count as one)
+  picture:                    # openings.png: each storey's plan with its openings, then the walls' elevations
+    max_walls: 30             # elevations drawn at most: walls with openings first, then the longest
+    columns: 5                # elevations per row
+    max_points: 60000         # points drawn per panel at most
+    dpi: 80                   # resolution (dots per inch)
 
 # The IFC writer. Openings are filled by an IfcDoor (sill at the wall's base) or IfcWindow, each a
 # thin box in the wall; every file is checked against ids/orthobim_model.ids (metrics/NAME/ids.json).

@@ -233,8 +233,44 @@ def test_the_stage_writes_the_model_with_its_openings_and_the_marked_graph(tmp_p
                                              "nodes": [{"id": 1}, {"id": 2}], "edges": [{"source": 1, "target": 2}]})
     monkeypatch.chdir(root)
     out = [str(tmp_path / f) for f in ("spaces.parquet", "fitted.json", "adjacency.json", "model.json", "doors.json")]
-    stage.main(out + ["--metrics", str(tmp_path / "metrics.json")])
+    stage.main(out + ["--metrics", str(tmp_path / "metrics.json"), "--picture", str(tmp_path / "openings.png")])
     (door,) = read_model(tmp_path / "model.json").openings
     _check(door, "door", *DOOR)
     assert read_json(tmp_path / "doors.json")["edges"] == [{"source": 1, "target": 2, "door": True, "doors": ["w0/0"]}]
     assert read_json(tmp_path / "metrics.json")["n_doors"] == 1
+    assert (tmp_path / "openings.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _colour_pixels(path, rgb, tol=0.04) -> int:
+    import matplotlib.image
+
+    image = matplotlib.image.imread(str(path))[..., :3]
+    return int((np.abs(image - np.asarray(rgb)).max(axis=-1) < tol).sum())
+
+
+@pytest.mark.parametrize("openings, doors, windows", [([DOOR, (4.0, 5.2, 0.9, 2.3)], True, True), ([], False, False)])
+def test_the_openings_picture_shows_the_doors_and_windows_found(tmp_path, openings, doors, windows):
+    """openings.png: a door's orange and a window's blue where they were found, neither on a plain wall."""
+    from orthobim.openings_plots import DOOR as DOOR_RGB, WINDOW as WINDOW_RGB, plot_openings
+
+    scene = Scene(openings=openings)
+    pts = scene.points()
+    model, _ = detect_openings(scene.model, pts[["x", "y", "z"]].to_numpy(), pts["class"].to_numpy(),
+                               pts["storey"].to_numpy(), settings=SETTINGS)
+    assert [o.kind for o in model.openings] == ["door", "window"][:len(openings)]
+    path = tmp_path / "openings.png"
+    plot_openings(model, pts[["x", "y", "z"]].to_numpy(), pts["storey"].to_numpy(), path, picture=SETTINGS.picture,
+                  margin=SETTINGS.margin, face_band=SETTINGS.face_search + SETTINGS.face_band)
+    assert (_colour_pixels(path, DOOR_RGB) > 50) is doors
+    assert (_colour_pixels(path, WINDOW_RGB) > 50) is windows
+
+
+def test_elevations_show_the_walls_with_openings_first_then_the_longest():
+    from orthobim.openings_plots import elevation_order
+
+    walls = tuple(Wall(id=f"w{k}", storey=0, start=(0.0, float(k)), end=(length, float(k)), thickness=0.2, height=2.8)
+                  for k, length in enumerate((2.0, 5.0, 3.0, 4.0)))
+    model = BuildingModel(storeys=(Storey(id=0, elevation=0.0),), walls=walls, spaces=(),
+                          openings=(Opening(wall="w2", kind="door", position=1.0, width=0.9, sill=0.0, head=2.1),))
+    assert [w.id for w in elevation_order(model, 3)] == ["w2", "w1", "w3"]
+    assert elevation_order(model, 0) == []

@@ -22,7 +22,7 @@ from orthobim.report import DATA_FILES, METRICS_FILES, ReportInputs, render_repo
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMO = ROOT / "metrics" / "demo"
-PICTURES = ("confusion.png", "spaces.png", "plan.png", "model_3d.png")
+PICTURES = ("confusion.png", "spaces.png", "plan.png", "model_3d.png", "openings.png")
 # the smallest valid PNG: 1 x 1 pixel; each picture gets its own last byte of text chunk
 PNG = base64.b64decode(
     "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8BQDwAEhQGAhKmMIQAAAABJRU5ErkJggg=="
@@ -35,7 +35,8 @@ def _project(tmp_path: Path, name: str = "demo", truth: bool = True) -> Path:
     metrics, data = tmp_path / "metrics" / name, tmp_path / "data" / name
     metrics.mkdir(parents=True)
     data.mkdir(parents=True)
-    for f in ("ingest", "subsample", "remove_noise", "classification", "parse_spaces", "spaces", "fit_model", "model"):
+    for f in ("ingest", "subsample", "remove_noise", "classification", "parse_spaces", "spaces", "fit_model", "model",
+              "detect_openings", "openings"):
         shutil.copy(DEMO / f"{f}.json", metrics / f"{f}.json")
     storeys = {"storeys": [{"id": 0, "floor": -0.0001, "ceiling": 2.92, "n_points": 600},
                            {"id": 1, "floor": 3.63, "ceiling": 6.46, "n_points": 500}]}
@@ -88,6 +89,12 @@ def test_the_page_shows_the_scores_it_was_given(tmp_path):
     walls = json.loads((DEMO / "model.json").read_text())["walls"]
     shown = f"{walls[0]['matching']:.3f} ({walls[0]['n_matched']}/{walls[0]['n_reference']})"
     assert shown in page and f"{100 * walls[0]['displacement']:.1f} cm" in page  # walls at each buffer, displacement
+    openings = json.loads((DEMO / "openings.json").read_text())
+    window = openings["window"]
+    assert f"<p>{openings['n_doors']} doors and {openings['n_windows']} windows found.</p>" in page
+    assert (f"<td>window</td><td>{window['n_matched']} of {window['n_reference']}</td>"
+            f"<td>{window['precision']:.3f}</td><td>{window['recall']:.3f}</td><td>{window['f1']:.3f}</td>"
+            f"<td>{100 * window['width']:.1f} cm</td>") in page
 
 
 def test_names_and_sweep_cells_are_escaped(tmp_path):

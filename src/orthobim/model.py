@@ -485,8 +485,8 @@ class Opening:
     """A door or window: a hole through wall ``wall``, centred ``position`` metres along it from its start.
 
     ``width`` along the wall; ``sill`` and ``head`` are its bottom and top above the wall's
-    base (metres; a door's sill is 0). Nothing in the pipeline finds openings yet: a fitted
-    model carries an empty list, the simulator's reference its true ones.
+    base (metres; a door's sill is 0). ``fit_model`` writes none; ``detect_openings`` finds
+    them in the points (:mod:`orthobim.openings`), the simulator's reference carries its true ones.
     """
 
     wall: Hashable

@@ -33,8 +33,9 @@ from shapely.geometry import Point, Polygon
 
 from orthobim.fitting import face_position
 from orthobim.model import BuildingModel, Opening, Wall
+from orthobim.openings_plots import OpeningsPicture
 from orthobim.schema import PointClass
-from orthobim.settings import Settings, integer, names, number
+from orthobim.settings import Settings, group, integer, names, number
 
 log = logging.getLogger("orthobim.detect_openings")
 
@@ -90,6 +91,8 @@ class DetectOpenings(Settings):
     min_evidence : int, edges
         An opening needs this many of its edges (jambs, head, sill) seen inside the wall, or
         points seen through it beyond a one-faced wall counting as one more.
+    picture : OpeningsPicture
+        How ``openings.png`` is drawn (``detect_openings.picture``, see :mod:`orthobim.openings_plots`).
     """
 
     GROUP = "detect_openings"
@@ -115,6 +118,7 @@ class DetectOpenings(Settings):
     reveal_spread: float = number(low=0, high=1, unit="fraction")
     min_window_head: float = number(low=0, unit="m")
     min_evidence: int = integer(low=0, unit="edges")
+    picture: OpeningsPicture = group(OpeningsPicture, param="detect_openings.picture")
 
     def validate(self, fail):
         if self.max_width <= self.min_width:
@@ -406,6 +410,11 @@ def _plane(values: np.ndarray, spread: np.ndarray, min_spread: float, p: DetectO
     return None if best is None else best[1]
 
 
+def evidence_points(cls: np.ndarray, settings: DetectOpenings) -> np.ndarray:
+    """Which points (of class codes ``cls``) may show a wall's faces and reveals: those of ``settings.classes``."""
+    return np.isin(cls, [int(PointClass[c.upper()]) for c in settings.classes])
+
+
 def detect_openings(model: BuildingModel, xyz: np.ndarray, cls: np.ndarray, storey: np.ndarray, *,
                     settings: DetectOpenings) -> tuple[BuildingModel, dict]:
     """Every wall's doors and windows, written into the model; and a report.
@@ -430,8 +439,7 @@ def detect_openings(model: BuildingModel, xyz: np.ndarray, cls: np.ndarray, stor
         Counts per kind and per storey, and how the edges were found.
     """
     p = settings
-    codes = [int(PointClass[c.upper()]) for c in p.classes]
-    keep = np.isin(cls, codes)
+    keep = evidence_points(cls, p)
     openings, how_counts = [], {}
     by_storey = {}
     for s in np.unique(storey[keep]):

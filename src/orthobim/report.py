@@ -44,9 +44,12 @@ METRICS_FILES = (
     "spaces.json",
     "fit_model.json",
     "model.json",
+    "detect_openings.json",
+    "openings.json",
 )
 #: The files of ``data/NAME/`` the page reads.
-DATA_FILES = ("storeys.json", "adjacency.json", "confusion.png", "spaces.png", "plan.png", "model_3d.png")
+DATA_FILES = ("storeys.json", "adjacency.json", "confusion.png", "spaces.png", "plan.png", "model_3d.png",
+              "openings.png")
 #: Rows of a sweep's CSV shown under its curve; a longer table says how many it left out.
 MAX_CSV_ROWS = 60
 
@@ -330,6 +333,27 @@ def _section_model(m: Mapping[str, Any], model_png: str | None) -> str:
     return "".join(parts)
 
 
+def _section_openings(m: Mapping[str, Any], openings_png: str | None) -> str:
+    found, scores = m.get("detect_openings") or {}, m.get("openings") or {}
+    parts = []
+    if found:
+        rows = [[esc(s), fmt(c.get("doors")), fmt(c.get("windows"))] for s, c in sorted((found.get("storeys") or {}).items())]
+        parts.append(f"<p>{fmt(found.get('n_doors'))} doors and {fmt(found.get('n_windows'))} windows found.</p>")
+        if rows:
+            parts.append(table(["storey", "doors", "windows"], rows))
+    if scores.get("has_reference"):
+        rows = []
+        for kind in ("door", "window"):
+            k = scores.get(kind) or {}
+            rows.append([kind, f"{fmt(k.get('n_matched'))} of {fmt(k.get('n_reference'))}", fmt(k.get("precision")),
+                         fmt(k.get("recall")), fmt(k.get("f1")), cm(k.get("width")), cm(k.get("sill")), cm(k.get("head"))])
+        parts.append(table(["kind", "matched", "precision", "recall", "F1", "width error", "sill error", "head error"],
+                           rows, "against the reference: within 10 cm of centre and width, one to one"))
+    parts.append(figure(openings_png, "doors (orange) and windows (blue): each storey's plan, then the walls' "
+                        "elevations, their points seen square-on (dark: inside the wall)", "no openings.png"))
+    return "".join(parts)
+
+
 def _section_walls(m: Mapping[str, Any], baseline: Any, baseline_given: bool) -> str:
     ours = m.get("model")
     if ours is None:
@@ -421,6 +445,7 @@ SECTIONS = (
     ("spaces", "Spaces"),
     ("plan", "Floor plan"),
     ("model", "Model"),
+    ("openings", "Doors and windows"),
     ("walls", "Wall accuracy"),
     ("sweeps", "Sweeps"),
 )
@@ -450,6 +475,7 @@ def render_report(inputs: ReportInputs) -> str:
         "spaces": _section_spaces(m, _json(d / "adjacency.json"), _png(d / "spaces.png")),
         "plan": _section_plan(m, _png(d / "plan.png")),
         "model": _section_model(m, _png(d / "model_3d.png")),
+        "openings": _section_openings(m, _png(d / "openings.png")),
         "walls": _section_walls(m, baseline, inputs.baseline is not None),
         "sweeps": _section_sweeps(inputs.sweeps),
     }
