@@ -261,3 +261,15 @@ def test_experiment_names_are_valid_git_refs():
             name = experiment_name(study, point)
             run = subprocess.run(["git", "check-ref-format", f"refs/exps/{name}"], capture_output=True)
             assert run.returncode == 0, name
+
+
+def test_a_dvc_call_returns_when_its_command_does_not_when_a_worker_it_left_does(tmp_path):
+    """`dvc queue start` leaves a worker behind holding the call's output: the call must not wait for it."""
+    import time
+
+    from orthobim.sweeps import _dvc
+
+    start = time.monotonic()
+    run = _dvc(["sh", "-c", "sleep 30 & echo started"], tmp_path, lambda *a, **k: None)
+    assert time.monotonic() - start < 15  # not the worker's 30 s
+    assert run.stdout.strip() == "started"

@@ -414,10 +414,18 @@ def dvc_env() -> dict[str, str]:
 
 
 def _dvc(cmd: list[str], cwd, echo) -> subprocess.CompletedProcess:
+    """Run a dvc command, its output to a file: ``dvc queue start`` leaves a worker holding
+    whatever it was given as output, and a pipe would keep this call waiting until the queue
+    is empty (every run then reported as taking no time)."""
+    import tempfile
+
     echo("$ " + " ".join(cmd), flush=True)
-    run = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, env=dvc_env())
+    with tempfile.TemporaryFile(mode="w+") as out:
+        run = subprocess.run(cmd, cwd=cwd, stdout=out, stderr=subprocess.STDOUT, text=True, env=dvc_env())
+        out.seek(0)
+        run.stdout = out.read()
     if run.returncode != 0:
-        raise SweepError(f"`{' '.join(cmd)}` failed: {(run.stderr or run.stdout).strip()[-500:]}")
+        raise SweepError(f"`{' '.join(cmd)}` failed: {run.stdout.strip()[-500:]}")
     return run
 
 
