@@ -281,6 +281,8 @@ detect_openings:
   reveal_spread: 0.5          # a jamb's points span this share of the opening's height, a head's or sill's of its width
   min_window_head: 1.2        # a window's head is at least this high (a gap under a desk is none)
   min_evidence: 1             # edges seen inside the wall (jambs, head, sill; points seen through count as one)
+  frame: 1.0                  # the wall beside an opening (outside the others) is looked at this far on each side
+  min_frame_cover: 0.3        # and must be seen over this share of it: a gap in a seen wall, not in an unscanned one
   picture:                    # openings.png: each storey's plan with its openings, then the walls' elevations
     max_walls: 30             # elevations drawn at most: walls with openings first, then the longest
     columns: 5                # elevations per row

@@ -40,6 +40,36 @@ def _read(path: Path):
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+#: S3DIS class ids of the openings (the scan's README); an instance nearer no wall than this (m)
+#: is none of its openings, and its points' span is taken between these quantiles.
+S3DIS_OPENINGS = {5: "window", 6: "door"}
+INSTANCE_DISTANCE, INSTANCE_TRIM = 0.5, 0.01
+
+
+def s3dis_openings(work: Path, name: str, scan: Path) -> dict | None:
+    """Doors and windows of a labelled S3DIS scan scored as evaluate scores them, its labelled
+    instances made the reference on the fitted walls (:func:`openings_from_instances`)."""
+    import numpy as np
+    from plyfile import PlyData
+
+    from orthobim.evaluate.openings import evaluate_openings, openings_from_instances
+    from orthobim.evaluate.settings import Evaluate
+    from orthobim.model import read_model
+
+    model_path = work / "data" / name / "model.json"
+    if not model_path.is_file():
+        return None
+    vertex = PlyData.read(str(scan))["vertex"].data
+    xyz = np.column_stack([vertex["x"], vertex["y"], vertex["z"]]).astype(np.float64)
+    kinds = np.array([S3DIS_OPENINGS.get(int(c), "") for c in vertex["class"]])
+    model = read_model(model_path)
+    reference = openings_from_instances(model, xyz, kinds, np.asarray(vertex["instance"]),
+                                        max_distance=INSTANCE_DISTANCE, trim=INSTANCE_TRIM)
+    scores = evaluate_openings(reference, model, settings=Evaluate.from_params(work / "params.yaml"))
+    return {kind: {k: scores[kind][k] for k in ("n_reference", "n_result", "n_matched", "precision", "recall", "f1",
+                                                "width", "sill", "head")} for kind in ("door", "window")}
+
+
 def summarise(work: Path, name: str) -> dict:
     m = work / "metrics" / name
     ingest, noise, cls = _read(m / "ingest.json"), _read(m / "remove_noise.json"), _read(m / "classification.json")
@@ -102,10 +132,12 @@ def _run(work: Path, names: list[str], args) -> int:
     for name in names:
         if name in failures:
             continue
+        scan, labels = SCANS[name]
         print(f"{name}: dvc repro", flush=True)
         run = repro(work, dataset_targets(work, name), ["--no-run-cache"] if args.no_run_cache else [])
         results[name] = {
             **summarise(work, name),
+            **({"openings": s3dis_openings(work, name, REAL / scan)} if labels == "s3dis" else {}),
             "timings_s": run.of(name),  # stages dvc ran, seconds each
             "wall_s": run.wall,
             "reused": run.of(name, "unchanged") + run.of(name, "restored"),

@@ -156,3 +156,35 @@ def test_a_fitted_wall_running_past_its_reference_walls_end_still_holds_their_do
     scores = evaluate_openings(reference, result, settings=SETTINGS)
     assert (scores["door"]["n_matched"], scores["door"]["f1"]) == (2, 1.0)
     assert scores["door"]["centre"] == pytest.approx((0.01 + (0.02 ** 2 + 0.01 ** 2) ** 0.5) / 2)
+
+
+def test_labelled_door_and_window_instances_become_the_nearest_walls_openings():
+    """An S3DIS-style scan's door (an open leaf standing off the wall) and window, each on the wall it lies at."""
+    import numpy as np
+
+    from orthobim.evaluate.openings import openings_from_instances
+
+    rng = np.random.default_rng(3)
+    model = _result([])  # f1 runs from x = 10 to x = 0 on y = 0.01, f3 along y = 1
+
+    def box(x0, x1, y0, y1, z0, z1, n=2000):
+        return np.column_stack([rng.uniform(x0, x1, n), rng.uniform(y0, y1, n), rng.uniform(z0, z1, n)])
+
+    door = box(7.1, 8.0, -0.05, 0.05, 0.0, 2.1)  # its frame in f1
+    leaf = box(7.1, 7.15, -0.9, 0.0, 0.0, 2.05, n=300)  # the leaf standing open on the outer side
+    window = box(2.0, 3.5, 0.95, 1.05, 0.9, 2.3)  # in f3
+    far = box(4.0, 5.0, 3.0, 3.1, 0.0, 2.0)  # a door standing in no wall
+    xyz = np.vstack([door, leaf, window, far])
+    kinds = np.array(["door"] * (len(door) + len(leaf)) + ["window"] * len(window) + ["door"] * len(far))
+    instances = np.array([1] * (len(door) + len(leaf)) + [2] * len(window) + [3] * len(far))
+    found = openings_from_instances(model, xyz, kinds, instances, max_distance=0.5, trim=0.01)
+    (d, w) = found.openings
+    assert (d.wall, d.kind, d.extra["id"]) == ("f1", "door", "door 1")
+    assert d.position == pytest.approx(10 - 7.55, abs=0.02)  # f1 runs from x = 10
+    assert d.width == pytest.approx(0.98 * 0.9, abs=0.02) and d.sill == 0.0 and d.head == pytest.approx(2.08, abs=0.02)
+    assert (w.wall, w.kind) == ("f3", "window")
+    # uniform points trimmed at their 1 % quantiles: 98 % of the span
+    assert (w.position, w.width, w.head - w.sill) == pytest.approx((2.75, 0.98 * 1.5, 0.98 * 1.4), abs=0.02)
+    # scored against themselves, all match
+    scores = evaluate_openings(found, found, settings=SETTINGS)
+    assert scores["door"]["f1"] == scores["window"]["f1"] == 1.0

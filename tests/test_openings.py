@@ -274,3 +274,17 @@ def test_elevations_show_the_walls_with_openings_first_then_the_longest():
                           openings=(Opening(wall="w2", kind="door", position=1.0, width=0.9, sill=0.0, head=2.1),))
     assert [w.id for w in elevation_order(model, 3)] == ["w2", "w1", "w3"]
     assert elevation_order(model, 0) == []
+
+
+def test_a_gap_in_a_wall_scanned_in_streaks_is_no_opening():
+    """A wall seen only in narrow strips (and along its top) is all gaps: even where a jamb shows, none says where a door is."""
+    scene = Scene(openings=[DOOR])
+    assert [o.kind for o in scene.detect()[0]] == ["door"]
+    for k, part in enumerate(scene.parts):
+        face = (part["class"] == WALL) & (np.abs(part["y"]) > scene.t / 2 - 0.02)
+        strip = (np.mod(part["x"], 1.0) < 0.1) | (part["z"] > 2.5)
+        scene.parts[k] = part[~face | strip]
+    assert scene.detect()[0] == ()
+    # what the wall beside it rules out: a "door" between two strips, half a metre from the real one
+    (spurious,) = scene.detect(min_frame_cover=0.0)[0]
+    assert abs(spurious.position - (DOOR[0] + DOOR[1]) / 2) > 0.5

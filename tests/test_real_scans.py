@@ -30,6 +30,8 @@ from orthobim.floorplan import PlaceFloorplan, place_floorplan
 from orthobim.footprints import ExtractFootprints, extract_footprints
 from orthobim.frame import manhattan_frame
 from orthobim.levels import SeparateLevels, separate_levels
+from orthobim.model import assemble_model
+from orthobim.openings import DetectOpenings, detect_openings
 from orthobim.preprocess import RemoveNoise, Subsample, remove_noise, subsample
 from orthobim.readers import read_scan
 from orthobim.schema import PointClass
@@ -98,9 +100,10 @@ def _run(path: Path, labels: str, model, fit: bool = False) -> dict:
         place = settings(PlaceFloorplan)
         plans, _ = place_floorplan(local[:, :2], cls, space, footprints, [(int(a), int(b)) for a, b in graph.edges],
                                    np.random.default_rng(place.seed), settings=place)
-        walls, _, _, _ = fit_model(plans, local, cls, space, storey, storeys["storeys"], frame.origin[2],
-                                   settings=settings(FitModel))
+        walls, spaces, slabs, report = fit_model(plans, local, cls, space, storey, storeys["storeys"], frame.origin[2],
+                                                 settings=settings(FitModel))
         run["walls"] = walls
+        run["model"] = assemble_model(path.stem, frame, storeys["storeys"], walls, spaces, slabs, report)
     return run
 
 
@@ -148,6 +151,33 @@ def test_s3dis_room_is_one_space_with_four_walls(s3dis):
     x0, y0, x1, y1 = fp.polygon.bounds
     assert sorted([x1 - x0, y1 - y0]) == pytest.approx([6.0, 6.3], abs=0.35)  # the room is about 6.1 x 6.4 m
     assert min(_footprints_on_the_scan(s3dis)) >= 0.95  # 0.977
+
+
+def test_s3dis_room_door_is_found_where_its_labels_are(s3dis):
+    """Its labelled door and window instances made the reference on the fitted walls (as bench_real scores them).
+
+    Today one of its two doors (the other, standing open, is read as a low window) and neither
+    window (their glass was scanned as a surface in the wall: no gap), and three false windows;
+    a change that loses the door, calls it something else or adds false openings fails here.
+    """
+    from plyfile import PlyData
+
+    from orthobim.evaluate.openings import evaluate_openings, openings_from_instances
+    from orthobim.evaluate.settings import Evaluate
+
+    points = s3dis["points"]
+    model, _ = detect_openings(s3dis["model"], points[["x", "y", "z"]].to_numpy(), points["class"].to_numpy(),
+                               points["storey"].to_numpy(), settings=settings(DetectOpenings))
+    vertex = PlyData.read(str(_scan("s3dis_room_labelled.ply")))["vertex"].data
+    kinds = np.select([vertex["class"] == 6, vertex["class"] == 5], ["door", "window"], "")
+    reference = openings_from_instances(model, np.column_stack([vertex["x"], vertex["y"], vertex["z"]]), kinds,
+                                        np.asarray(vertex["instance"]), max_distance=0.5, trim=0.01)
+    assert [o.kind for o in reference.openings] == ["door", "door", "window", "window"]
+    scores = evaluate_openings(reference, model, settings=settings(Evaluate))
+    door = scores["door"]
+    assert (door["n_matched"], door["n_result"]) == (1, 1)  # the door at y 0.7-1.6 m, and no false door
+    assert door["width"] <= 0.08 and door["head"] <= 0.10  # 5.8 and 8.3 cm today
+    assert scores["window"]["n_result"] <= 3
 
 
 # --- the NavVis room: instance labels, no floor or ceiling --------------------------------------------

@@ -91,6 +91,12 @@ class DetectOpenings(Settings):
     min_evidence : int, edges
         An opening needs this many of its edges (jambs, head, sill) seen inside the wall, or
         points seen through it beyond a one-faced wall counting as one more.
+    frame : float, metres
+        The wall beside an opening is looked at over this width on each side (up to the wall's
+        ends), over the opening's height, outside every opening found in the wall.
+    min_frame_cover : float, fraction
+        An opening is a gap in a seen wall: at least this share of those cells are seen. A wall
+        scanned in streaks is mostly gaps, none of which says where its doors are.
     picture : OpeningsPicture
         How ``openings.png`` is drawn (``detect_openings.picture``, see :mod:`orthobim.openings_plots`).
     """
@@ -118,6 +124,8 @@ class DetectOpenings(Settings):
     reveal_spread: float = number(low=0, high=1, unit="fraction")
     min_window_head: float = number(low=0, unit="m")
     min_evidence: int = integer(low=0, unit="edges")
+    frame: float = number(low=0, low_open=True, unit="m")
+    min_frame_cover: float = number(low=0, high=1, unit="fraction")
     picture: OpeningsPicture = group(OpeningsPicture, param="detect_openings.picture")
 
     def validate(self, fail):
@@ -374,7 +382,38 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
             continue
         out.append({"kind": kind, "position": 0.5 * (left + right), "width": right - left, "sill": sill,
                     "head": head, "evidence": evidence, "edges": how})
-    return _distinct(out)
+    return _framed(_distinct(out), empty, p)
+
+
+def _framed(found: list[dict], empty: np.ndarray, p: DetectOpenings) -> list[dict]:
+    """The openings of ``found`` that are gaps in a seen wall (``empty``: the cells no seen face holds).
+
+    Beside each opening, within ``frame`` on both sides (up to the wall's ends) and between its
+    sill and head, the wall's cells outside every opening found in it must be seen for at least
+    ``min_frame_cover`` of them: a wall scanned in streaks is mostly gaps, and none of them says
+    where its doors are. An opening with less such wall beside it than the grid's growth
+    (``2 * close_radius`` and a cell) spans its wall and is none.
+    """
+    n_along, n_h = empty.shape
+    w = max(1, int(round(p.frame / p.cell)))
+    free = np.ones(n_along, dtype=bool)
+    for o in found:
+        a, b = o["position"] - o["width"] / 2, o["position"] + o["width"] / 2
+        free[max(int(np.floor(a / p.cell)), 0):min(int(np.ceil(b / p.cell)), n_along)] = False
+    out = []
+    for o in found:
+        i0 = int(np.floor((o["position"] - o["width"] / 2) / p.cell))
+        i1 = int(np.ceil((o["position"] + o["width"] / 2) / p.cell))
+        j0 = max(int(np.floor((o["sill"] - p.floor_clear) / p.cell)), 0)
+        j1 = min(max(int(np.ceil((o["head"] - p.floor_clear) / p.cell)), j0 + 1), n_h)
+        near = np.zeros(n_along, dtype=bool)
+        near[max(i0 - w, 0):max(i0, 0)] = True
+        near[min(i1, n_along):min(i1 + w, n_along)] = True
+        near &= free
+        # more wall beside it than the grid's growth could have made up
+        if near.sum() * p.cell >= 2 * p.close_radius + p.cell and 1.0 - float(empty[near, j0:j1].mean()) >= p.min_frame_cover:
+            out.append(o)
+    return out
 
 
 def _distinct(found: list[dict]) -> list[dict]:

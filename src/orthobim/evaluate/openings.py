@@ -151,3 +151,61 @@ def opening_scores(model: BuildingModel, reference_file: str | Path | None, *, n
     if result["has_reference"]:
         result.update(evaluate_openings(read_model(reference_file), model, settings=settings))
     return result
+
+
+def openings_from_instances(model: BuildingModel, xyz: np.ndarray, kinds: np.ndarray, instances: np.ndarray, *,
+                            max_distance: float, trim: float) -> BuildingModel:
+    """``model`` with reference openings made from labelled object instances (an S3DIS scan's doors and windows).
+
+    A scan labelled per object (S3DIS: class ``door`` or ``window``, and an instance id) says
+    where its openings are but not in which wall: each instance goes to the model's wall its
+    points lie nearest (median distance from the centre-line, in plan; at most
+    ``max_distance``, the instance's points at least half along the wall), its width the span of
+    its points along that wall and its sill and head their heights above the wall's base, each
+    between the ``trim`` and ``1 - trim`` quantiles (a frame's stray points). A door's sill is 0.
+    Scoring the model's own openings against these (:func:`evaluate_openings`) measures the
+    openings alone: the walls are the same.
+
+    Parameters
+    ----------
+    model : BuildingModel
+        The fitted model (world coordinates, as ``xyz``).
+    xyz : ndarray of shape (n, 3)
+    kinds : ndarray of shape (n,) of str
+        ``"door"``, ``"window"``, or anything else for the points of neither.
+    instances : ndarray of shape (n,)
+        The object each point belongs to.
+    max_distance, trim : float
+        Metres; a fraction.
+    """
+    from dataclasses import replace
+
+    xyz = np.asarray(xyz, dtype=np.float64)
+    kinds, instances = np.asarray(kinds), np.asarray(instances)
+    out = []
+    for kind in KINDS:
+        for instance in np.unique(instances[kinds == kind]):
+            pts = xyz[(kinds == kind) & (instances == instance)]
+            best = None
+            for w in model.walls:
+                start, end = np.asarray(w.start, dtype=np.float64), np.asarray(w.end, dtype=np.float64)
+                length = float(np.hypot(*(end - start)))
+                if length <= 0:
+                    continue
+                d = (end - start) / length
+                rel = pts[:, :2] - start
+                along, across = rel @ d, rel @ np.array([-d[1], d[0]])
+                if np.mean((along >= 0) & (along <= length)) < 0.5:
+                    continue
+                distance = float(np.median(np.abs(across)))
+                if distance <= max_distance and (best is None or distance < best[0]):
+                    best = (distance, w, along)
+            if best is None:
+                continue
+            _, w, along = best
+            a0, a1 = np.quantile(along, [trim, 1.0 - trim])
+            z0, z1 = np.quantile(pts[:, 2], [trim, 1.0 - trim]) - (w.base if w.base is not None else 0.0)
+            out.append(Opening(wall=w.id, kind=kind, position=float(a0 + a1) / 2, width=float(a1 - a0),
+                               sill=0.0 if kind == "door" else float(z0), head=float(z1),
+                               extra={"id": f"{kind} {instance}"}))
+    return replace(model, openings=tuple(out))
