@@ -73,7 +73,7 @@ def s3dis_openings(work: Path, name: str, scan: Path) -> dict | None:
 def summarise(work: Path, name: str) -> dict:
     m = work / "metrics" / name
     ingest, noise, cls = _read(m / "ingest.json"), _read(m / "remove_noise.json"), _read(m / "classification.json")
-    spaces, model = _read(m / "spaces.json"), _read(m / "model.json")
+    spaces, model, found = _read(m / "spaces.json"), _read(m / "model.json"), _read(m / "detect_openings.json")
     storeys = _read(work / "data" / name / "storeys.json")
     ifc = work / "data" / name / "model.ifc"
     out = {
@@ -83,6 +83,8 @@ def summarise(work: Path, name: str) -> dict:
         "storey_warnings": storeys and storeys.get("warnings"),
         "spaces": spaces and spaces.get("n_spaces"),
         "walls": model and model.get("n_walls"),
+        "doors": found and found.get("n_doors"),
+        "windows": found and found.get("n_windows"),
         "ifc_bytes": ifc.stat().st_size if ifc.is_file() else None,
         # IFC4 schema and EXPRESS rules, as export_ifc checks them: 0 is a valid file
         "ifc_problems": len(validate_ifc(ifc)) if ifc.is_file() else None,
