@@ -395,7 +395,7 @@ def _framed(found: list[dict], empty: np.ndarray, p: DetectOpenings) -> list[dic
     (``2 * close_radius`` and a cell) spans its wall and is none.
     """
     n_along, n_h = empty.shape
-    w = max(1, int(round(p.frame / p.cell)))
+    w = max(1, round(p.frame / p.cell))
     free = np.ones(n_along, dtype=bool)
     for o in found:
         a, b = o["position"] - o["width"] / 2, o["position"] + o["width"] / 2

@@ -106,7 +106,7 @@ def plot_openings(model: BuildingModel, xyz: np.ndarray, storey: np.ndarray, pat
         ax.scatter(pts[::stride, 0], pts[::stride, 1], s=0.15, c="0.6", linewidths=0, rasterized=True)
         n_doors = n_windows = 0
         for w in (w for w in model.walls if w.storey == s):
-            start, d, n, length = wall_axes(w)
+            start, d, _, length = wall_axes(w)
             if length <= 0:
                 continue
             box = LineString([w.start, w.end]).buffer(w.thickness / 2, cap_style="flat")
