@@ -40,9 +40,8 @@ def _read(path: Path):
     return json.loads(path.read_text()) if path.is_file() else None
 
 
-#: S3DIS class ids of the openings (the scan's README); an instance nearer no wall than this (m)
-#: is none of its openings, and its points' span is taken between these quantiles.
-S3DIS_OPENINGS = {5: "window", 6: "door"}
+#: An S3DIS door or window instance nearer no wall than this (m) is none of its openings, and
+#: its points' span is taken between these quantiles.
 INSTANCE_DISTANCE, INSTANCE_TRIM = 0.5, 0.01
 
 
@@ -55,13 +54,14 @@ def s3dis_openings(work: Path, name: str, scan: Path) -> dict | None:
     from orthobim.evaluate.openings import evaluate_openings, openings_from_instances
     from orthobim.evaluate.settings import Evaluate
     from orthobim.model import read_model
+    from orthobim.readers.labels import S3DIS_CLASSES
 
     model_path = work / "data" / name / "model.json"
     if not model_path.is_file():
         return None
     vertex = PlyData.read(str(scan))["vertex"].data
     xyz = np.column_stack([vertex["x"], vertex["y"], vertex["z"]]).astype(np.float64)
-    kinds = np.array([S3DIS_OPENINGS.get(int(c), "") for c in vertex["class"]])
+    kinds = np.asarray(S3DIS_CLASSES)[vertex["class"]]  # "door" and "window" are the openings
     model = read_model(model_path)
     reference = openings_from_instances(model, xyz, kinds, np.asarray(vertex["instance"]),
                                         max_distance=INSTANCE_DISTANCE, trim=INSTANCE_TRIM)

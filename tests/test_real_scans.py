@@ -164,12 +164,13 @@ def test_s3dis_room_door_is_found_where_its_labels_are(s3dis):
 
     from orthobim.evaluate.openings import evaluate_openings, openings_from_instances
     from orthobim.evaluate.settings import Evaluate
+    from orthobim.readers.labels import S3DIS_CLASSES
 
     points = s3dis["points"]
     model, _ = detect_openings(s3dis["model"], points[["x", "y", "z"]].to_numpy(), points["class"].to_numpy(),
                                points["storey"].to_numpy(), settings=settings(DetectOpenings))
     vertex = PlyData.read(str(_scan("s3dis_room_labelled.ply")))["vertex"].data
-    kinds = np.select([vertex["class"] == 6, vertex["class"] == 5], ["door", "window"], "")
+    kinds = np.asarray(S3DIS_CLASSES)[vertex["class"]]  # "door" and "window" are the openings
     reference = openings_from_instances(model, np.column_stack([vertex["x"], vertex["y"], vertex["z"]]), kinds,
                                         np.asarray(vertex["instance"]), max_distance=0.5, trim=0.01)
     assert [o.kind for o in reference.openings] == ["door", "door", "window", "window"]

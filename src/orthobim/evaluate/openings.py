@@ -192,9 +192,7 @@ def openings_from_instances(model: BuildingModel, xyz: np.ndarray, kinds: np.nda
                 length = float(np.hypot(*(end - start)))
                 if length <= 0:
                     continue
-                d = (end - start) / length
-                rel = pts[:, :2] - start
-                along, across = rel @ d, rel @ np.array([-d[1], d[0]])
+                along, across = _in_frame(pts[:, :2], start, ((end - start) / length)[None])
                 if np.mean((along >= 0) & (along <= length)) < 0.5:
                     continue
                 distance = float(np.median(np.abs(across)))
