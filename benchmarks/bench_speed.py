@@ -67,8 +67,10 @@ BUILDINGS: dict[str, tuple[str, str, dict, int]] = {
     "speed_2m_area": ("2M", "area", _grown(rooms=36, size=[48.0, 28.0]), 1_942_677),
     "speed_8m_density": ("8M", "density", _grown(step=0.3), 8_212_760),
     "speed_8m_area": ("8M", "area", _grown(rooms=144, size=[96.0, 56.0]), 7_551_184),
+    # the large scan: the base storey twice over, scanned 48 times as densely
+    "speed_50m_two_storeys": ("50M", "two storeys, density", {**_grown(step=0.173), "storeys": 2}, 50_000_000),
 }
-SIZES = ("tiny", "0.5M", "2M", "8M")
+SIZES = ("tiny", "0.5M", "2M", "8M", "50M")
 
 #: Where a stage's metrics say how many points it took and gave: file, key in, key out.
 POINT_COUNTS = {
@@ -235,8 +237,9 @@ def _print_building(name: str, b: dict) -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", nargs="+", choices=SIZES, default=list(SIZES),
-                        help="which sizes to run (each of 2M and 8M is two buildings: by density and by area)")
+    parser.add_argument("--sizes", nargs="+", choices=SIZES, default=list(SIZES[:-1]),
+                        help="which sizes to run (each of 2M and 8M is two buildings: by density and by area; "
+                             "50M, the two-storey scan, only when asked)")
     parser.add_argument("--out", default=str(ROOT / "metrics/bench/speed.json"))
     parser.add_argument("--keep", metavar="DIR", help="keep the scratch project here (each run still times every stage afresh)")
     parser.add_argument("--cache", metavar="DIR", help="the DVC cache holding the classifier (default: the project's)")
