@@ -41,7 +41,8 @@ import yaml
 from scratch import DVC, ROOT, SHARED, add_building, dataset_targets, environment, repro, run_in_scratch
 
 sys.path.insert(0, str(ROOT / "src"))
-from orthobim.pipeline import TIMES_DIR  # noqa: E402
+from orthobim.datasets import PIPELINE_FILE  # noqa: E402
+from orthobim.pipeline import TIMES_DIR, stage_label  # noqa: E402
 
 #: The base storey: about 0.5 million raw points.
 BASE = {"seed": 1301, "storeys": 1, "rooms": 9, "size": [24.0, 14.0], "rotation": 0.0, "offset": [0.0, 0.0, 0.0],
@@ -68,7 +69,7 @@ BUILDINGS: dict[str, tuple[str, str, dict, int]] = {
     "speed_8m_density": ("8M", "density", _grown(step=0.3), 8_212_760),
     "speed_8m_area": ("8M", "area", _grown(rooms=144, size=[96.0, 56.0]), 7_551_184),
     # the issue's large scan: the base storey twice over, scanned 48 times as densely
-    "speed_50m_two_storeys": ("50M", "two storeys, density", {**_grown(step=0.173), "storeys": 2}, 50_000_000),
+    "speed_50m_two_storeys": ("50M", "two storeys, density", {**_grown(step=0.168), "storeys": 2}, 50_700_000),
 }
 SIZES = ("tiny", "0.5M", "2M", "8M", "50M")
 
@@ -83,6 +84,7 @@ POINT_COUNTS = {
 #: The issue's targets on this machine (2 cores), the classifier's training excluded.
 SECONDS_PER_MILLION = 10.0  # end to end, at 2 M raw points and above
 GB_PER_MILLION = 1.0  # peak memory, up to 10 M raw points
+MEMORY_BYTES = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")  # beyond: the scan must fit the machine
 AREA_RATIO = 4.4  # 4x the floor area at the same density: at most this much time
 FIXED_COST = 10.0  # seconds: every stage of a tiny scan's dataset, dvc included
 
@@ -95,15 +97,21 @@ def _read(path: Path) -> dict | None:
 
 
 def forget(work: Path, name: str) -> list[str]:
-    """Drop the stages of dataset ``name`` but its synthesis from the scratch's dvc.lock, and their
-    logged times, so that ``dvc repro`` runs every one afresh. Returns the stages dropped."""
-    lock_path, suffix = work / "dvc.lock", f"@{name}"
+    """Drop the stages of dataset ``name`` from the scratch's dvc.lock files (its pipeline's and
+    its report in the project's), and their logged times, so that ``dvc repro`` runs every one
+    afresh; its synthesis stays. Returns the stages dropped, as ``STAGE@NAME``."""
+    suffix, dropped = f"@{name}", []
+    pipeline_lock = (work / PIPELINE_FILE.format(name=name)).with_name("dvc.lock")
+    if pipeline_lock.is_file():
+        dropped += [f"{s}{suffix}" for s in (yaml.safe_load(pipeline_lock.read_text()) or {}).get("stages", {})]
+        pipeline_lock.unlink()
+    lock_path = work / "dvc.lock"
     lock = yaml.safe_load(lock_path.read_text()) if lock_path.is_file() else None
-    dropped = []
     if lock and lock.get("stages"):
-        dropped = [s for s in lock["stages"] if s.endswith(suffix) and not s.startswith("synthesize@")]
-        for stage in dropped:
+        ours = [s for s in lock["stages"] if s.endswith(suffix) and not s.startswith("synthesize@")]
+        for stage in ours:
             del lock["stages"][stage]
+        dropped += ours
         lock_path.write_text(yaml.safe_dump(lock, sort_keys=False))
     for log in (work / TIMES_DIR).glob(f"*{suffix}.json"):
         log.unlink()
@@ -170,10 +178,16 @@ def check_targets(buildings: dict[str, dict]) -> list[dict]:
 
     for name, b in buildings.items():
         t = b["totals"]
-        if b["size"] in ("2M", "8M"):
+        if b["size"] in ("2M", "8M", "50M"):
             add(f"{name}: seconds per million raw points", t["s_per_million"], "<=", SECONDS_PER_MILLION)
-        if b["size"] != "tiny":
+        if b["size"] in ("0.5M", "2M", "8M"):
             add(f"{name}: peak GB per million raw points", t["gb_per_million"], "<=", GB_PER_MILLION)
+        if b["size"] == "50M":  # completes on this machine
+            add(f"{name}: peak GB", round(t["peak_memory_bytes"] / 1e9, 2), "<=", round(MEMORY_BYTES / 1e9, 2))
+        if b["size"] not in ("tiny", "0.5M"):
+            for r in b.get("stages", ()):
+                if "library_ratio" in r:
+                    add(f"{name}: {r['stage']}'s work against its library's", r["library_ratio"], "<=", LIBRARY_RATIO)
     for small, large in (("speed_0_5m", "speed_2m_area"), ("speed_2m_area", "speed_8m_area")):
         if small in buildings and large in buildings:
             ratio = buildings[large]["totals"]["repro_s"] / buildings[small]["totals"]["repro_s"]
@@ -213,11 +227,86 @@ def measure(work: Path, name: str, entry: dict) -> dict:
         return {"failed": run.tail[-5:]}
     if run.shared_reran:
         print(f"bench_speed: dvc reran {', '.join(run.shared_reran)} in the scratch", flush=True)
-    order = [t.split("@")[0] for t in targets]
+    order = [stage_label(t).split("@")[0] for t in targets]
     rows = stage_rows(work, name, order, run.of(name))
+    print(f"{name}: the libraries alone on the same points", flush=True)
+    for stage, floor in library_floor(work, name).items():
+        row = next(r for r in rows if r["stage"] == stage)
+        row["library"] = floor
+        if row.get("work_s") is not None and floor["seconds"] > 0:
+            row["library_ratio"] = round(row["work_s"] / floor["seconds"], 2)
     raw = (_read(work / "metrics" / name / "ingest.json") or {}).get("n_points_read")
     return {"stages": rows, "totals": totals(rows, run.wall, raw),
             "not_run": [s for s in run.of(name, "unchanged") + run.of(name, "restored") if s in order]}
+
+
+#: Stages one library call does the work of, checked against it (the issue: no stage slower
+#: than twice what its library can do on the same points).
+LIBRARY_RATIO = 2.0
+
+
+def library_floor(work: Path, name: str) -> dict[str, dict]:
+    """What the libraries take for the work of the stages one call of theirs does, on the
+    points the stage had, in this process: each with the stage's own Parquet read and write.
+
+    - ingest: pyarrow reads the raw scan's Parquet file and writes the point table;
+    - subsample: open3d's voxel grid of the points (params' cell);
+    - compute_features: open3d's normals from the neighbours within params' radius (the
+      covariance and eigen-decomposition the features come from; not the features themselves);
+    - classify_points: the trained tree's predict on the features the model reads.
+    """
+    import numpy as np
+    import open3d as o3d
+    import pyarrow.parquet as pq
+
+    params = yaml.safe_load((work / "params.yaml").read_text())
+    data, out = work / "data" / name, {}
+
+    def timed(stage, run, inputs):
+        start = time.perf_counter()
+        points = run()
+        out[stage] = {"seconds": round(time.perf_counter() - start, 2), "points": points, "does": inputs}
+
+    def round_trip(src, dst_table, op):
+        table = pq.read_table(src)
+        n = op(table)
+        pq.write_table(dst_table, work / ".bench-floor.parquet")
+        return n
+
+    def xyz(table):
+        return np.column_stack([table.column(c).to_numpy() for c in ("x", "y", "z")])
+
+    raw = sorted((work / "data" / "raw" / name).glob("*.parquet"))
+    if len(raw) == 1:  # a synthetic building's scan
+        points = pq.read_table(data / "points.parquet")
+        timed("ingest", lambda: round_trip(raw[0], points, lambda t: t.num_rows), "pyarrow read + write")
+    cell, radius = params["subsample"]["cell"], params["compute_features"]["radius"]
+    subsampled = pq.read_table(data / "subsampled.parquet")
+    timed("subsample", lambda: round_trip(data / "points.parquet", subsampled, lambda t: len(
+        o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz(t))).voxel_down_sample(cell).points)),
+        f"pyarrow read + open3d voxel_down_sample({cell}) + write")
+    features = pq.read_table(data / "features.parquet")
+
+    def normals(table):
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz(table)))
+        cloud.estimate_normals(o3d.geometry.KDTreeSearchParamRadius(radius))
+        return len(cloud.normals)
+
+    timed("compute_features", lambda: round_trip(data / "levels.parquet", features, normals),
+          f"pyarrow read + open3d estimate_normals(radius {radius}) + write")
+    from orthobim.classify import load_classifier
+
+    bundle = load_classifier(work / "data" / "classifier" / "tree.joblib")
+    classified = pq.read_table(data / "classified.parquet")
+
+    def predict(table):
+        matrix = np.column_stack([table.column(c).to_numpy() for c in bundle["features"]])
+        return len(bundle["model"].predict(matrix[np.isfinite(matrix).all(axis=1)]))
+
+    timed("classify_points", lambda: round_trip(data / "features.parquet", classified, predict),
+          "pyarrow read + the tree's predict + write")
+    (work / ".bench-floor.parquet").unlink(missing_ok=True)
+    return out
 
 
 def _print_building(name: str, b: dict) -> None:
@@ -231,6 +320,8 @@ def _print_building(name: str, b: dict) -> None:
             continue
         points = f"  points {r['points_in']} -> {r['points_out']}" if r.get("points_in") is not None else ""
         dvc = f", dvc +{r['repro_s'] - r['wall_s']:.2f}" if r.get("repro_s") is not None else ""
+        if "library" in r:
+            points += f"  library {r['library']['seconds']:.2f} s (x{r.get('library_ratio', float('nan')):.2f})"
         print(f"  {r['stage']:<20} {r['wall_s']:6.2f} s (start-up {r['startup_s'] or 0:.2f}{dvc})"
               f"  CPU {r['cpu_s'] or 0:6.2f} s  peak {(r['peak_memory_bytes'] or 0) / 1e9:5.2f} GB{points}")
 
@@ -272,14 +363,15 @@ def _run(work: Path, chosen: dict, args, reuse: bool) -> int:
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     report = {
         "commit": head, "when": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "machine": {"cpus": os.cpu_count(), "memory_bytes": os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"),
+        "machine": {"cpus": os.cpu_count(), "memory_bytes": MEMORY_BYTES,
                     "load_average": [round(x, 2) for x in os.getloadavg()]},
         "buildings": results,
         "fixed_cost": _fixed_cost(results.get("speed_tiny"), work),
         "area_scaling": area_ratios(results),
         "targets": targets,
-        "not_checked": ["no stage slower than twice what its library can do on the same points (needs the "
-                        "libraries' own times on the same points)", "the 50 M-point two-storey scan"],
+        "not_checked": ["no stage slower than twice its library: only ingest, subsample, compute_features and "
+                        "classify_points are one library call's work; the other stages' (space parsing, footprints, "
+                        "fitting, openings, IFC) are this project's own algorithms, with no library call to hold them to"],
         "failed": failed,
     }
     out = Path(args.out)
@@ -294,19 +386,23 @@ def _run(work: Path, chosen: dict, args, reuse: bool) -> int:
     return 1 if any(not t["met"] for t in targets) and not args.no_check else 0
 
 
+def _lock_size(path: Path) -> dict:
+    text = path.read_text() if path.is_file() else ""
+    return {"stages": len((yaml.safe_load(text) or {}).get("stages", {})) if text else 0, "lines": len(text.splitlines())}
+
+
 def _fixed_cost(tiny: dict | None, work: Path) -> dict | None:
     """The tiny dataset's whole ``dvc repro`` against the sum of its stages, and each stage's start-up.
 
-    With the size of the scratch's dvc.lock: dvc reads and rewrites all of it for every stage it
-    runs, so its own share grows with the stages of every dataset in the project.
+    With the sizes of the dvc.lock files its stages are in: dvc reads and rewrites all of a lock
+    for every stage it runs, so its own share grows with the stages that lock holds.
     """
     if not tiny:
         return None
     t = tiny["totals"]
-    lock = (work / "dvc.lock").read_text() if (work / "dvc.lock").is_file() else ""
     return {"dvc_repro_s": t["repro_s"], "stages_s": t["stages_s"], "startup_s": t["startup_s"], "dvc_s": t["dvc_s"],
-            "dvc_lock": {"stages": len((yaml.safe_load(lock) or {}).get("stages", {})) if lock else 0,
-                         "lines": len(lock.splitlines())},
+            "dvc_lock": _lock_size(work / "dvc.lock"),
+            "pipeline_lock": _lock_size((work / PIPELINE_FILE.format(name="speed_tiny")).with_name("dvc.lock")),
             "per_stage": {r["stage"]: {k: r.get(k) for k in ("repro_s", "wall_s", "startup_s")} for r in tiny["stages"]}}
 
 

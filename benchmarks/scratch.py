@@ -7,7 +7,7 @@ builds, with no second reading of dvc.yaml that could drift from it:
    and not ignored, so uncommitted changes are benchmarked too; never data products), becomes
    a git repository of its own, and shares the project's DVC cache;
 2. ``dvc checkout --with-deps train_classifier`` takes the trained classifier and the data it
-   was trained on from that cache, as dvc.lock names them (they are not retrained; if the
+   was trained on from that cache, as the dvc.lock files name them (they are not retrained; if the
    working tree changed what they depend on, the benchmark stops and says so, unless
    ``retrain`` is asked for);
 3. the benchmark adds its datasets as a user adds them: synthetic buildings as entries of
@@ -18,7 +18,7 @@ builds, with no second reading of dvc.yaml that could drift from it:
    own hashing and caching of the stage's outputs, as a user waits for them).
 
 A kept scratch folder (``--keep DIR`` of the benchmarks) is brought up to date the same way the
-next time: the working tree's files are copied again where they differ, dvc.lock takes the
+next time: the working tree's files are copied again where they differ, each dvc.lock takes the
 project's entries (the scratch's own remain for the benchmark's datasets), and ``dvc repro``
 reruns exactly the stages whose code, params or data changed.
 
@@ -47,7 +47,8 @@ ROOT = Path(__file__).resolve().parents[1]
 # This checkout's library (the one copied into the scratch), not whichever is installed editable.
 if str(ROOT / "src") not in sys.path:
     sys.path.insert(0, str(ROOT / "src"))
-from orthobim.datasets import register_building  # noqa: E402
+from orthobim.datasets import dataset_stages, register_building, stage_address  # noqa: E402
+from orthobim.pipeline import stage_label  # noqa: E402
 
 BIN = Path(sys.executable).parent
 DVC = str(BIN / "dvc")
@@ -99,8 +100,8 @@ def merge_lock(project_lock: Mapping | None, scratch_lock: Mapping | None) -> di
 
 def sync_files(root: Path, work: Path, files: Iterable[str]) -> list[str]:
     """Copy ``files`` from ``root`` to ``work`` where they differ; remove those copied last time
-    and not listed now. dvc.lock is merged (:func:`merge_lock`), not copied. Returns the files
-    written."""
+    and not listed now. A dvc.lock (the project's or a dataset's) is merged (:func:`merge_lock`),
+    not copied. Returns the files written."""
     files = list(files)
     work.mkdir(parents=True, exist_ok=True)
     old = (work / MANIFEST).read_text().split("\n") if (work / MANIFEST).is_file() else []
@@ -109,7 +110,7 @@ def sync_files(root: Path, work: Path, files: Iterable[str]) -> list[str]:
     written = []
     for name in files:
         src, dst = root / name, work / name
-        if name == "dvc.lock":
+        if Path(name).name == "dvc.lock":
             scratch_lock = yaml.safe_load(dst.read_text()) if dst.is_file() else None
             merged = merge_lock(yaml.safe_load(src.read_text()), scratch_lock)
             if merged != scratch_lock:
@@ -245,9 +246,11 @@ def add_scan(work: Path, scan: Path, name: str, labels: str = "none") -> None:
 
 
 def dataset_targets(work: Path, name: str) -> list[str]:
-    """``STAGE@NAME`` for every stage of the scratch's dvc.yaml that runs for each dataset."""
+    """dvc's address of every stage dataset ``name`` runs: those of its pipeline, then those the
+    scratch's dvc.yaml runs for each dataset (its report)."""
     stages = (yaml.safe_load((work / "dvc.yaml").read_text()) or {}).get("stages", {})
-    return [f"{stage}@{name}" for stage, body in stages.items() if body.get("foreach") == "${datasets}"]
+    return ([stage_address(stage, name, work) for stage in dataset_stages(work)]
+            + [f"{stage}@{name}" for stage, body in stages.items() if body.get("foreach") == "${datasets}"])
 
 
 # -- dvc repro -------------------------------------------------------------------------------
@@ -285,9 +288,10 @@ class Repro:
 
 
 def parse_repro_line(line: str) -> tuple[str, str] | None:
-    """``(stage, outcome)`` if ``line`` is dvc's report of a stage, else None.
+    """``(stage, outcome)`` if ``line`` is dvc's report of a stage, else None; the stage as
+    :func:`orthobim.pipeline.stage_label` names it (``STAGE@NAME`` for a dataset's).
 
-    >>> parse_repro_line("Running stage 'ingest@bench_1':")
+    >>> parse_repro_line("Running stage 'pipelines/bench_1/dvc.yaml:ingest':")
     ('ingest@bench_1', 'ran')
     >>> parse_repro_line("wrote 5 points") is None
     True
@@ -295,7 +299,7 @@ def parse_repro_line(line: str) -> tuple[str, str] | None:
     for pattern, outcome in _MARKERS:
         match = pattern.match(line)
         if match:
-            return match["stage"], outcome
+            return stage_label(match["stage"]), outcome
     return None
 
 
@@ -305,7 +309,8 @@ def repro(work: Path, targets: list[str], extra: Iterable[str] = (), echo=print,
     result = Repro()
     start = clock()
     current: tuple[str, float] | None = None
-    ours = tuple({f"@{t.split('@', 1)[1]}" for t in targets if "@" in t})
+    labels = [stage_label(t) for t in targets]
+    ours = tuple({f"@{t.split('@', 1)[1]}" for t in labels if "@" in t})
 
     def close(now: float) -> None:
         if current is not None:

@@ -4,11 +4,12 @@ A stage runs its script and every project module that script imports, directly o
 other modules, at module level or inside a function. If one of those files is missing from the
 stage's ``deps``, a fix in it leaves stale outputs that ``dvc repro`` calls up to date; if the
 stage lists a file it never runs, a change there reruns it for nothing. So the code deps are not
-written by hand: this script derives them and writes them into dvc.yaml, and a test fails when
-dvc.yaml and the derivation disagree.
+written by hand: this script derives them and writes them into dvc.yaml and into the template
+of every dataset's stages (pipelines/dataset.yaml), writes that template out as each dataset's
+pipelines/NAME/dvc.yaml, and a test fails when the files and the derivation disagree.
 
-    python scripts/stage_deps.py           # rewrite dvc.yaml's code deps (comments and data deps kept)
-    python scripts/stage_deps.py --check   # exit 1 and list the differences if dvc.yaml is out of date
+    python scripts/stage_deps.py           # rewrite the code deps (comments and data deps kept), the pipelines
+    python scripts/stage_deps.py --check   # exit 1 and list the differences if a file is out of date
 
 Code deps are the stage script and single ``.py`` files under ``src/``, never folders: a folder
 dep would also hash the ``__pycache__`` beside the modules, which differs on every machine.
@@ -159,17 +160,53 @@ def rewrite(path: Path, root: Path = ROOT) -> bool:
     return True
 
 
+#: The files whose stages' code deps this script writes.
+STAGE_FILES = ("dvc.yaml", "pipelines/dataset.yaml")
+
+
+def _datasets(root: Path) -> list[str]:
+    import yaml
+
+    return list((yaml.safe_load((root / "params.yaml").read_text(encoding="utf-8")) or {}).get("datasets") or {})
+
+
+def stale_pipelines(root: Path = ROOT) -> list[str]:
+    """One line per dataset whose pipelines/NAME/dvc.yaml is missing or differs from the template's
+    rendering, and per such file of a dataset params.yaml no longer lists."""
+    from orthobim.datasets import PIPELINE_FILE, pipeline_text
+
+    names = _datasets(root)
+    out = []
+    for name in names:
+        path = root / PIPELINE_FILE.format(name=name)
+        if not path.is_file() or path.read_text(encoding="utf-8") != pipeline_text(name, root):
+            out.append(f"{path.relative_to(root)}: not what {STAGE_FILES[1]} gives for {name}")
+    for path in sorted(root.glob(PIPELINE_FILE.format(name="*"))):
+        if path.parent.name not in names:
+            out.append(f"{path.relative_to(root)}: no dataset {path.parent.name} in params.yaml (remove the folder)")
+    return out
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="only report differences; exit 1 if there are any")
     args = parser.parse_args(argv)
-    path = ROOT / "dvc.yaml"
+    sys.path.insert(0, str(ROOT / SRC))
+    from orthobim.datasets import write_pipeline
+
     if args.check:
-        diff = differences(_yaml().load(path.read_text(encoding="utf-8")))
+        diff = [f"{name}: {line}" for name in STAGE_FILES
+                for line in differences(_yaml().load((ROOT / name).read_text(encoding="utf-8")))]
+        diff += stale_pipelines()
         for line in diff:
             print(line)
         return 1 if diff else 0
-    print(f"dvc.yaml: {'code deps rewritten' if rewrite(path) else 'already up to date'}")
+    for name in STAGE_FILES:
+        print(f"{name}: {'code deps rewritten' if rewrite(ROOT / name) else 'already up to date'}")
+    for dataset in _datasets(ROOT):
+        write_pipeline(dataset, ROOT)
+    for line in stale_pipelines():
+        print(line)
     return 0
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -80,6 +81,14 @@ def test_sync_copies_what_differs_removes_what_went_and_merges_the_lock(tmp_path
         "train_classifier": {"cmd": "train v2"},  # ...the project's classifier wins
     }
     assert scratch.sync_files(root, work, ["dvc.lock", "src/a.py"]) == []  # nothing differs now
+    # a dataset's own pipeline lock is merged the same way
+    (root / "pipelines/demo").mkdir(parents=True)
+    (root / "pipelines/demo/dvc.lock").write_text(yaml.safe_dump({"stages": {"ingest": {"cmd": "v1"}}}))
+    (work / "pipelines/demo").mkdir(parents=True)
+    (work / "pipelines/demo/dvc.lock").write_text(yaml.safe_dump({"stages": {"fit_model": {"cmd": "mine"}}}))
+    assert scratch.sync_files(root, work, ["pipelines/demo/dvc.lock"]) == ["pipelines/demo/dvc.lock"]
+    assert yaml.safe_load((work / "pipelines/demo/dvc.lock").read_text())["stages"] == {
+        "fit_model": {"cmd": "mine"}, "ingest": {"cmd": "v1"}}
 
 
 def test_merge_lock_without_a_scratch_lock_is_the_project_lock():
@@ -89,8 +98,11 @@ def test_merge_lock_without_a_scratch_lock_is_the_project_lock():
 
 def test_a_benchmark_building_is_added_as_a_user_adds_one(tmp_path):
     (tmp_path / "params.yaml").write_text((ROOT / "params.yaml").read_text())
+    (tmp_path / "pipelines").mkdir()
+    shutil.copy(ROOT / "pipelines/dataset.yaml", tmp_path / "pipelines")
     building = {"seed": 1101, "storeys": 2, "rooms": 6, "size": [28.0, 16.0], "rotation": 0.0, "offset": [0.0, 0.0, 0.0]}
     scratch.add_building(tmp_path, "bench_1101", building)
+    assert (tmp_path / "pipelines/bench_1101/dvc.yaml").is_file()  # its own pipeline, as a user's
     text = (tmp_path / "params.yaml").read_text()
     assert "# The scanner simulator: makes data/raw/NAME/" in text  # comments survive
     assert "  bench_1101: {seed: 1101, storeys: 2, rooms: 6," in text  # one line, as the others
@@ -104,16 +116,19 @@ def test_a_benchmark_building_is_added_as_a_user_adds_one(tmp_path):
 
 def test_the_targets_are_every_per_dataset_stage(tmp_path):
     targets = scratch.dataset_targets(ROOT, "bench_1")
-    assert "ingest@bench_1" in targets and "evaluate@bench_1" in targets and "export_ifc@bench_1" in targets
+    assert targets[0] == "pipelines/bench_1/dvc.yaml:ingest" and targets[-1] == "report@bench_1"
+    assert {"pipelines/bench_1/dvc.yaml:evaluate", "pipelines/bench_1/dvc.yaml:export_ifc"} <= set(targets)
     # the building's synthesize stage comes in as ingest's dependency; the classifier is shared
     assert not any(t.startswith(("synthesize@", "sample_training@", "train_classifier")) for t in targets)
 
 
 def test_dvc_repro_lines_are_read_as_stage_outcomes_and_times():
-    assert scratch.parse_repro_line("Running stage 'fit_model@bench_1':") == ("fit_model@bench_1", "ran")
+    assert scratch.parse_repro_line("Running stage 'pipelines/bench_1/dvc.yaml:fit_model':") == ("fit_model@bench_1", "ran")
+    assert scratch.parse_repro_line("Running stage 'report@bench_1':") == ("report@bench_1", "ran")
     assert scratch.parse_repro_line("Stage 'train_classifier' didn't change, skipping") == ("train_classifier", "unchanged")
     assert scratch.parse_repro_line(
-        "Stage 'ingest@bench_1' is cached - skipping run, checking out outputs") == ("ingest@bench_1", "restored")
+        "Stage 'pipelines/bench_1/dvc.yaml:ingest' is cached - skipping run, checking out outputs"
+    ) == ("ingest@bench_1", "restored")
     assert scratch.parse_repro_line("Updating lock file 'dvc.lock'") is None
     run = scratch.Repro(outcome={"train_classifier": "unchanged", "ingest@b": "restored", "subsample@b": "ran",
                                  "subsample@bb": "ran"},

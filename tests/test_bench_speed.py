@@ -32,10 +32,13 @@ def test_the_buildings_grow_by_density_or_by_area_from_one_base():
     for name, factor in (("speed_2m_area", 4), ("speed_8m_area", 16)):
         assert _area(b[name]) == factor * _area(base) and b[name]["rooms"] == factor * base["rooms"]
         assert b[name]["scanner"] == base["scanner"] and b[name]["seed"] == base["seed"]
+    # the large scan: the base building on two storeys, scanned densely
+    large = b["speed_50m_two_storeys"]
+    assert large["storeys"] == 2 and large["rooms"] == base["rooms"] and large["size"] == base["size"]
     assert {size for size, *_ in bench_speed.BUILDINGS.values()} == set(bench_speed.SIZES)
     # the counts synthesis gave them are about what their size says
     for size, _, _, points in bench_speed.BUILDINGS.values():
-        nominal = {"tiny": 0.014e6, "0.5M": 0.5e6, "2M": 2e6, "8M": 8e6}[size]
+        nominal = {"tiny": 0.014e6, "0.5M": 0.5e6, "2M": 2e6, "8M": 8e6, "50M": 50e6}[size]
         assert 0.9 * nominal <= points <= 1.1 * nominal
 
 
@@ -72,9 +75,10 @@ def test_rows_and_totals_come_from_the_logs_and_metrics(tmp_path):
     assert t["s_per_million"] == 5.0 and t["gb_per_million"] == 1.5
 
 
-def _building(size, repro, raw, peak):
-    return {"size": size, "totals": {"repro_s": repro, "raw_points": raw, "s_per_million": repro / (raw / 1e6),
-                                     "gb_per_million": peak / 1e9 / (raw / 1e6)}}
+def _building(size, repro, raw, peak, stages=()):
+    return {"size": size, "stages": list(stages),
+            "totals": {"repro_s": repro, "raw_points": raw, "s_per_million": repro / (raw / 1e6),
+                       "peak_memory_bytes": peak, "gb_per_million": peak / 1e9 / (raw / 1e6)}}
 
 
 def test_each_target_is_met_or_missed_by_how_much():
@@ -82,9 +86,19 @@ def test_each_target_is_met_or_missed_by_how_much():
         "speed_tiny": _building("tiny", 40.0, 14_000, 3e8),
         "speed_0_5m": _building("0.5M", 20.0, 500_000, 4e8),
         "speed_2m_area": _building("2M", 90.0, 2_000_000, 1.2e9),
-        "speed_2m_density": _building("2M", 18.0, 2_000_000, 2.4e9),
+        "speed_2m_density": _building("2M", 18.0, 2_000_000, 2.4e9, stages=[
+            {"stage": "subsample", "library_ratio": 1.5}, {"stage": "compute_features", "library_ratio": 2.6},
+            {"stage": "fit_model"}]),
+        "speed_50m_two_storeys": _building("50M", 200.0, 50_000_000, 6e9),
     }
     got = {t["target"]: t for t in bench_speed.check_targets(buildings)}
+    assert got["speed_2m_density: subsample's work against its library's"]["met"]
+    slow = got["speed_2m_density: compute_features's work against its library's"]
+    assert not slow["met"] and slow["by"] == pytest.approx(0.6)
+    assert not any("fit_model" in name for name in got)  # no library call does its work
+    assert got["speed_50m_two_storeys: seconds per million raw points"]["value"] == 4.0
+    assert got["speed_50m_two_storeys: peak GB"]["value"] == 6.0 and got["speed_50m_two_storeys: peak GB"]["met"]
+    assert "speed_50m_two_storeys: peak GB per million raw points" not in got  # beyond 10 M: it must fit
     assert got["speed_2m_density: seconds per million raw points"]["met"]
     miss = got["speed_2m_area: seconds per million raw points"]
     assert not miss["met"] and miss["value"] == 45.0 and miss["by"] == 35.0
@@ -100,9 +114,13 @@ def test_each_target_is_met_or_missed_by_how_much():
 
 def test_forget_drops_the_datasets_stages_but_its_scan_and_its_logs(tmp_path):
     work = _scratch(tmp_path)
-    stages = {s: {"cmd": s} for s in ("synthesize@b", "ingest@b", "report@b", "ingest@other", "train_classifier")}
+    stages = {s: {"cmd": s} for s in ("synthesize@b", "report@b", "report@other", "train_classifier")}
     (work / "dvc.lock").write_text(yaml.safe_dump({"schema": "2.0", "stages": stages}, sort_keys=False))
+    for name in ("b", "other"):  # each dataset's own pipeline lock
+        (work / "pipelines" / name).mkdir(parents=True)
+        (work / "pipelines" / name / "dvc.lock").write_text(yaml.safe_dump({"schema": "2.0", "stages": {"ingest": {}}}))
     assert bench_speed.forget(work, "b") == ["ingest@b", "report@b"]
     lock = yaml.safe_load((work / "dvc.lock").read_text())
-    assert list(lock["stages"]) == ["synthesize@b", "ingest@other", "train_classifier"] and lock["schema"] == "2.0"
+    assert list(lock["stages"]) == ["synthesize@b", "report@other", "train_classifier"] and lock["schema"] == "2.0"
+    assert not (work / "pipelines/b/dvc.lock").exists() and (work / "pipelines/other/dvc.lock").is_file()
     assert sorted(p.name for p in (work / TIMES_DIR).iterdir()) == ["ingest@other.json"]

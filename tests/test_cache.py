@@ -1,7 +1,8 @@
 """The cache tells the truth: a change to a file reruns exactly the stages that run it.
 
 ``scripts/stage_deps.py`` derives each stage's code deps from its script's imports; these tests
-check the derivation on a hand-built package, that dvc.yaml holds what it derives, that DVC
+check the derivation on a hand-built package, that dvc.yaml and the template of every dataset's
+stages hold what it derives and each dataset's pipeline is the template written out, that DVC
 itself then reports exactly those stages after an edit, and that an experiment run in DVC's
 temporary copy imports the library of that copy, not the workspace's editable install.
 """
@@ -18,6 +19,8 @@ from pathlib import Path
 
 import pytest
 import yaml
+
+from orthobim.datasets import stage_address, stage_definitions, write_pipeline
 
 ROOT = Path(__file__).resolve().parents[1]
 DVC_BIN = Path(sys.executable).with_name("dvc")
@@ -107,15 +110,35 @@ def test_rewrite_keeps_data_deps_and_comments(mini_project):
 
 
 def test_dvc_yaml_code_deps_are_exactly_what_each_stage_imports():
-    dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())
-    assert stage_deps.differences(dvc) == [], "run `python scripts/stage_deps.py` to update dvc.yaml"
+    for name in stage_deps.STAGE_FILES:
+        dvc = yaml.safe_load((ROOT / name).read_text())
+        assert stage_deps.differences(dvc) == [], f"run `python scripts/stage_deps.py` to update {name}"
+
+
+def test_every_dataset_has_the_template_written_out_as_its_pipeline():
+    assert stage_deps.stale_pipelines() == [], "run `python scripts/stage_deps.py`"
+
+
+def test_a_pipeline_that_differs_from_the_template_or_has_no_dataset_is_stale(tmp_path):
+    for name in ("params.yaml", "dvc.yaml", "pipelines/dataset.yaml"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(ROOT / name, tmp_path / name)
+    for name in yaml.safe_load((ROOT / "params.yaml").read_text())["datasets"]:
+        write_pipeline(name, tmp_path)
+    assert stage_deps.stale_pipelines(tmp_path) == []
+    demo = tmp_path / "pipelines/demo/dvc.yaml"
+    demo.write_text(demo.read_text().replace("data/demo/points.parquet", "data/demo/other.parquet"))
+    write_pipeline("gone", tmp_path)
+    assert stage_deps.stale_pipelines(tmp_path) == [
+        "pipelines/demo/dvc.yaml: not what pipelines/dataset.yaml gives for demo",
+        "pipelines/gone/dvc.yaml: no dataset gone in params.yaml (remove the folder)",
+    ]
 
 
 def test_every_stage_imports_the_library_of_the_copy_it_runs_in():
     # An experiment runs in DVC's copy of the project; the editable install points at the
     # workspace, so only PYTHONPATH=src makes the copy's own library the one imported.
-    dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())
-    for name, stage in dvc["stages"].items():
+    for name, stage in stage_definitions(ROOT).items():
         cmd = " ".join(stage.get("do", stage)["cmd"].split())
         assert cmd.startswith("PYTHONPATH=src python stages/"), f"{name}: {cmd}"
 
@@ -159,7 +182,7 @@ def test_dvc_status_names_exactly_the_stages_that_run_an_edited_module(tmp_path)
     env = _env(tmp_path)
     before = _modified_code(project, env)
     assert before == {}, f"dvc.lock does not record the committed code: run `dvc repro` ({before})"
-    dvc = yaml.safe_load((project / "dvc.yaml").read_text())
+    dvc = {"stages": stage_definitions(project)}
     params = yaml.safe_load((project / "params.yaml").read_text())
     closures = stage_deps.expected_deps(dvc, project)
     for module in ("src/orthobim/io.py", "src/orthobim/preprocess.py", "src/orthobim/footprints.py", "src/orthobim/synth/scanner.py"):
@@ -180,7 +203,7 @@ def test_dvc_status_names_exactly_the_stages_that_run_an_edited_module(tmp_path)
             node = params
             for part in stage["foreach"].strip("${}").split("."):
                 node = node[part]
-            expected.update(f"{name}@{item}" for item in node)
+            expected.update(stage_address(name, item, project) for item in node)
         assert expected, f"no stage runs {module}?"
         assert touched == expected, module
 
@@ -193,13 +216,14 @@ def test_a_temporary_experiment_runs_the_code_it_was_started_with(tmp_path):
     (project / "data/raw/tiny/scan.xyz").write_text("".join(f"{i * 0.1:.2f} {j * 0.1:.2f} 0.0\n" for i in range(20) for j in range(20)))
     text = (project / "params.yaml").read_text().replace("datasets:\n", "datasets:\n  tiny: {unit_scale: 1.0, labels: none}\n", 1)
     (project / "params.yaml").write_text(text)
+    write_pipeline("tiny", project)
     subprocess.run(["git", "add", "-A"], cwd=project, env=env, check=True)
     subprocess.run(["git", "commit", "-qm", "project"], cwd=project, env=env, check=True)
     # the change under test, left uncommitted: an experiment takes the workspace as it is
     marker = tmp_path / "marker.txt"
     io_py = project / "src/orthobim/io.py"
     io_py.write_text(io_py.read_text() + f"\nimport pathlib as _p\n_p.Path({str(marker)!r}).write_text(__file__)\n")
-    run = subprocess.run([str(DVC_BIN), "exp", "run", "--temp", "ingest@tiny"], cwd=project, env=env,
+    run = subprocess.run([str(DVC_BIN), "exp", "run", "--temp", "pipelines/tiny/dvc.yaml:ingest"], cwd=project, env=env,
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     ran = Path(marker.read_text())

@@ -13,7 +13,7 @@ import yaml
 from plyfile import PlyData, PlyElement
 
 from orthobim.cli import build_parser, main
-from orthobim.datasets import add_dataset, raw_dir, raw_dir_template
+from orthobim.datasets import add_dataset, dataset_stages, raw_dir, raw_dir_template, stage_address
 from orthobim.errors import DatasetError, ScanReadError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,11 +22,12 @@ DVC = str(Path(sys.executable).parent / "dvc")
 
 @pytest.fixture
 def project(tmp_path):
-    """A bare project: this repo's dvc.yaml and params.yaml in a fresh git + DVC folder."""
+    """A bare project: this repo's dvc.yaml, params.yaml and pipeline template in a fresh git + DVC folder."""
     proj = tmp_path / "proj"
-    proj.mkdir()
+    (proj / "pipelines").mkdir(parents=True)
     shutil.copy(ROOT / "dvc.yaml", proj)
     shutil.copy(ROOT / "params.yaml", proj)
+    shutil.copy(ROOT / "pipelines/dataset.yaml", proj / "pipelines")
     subprocess.run(["git", "init", "-q"], cwd=proj, check=True)
     subprocess.run([DVC, "init", "-q"], cwd=proj, check=True)
     return proj
@@ -46,6 +47,12 @@ def test_raw_dir_comes_from_the_ingest_stage():
     assert raw_dir("floor2", ROOT) == ROOT / "data/raw/floor2"
 
 
+def test_a_stage_of_a_dataset_is_addressed_in_its_own_pipeline_and_its_report_in_the_project():
+    assert stage_address("export_ifc", "floor_2", ROOT) == "pipelines/floor_2/dvc.yaml:export_ifc"
+    assert stage_address("report", "floor_2", ROOT) == "report@floor_2"
+    assert dataset_stages(ROOT)[0] == "ingest" and "report" not in dataset_stages(ROOT)
+
+
 def test_add_copies_tracks_and_registers(project, tmp_path):
     scan = _ply(tmp_path / "floor.ply")
     added = add_dataset(scan, "floor_2", root=project, unit_scale=0.001)
@@ -57,6 +64,12 @@ def test_add_copies_tracks_and_registers(project, tmp_path):
     params = yaml.safe_load(params_text)
     assert params["datasets"]["floor_2"] == {"unit_scale": 0.001, "labels": "none"}
     assert params["datasets"]["demo"] == {"unit_scale": 1.0, "labels": "none"}
+    # its own pipeline: the template's stages for floor_2, to be committed with its scan
+    assert "pipelines/floor_2/dvc.yaml" in added.to_commit
+    pipeline = yaml.safe_load((project / "pipelines/floor_2/dvc.yaml").read_text())["stages"]
+    assert list(pipeline) == dataset_stages(ROOT)
+    assert pipeline["ingest"]["deps"][-1] == "data/raw/floor_2" and pipeline["ingest"]["wdir"] == "../.."
+    assert "${" not in (project / "pipelines/floor_2/dvc.yaml").read_text()
     with pytest.raises(DatasetError, match="already exists"):
         add_dataset(scan, "floor_2", root=project)
     add_dataset(scan, "floor_2", root=project, force=True)
@@ -140,7 +153,13 @@ def test_register_building_adds_the_building_and_its_dataset(tmp_path):
     params_path = tmp_path / "params.yaml"
     params_path.write_text((ROOT / "params.yaml").read_text())
     building = {"seed": 7, "storeys": 1, "rooms": 4, "size": [12.0, 9.0], "rotation": 0.0, "offset": [0.0, 0.0, 0.0]}
+    with pytest.raises(DatasetError, match="no pipelines/dataset.yaml"):  # not a project: nothing written
+        register_building("small", building, params_path)
+    assert params_path.read_text() == (ROOT / "params.yaml").read_text()
+    (tmp_path / "pipelines").mkdir()
+    shutil.copy(ROOT / "pipelines/dataset.yaml", tmp_path / "pipelines")
     register_building("small", building, params_path)
+    assert yaml.safe_load((tmp_path / "pipelines/small/dvc.yaml").read_text())["stages"]["ingest"]["deps"][-1] == "data/raw/small"
     params = yaml.safe_load(params_path.read_text())
     assert params["synthesize"]["buildings"]["small"] == building
     assert params["datasets"]["small"] == {"unit_scale": 1.0, "labels": "none"}

@@ -12,6 +12,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from orthobim.datasets import write_pipeline
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -21,7 +23,7 @@ def test_dvc_repro_builds_a_tiny_building_to_a_valid_ifc(tmp_path):
     proj.mkdir()
     # what a clone holds that the stages read: the IDS export_ifc checks against, the committed
     # sweep results the report shows
-    for name in ("dvc.yaml", "stages", "src", "ids", "metrics/sweeps"):
+    for name in ("dvc.yaml", "pipelines/dataset.yaml", "stages", "src", "ids", "metrics/sweeps"):
         src = ROOT / name
         (proj / name).parent.mkdir(parents=True, exist_ok=True)
         (shutil.copytree if src.is_dir() else shutil.copy)(src, proj / name)
@@ -38,6 +40,7 @@ def test_dvc_repro_builds_a_tiny_building_to_a_valid_ifc(tmp_path):
     params["remove_noise"]["min_points"] = 5000
     params["separate_levels"]["min_segment_points"] = 2000
     (proj / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    write_pipeline("tiny", proj)
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
     subprocess.run(["git", "init", "-q"], cwd=proj, check=True)
     subprocess.run(["dvc", "init", "-q"], cwd=proj, check=True, env=env)

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from orthobim.datasets import stage_definitions
 from orthobim.evaluate.headline import buffer_key, headline
 from orthobim.evaluate.settings import Evaluate
 from orthobim.io import read_json
@@ -88,9 +89,8 @@ def test_buffer_keys_are_centimetres_without_dots(buffer, key):
 def test_dvc_yaml_declares_only_the_headline_as_metrics():
     """The detail stays in outs (cache: false), so `dvc exp show` is readable; the [32] baseline
     has a headline of its own, its walls' scores beside ours."""
-    dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())
     metrics, detail = [], []
-    for stage in dvc["stages"].values():
+    for stage in stage_definitions(ROOT).values():
         body = stage.get("do", stage)
         for entry in body.get("metrics", []):
             metrics.extend(entry if isinstance(entry, dict) else [entry])

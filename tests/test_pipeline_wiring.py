@@ -16,12 +16,13 @@ from pathlib import Path
 import pytest
 import yaml
 
+from orthobim.datasets import stage_definitions
 from orthobim.registry import settings_class
 from orthobim.synth import OVERRIDES
 from orthobim.synth.params import BuildingParams
 
 ROOT = Path(__file__).resolve().parents[1]
-DVC = yaml.safe_load((ROOT / "dvc.yaml").read_text())
+DVC = {"stages": stage_definitions(ROOT)}  # dvc.yaml and the template of every dataset's stages
 PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
 
 

@@ -160,9 +160,9 @@ def test_the_same_inputs_give_the_same_page_and_times_only_when_asked(tmp_path):
     assert _page(root) == _page(root)
     assert "times not shown" in _page(root)
     times = root / TIMES_DIR
-    log_stage_time(12.345, {"DVC_STAGE": "fit_model@demo", "DVC_ROOT": str(root)})
-    log_stage_time(3.0, {"DVC_STAGE": "ingest@demo", "DVC_ROOT": str(root)})
-    log_stage_time(99.0, {"DVC_STAGE": "ingest@other", "DVC_ROOT": str(root)})
+    log_stage_time(12.345, {"DVC_STAGE": "pipelines/demo/dvc.yaml:fit_model", "DVC_ROOT": str(root)})
+    log_stage_time(3.0, {"DVC_STAGE": "pipelines/demo/dvc.yaml:ingest", "DVC_ROOT": str(root)})
+    log_stage_time(99.0, {"DVC_STAGE": "pipelines/other/dvc.yaml:ingest", "DVC_ROOT": str(root)})
     page = _page(root, times=times)
     assert re.search(r"<td>ingest</td><td>3.0 s</td>.*<td>fit_model</td><td>12.3 s</td>.*15.3 s", page)
     assert "99.0 s" not in page
@@ -171,9 +171,11 @@ def test_the_same_inputs_give_the_same_page_and_times_only_when_asked(tmp_path):
 def test_a_stage_logs_its_time_only_when_dvc_runs_it(tmp_path):
     assert log_stage_time(1.0, {}) is None
     assert log_stage_time(1.0, {"DVC_STAGE": "ingest@demo"}) is None
-    path = log_stage_time(1.5, {"DVC_STAGE": "ingest@demo", "DVC_ROOT": str(tmp_path)})
-    assert path == tmp_path / TIMES_DIR / "ingest@demo.json"
+    path = log_stage_time(1.5, {"DVC_STAGE": "pipelines/demo/dvc.yaml:ingest", "DVC_ROOT": str(tmp_path)})
+    assert path == tmp_path / TIMES_DIR / "ingest@demo.json"  # a dataset's stage, by its folder
     assert json.loads(path.read_text())["seconds"] == 1.5
+    path = log_stage_time(0.5, {"DVC_STAGE": "report@demo", "DVC_ROOT": str(tmp_path)})
+    assert path == tmp_path / TIMES_DIR / "report@demo.json"
 
 
 def test_the_cli_writes_the_page_with_the_projects_baseline_and_sweeps(tmp_path, capsys):

@@ -20,7 +20,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The default building's last stages: `dvc repro` of these runs all it depends on.
-TARGETS = ["export_ifc@demo", "evaluate@demo"]
+TARGETS = ["pipelines/demo/dvc.yaml:export_ifc", "pipelines/demo/dvc.yaml:evaluate"]
 
 
 def _run(cmd, cwd, env, timeout=1800):

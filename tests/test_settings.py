@@ -20,6 +20,7 @@ import pytest
 import yaml
 
 from conftest import settings
+from orthobim.datasets import stage_definitions
 from orthobim.errors import ParamsError
 from orthobim.fitting import FitModel
 from orthobim.registry import STAGES, settings_class
@@ -27,7 +28,7 @@ from orthobim.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text(encoding="utf-8"))
-DVC = yaml.safe_load((ROOT / "dvc.yaml").read_text(encoding="utf-8"))
+DVC = {"stages": stage_definitions(ROOT)}  # dvc.yaml and the template of every dataset's stages
 #: The item a per-item stage is checked for: the first of its foreach list.
 ITEM = {"synthesize": "demo", "ingest": "demo", "sample_training": "train_1"}
 

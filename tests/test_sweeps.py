@@ -1,7 +1,7 @@
 """The sensitivity studies: what they queue, what they rerun, how their results are read back.
 
-The rerun test asks DVC itself, on a copy of the real dvc.yaml, params.yaml and dvc.lock, which
-stages a study's parameter changes (``dvc status``), and follows dvc.lock's data edges from
+The rerun test asks DVC itself, on a copy of the real dvc.yaml files, params.yaml and dvc.lock
+files, which stages a study's parameter changes (``dvc status``), and follows the locks' data edges from
 there to the study's target: a sweep of the space parser must leave ingest .. classify_points
 cached, one of the tree depth every stage but the training.
 """
@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from orthobim.pipeline import stage_label
 from orthobim.sweeps import (
     STUDIES,
     Axis,
@@ -62,8 +63,8 @@ def test_every_study_lists_its_values_and_names_a_key_of_params_yaml():
 def test_queue_commands_skip_the_committed_value_and_target_one_stage():
     commands = queue_commands(STUDIES["grid"], PARAMS, dataset="demo")
     assert commands == [
-        ["dvc", "exp", "run", "--queue", "evaluate@demo", "-S", "extract_footprints.grid_size=0.5", "-n", "grid-0.5"],
-        ["dvc", "exp", "run", "--queue", "evaluate@demo", "-S", "extract_footprints.grid_size=1.0", "-n", "grid-1.0"],
+        ["dvc", "exp", "run", "--queue", "pipelines/demo/dvc.yaml:evaluate", "-S", "extract_footprints.grid_size=0.5", "-n", "grid-0.5"],
+        ["dvc", "exp", "run", "--queue", "pipelines/demo/dvc.yaml:evaluate", "-S", "extract_footprints.grid_size=1.0", "-n", "grid-1.0"],
         ["dvc", "queue", "start", "-j", "1"],
     ]
     spaces = queue_commands(STUDIES["spaces"], PARAMS, values=[(0.35, 0.35), (0.25, 0.45)])
@@ -159,7 +160,7 @@ def _copy_project(dest: Path) -> Path:
 
 
 def _params_changed(project: Path) -> dict[str, set[str]]:
-    """Stage -> the params.yaml entries `dvc status` reports as modified against dvc.lock."""
+    """Stage (``STAGE@NAME``) -> the params.yaml entries `dvc status` reports as modified against the locks."""
     env = dict(os.environ, DVC_NO_ANALYTICS="1", HOME=str(project.parent / "home"))
     env.pop("PYTHONPATH", None)
     run = subprocess.run([str(Path(sys.executable).with_name("dvc")), "status", "--json"], cwd=project, env=env,
@@ -171,13 +172,16 @@ def _params_changed(project: Path) -> dict[str, set[str]]:
             if isinstance(change, dict):
                 entries = change.get("changed deps", {}).get("params.yaml", {})
                 if isinstance(entries, dict) and entries:
-                    out.setdefault(stage, set()).update(entries)
+                    out.setdefault(stage_label(stage), set()).update(entries)
     return out
 
 
 def _lock_graph(project: Path) -> dict[str, set[str]]:
-    """Stage -> the stages whose outputs it reads, from dvc.lock's paths."""
-    stages = yaml.safe_load((project / "dvc.lock").read_text())["stages"]
+    """Stage (``STAGE@NAME``) -> the stages whose outputs it reads, from the dvc.lock files' paths."""
+    stages = dict(yaml.safe_load((project / "dvc.lock").read_text())["stages"])
+    for lock in project.glob("pipelines/*/dvc.lock"):
+        stages.update({stage_label(f"{lock.with_name('dvc.yaml').relative_to(project)}:{name}"): body
+                       for name, body in yaml.safe_load(lock.read_text())["stages"].items()})
     outs = {name: [o["path"] for o in body.get("outs", [])] for name, body in stages.items()}
 
     def under(a, b):
@@ -235,7 +239,7 @@ def test_a_sweep_reruns_only_what_its_parameter_affects(tmp_path):
     }
     for study in studies:
         group = study.axes[0].param.split(".")[0]
-        target = study.target.format(dataset="demo")
+        target = stage_label(study.target.format(dataset="demo"))
         assert _reruns(by_group[group], target, graph) == expected[study.name], study.name
     upstream_of_spaces = {f"{s}@demo" for s in ("ingest", "subsample", "remove_noise", "separate_levels",
                                                  "compute_features", "classify_points")} | {"train_classifier"}

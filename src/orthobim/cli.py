@@ -19,13 +19,14 @@ LABELS_HELP = "ground truth in the scan: s3dis class ids, or navvis object insta
 
 
 def _cmd_add(args: argparse.Namespace) -> None:
-    from orthobim.datasets import add_dataset
+    from orthobim.datasets import add_dataset, stage_address
 
     added = add_dataset(
         args.path, args.name, root=args.project, labels=args.labels, unit_scale=args.unit_scale, force=args.force
     )
     print(f"added dataset {added.name}: {added.n_points:,} points in {added.raw_dir}/")
-    print(f"build it with:   dvc repro   (or: dvc repro export_ifc@{added.name} for this one only)")
+    print(f"build it with:   dvc repro   (or, this one only: dvc repro report@{added.name}; its IFC alone: "
+          f"dvc repro {stage_address('export_ifc', added.name, args.project)})")
     print(f"then commit:     git add {' '.join(added.to_commit)}")
 
 

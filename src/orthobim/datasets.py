@@ -1,9 +1,11 @@
 """The project's datasets: the scans listed in params.yaml, and adding a user's own scan.
 
 A dataset NAME is an entry under ``datasets:`` in params.yaml plus a folder of raw scan files
-that the ``ingest`` stage reads. For a user's scan that folder is tracked with ``dvc add``;
-for a synthetic building it is the output of the ``synthesize`` stage. The folder's path is
-read from the ``ingest`` stage in dvc.yaml, so that paths are written in one place only.
+that the ``ingest`` stage reads, plus its pipeline: ``pipelines/NAME/dvc.yaml``, written from
+the template ``pipelines/dataset.yaml`` with NAME for ``${key}``, and its own dvc.lock beside it.
+For a user's scan that folder is tracked with ``dvc add``; for a synthetic building it is the
+output of the ``synthesize`` stage. The folder's path is read from the template's ``ingest``
+stage, so that paths are written in one place only.
 """
 
 from __future__ import annotations
@@ -29,6 +31,10 @@ log = logging.getLogger("orthobim.datasets")
 
 NAME_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
 DVC_FILE = "dvc.yaml"
+#: The stages of one dataset, with ``${key}`` for its name (never run as it is).
+PIPELINE_TEMPLATE = "pipelines/dataset.yaml"
+#: Where the template is written out for dataset ``{name}``.
+PIPELINE_FILE = "pipelines/{name}/dvc.yaml"
 
 
 @dataclass(frozen=True)
@@ -70,17 +76,71 @@ def check_name(name: str) -> str:
     return name
 
 
-def raw_dir_template(root: str | Path = ".") -> str:
-    """The raw-scan folder of the ingest stage in dvc.yaml, with ``${key}`` for the name."""
+def _template(root: str | Path) -> str:
+    path = Path(root) / PIPELINE_TEMPLATE
+    if not path.is_file():
+        raise DatasetError(f"no {PIPELINE_TEMPLATE} in {Path(root).resolve()}: run orthobim from the project folder")
+    return path.read_text(encoding="utf-8")
+
+
+def dataset_stages(root: str | Path = ".") -> list[str]:
+    """The stages every dataset runs in its own pipeline, in the template's order."""
+    return list((yaml.safe_load(_template(root)) or {}).get("stages", {}))
+
+
+def stage_definitions(root: str | Path = ".") -> dict[str, dict]:
+    """Every stage the project defines, by name: those of dvc.yaml as written, then the template's,
+    each as one stage run for every dataset (``{"foreach": "${datasets}", "do": STAGE}``)."""
     dvc_file = Path(root) / DVC_FILE
     if not dvc_file.is_file():
         raise DatasetError(f"no {DVC_FILE} in {Path(root).resolve()}: run orthobim from the project folder")
-    stages = (yaml.safe_load(dvc_file.read_text(encoding="utf-8")) or {}).get("stages", {})
-    deps = stages.get("ingest", {}).get("do", {}).get("deps", [])
+    stages = dict((yaml.safe_load(dvc_file.read_text(encoding="utf-8")) or {}).get("stages", {}))
+    for name, body in ((yaml.safe_load(_template(root)) or {}).get("stages", {})).items():
+        stages[name] = {"foreach": "${datasets}", "do": body}
+    return stages
+
+
+def stage_address(stage: str, name: str, root: str | Path = ".") -> str:
+    """How dvc names stage ``stage`` of dataset ``name``: ``pipelines/NAME/dvc.yaml:STAGE`` for a
+    stage of the dataset's pipeline, ``STAGE@NAME`` for one of the project's dvc.yaml (its report)."""
+    if stage in dataset_stages(root):
+        return f"{PIPELINE_FILE.format(name=name)}:{stage}"
+    return f"{stage}@{name}"
+
+
+def pipeline_text(name: str, root: str | Path = ".") -> str:
+    """Dataset ``name``'s dvc.yaml: the template's stages with ``name`` for ``${key}``."""
+    check_name(name)
+    template = _template(root)
+    _, sep, stages = template.partition("\nstages:\n")
+    if not sep:
+        raise DatasetError(f"{PIPELINE_TEMPLATE} has no 'stages:' section")
+    return (
+        f"# The stages of dataset {name}, written from {PIPELINE_TEMPLATE} by `orthobim add` or\n"
+        "# `python scripts/stage_deps.py`: edit the template and rerun that, not this file.\n"
+        "\nstages:\n" + stages.replace("${key}", name)
+    )
+
+
+def write_pipeline(name: str, root: str | Path = ".") -> Path:
+    """Write (or rewrite) ``pipelines/NAME/dvc.yaml``; returns its path. Its dvc.lock is DVC's."""
+    path = Path(root) / PIPELINE_FILE.format(name=name)
+    text = pipeline_text(name, root)
+    if path.is_file() and path.read_text(encoding="utf-8") == text:
+        return path
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
+    return path
+
+
+def raw_dir_template(root: str | Path = ".") -> str:
+    """The raw-scan folder of the template's ingest stage, with ``${key}`` for the name."""
+    stages = (yaml.safe_load(_template(root)) or {}).get("stages", {})
+    deps = stages.get("ingest", {}).get("deps", [])
     for dep in deps:
         if "${key}" in dep and not dep.startswith(("stages/", "src/")):
             return dep
-    raise DatasetError(f"{DVC_FILE} has no ingest stage with a per-dataset raw folder among its deps")
+    raise DatasetError(f"{PIPELINE_TEMPLATE} has no ingest stage with a per-dataset raw folder among its deps")
 
 
 def raw_dir(name: str, root: str | Path = ".") -> Path:
@@ -130,9 +190,11 @@ def register_building(
     ``building`` holds the simulator's settings of one building (seed, storeys, rooms, size in
     metres, rotation in degrees, offset in metres), as the entries of ``synthesize.buildings``
     do. ``dvc repro`` then synthesizes and builds it like any other dataset. Comments survive.
+    Its pipeline is written beside params.yaml (``pipelines/NAME/dvc.yaml``).
     """
     check_name(name)
     params_path = Path(params_path)
+    pipeline_text(name, params_path.parent)  # the template is there, before params.yaml changes
     rt = _round_trip_yaml()
     data = rt.load(params_path.read_text(encoding="utf-8"))
     if data is None or "datasets" not in data or "buildings" not in (data.get("synthesize") or {}):
@@ -148,6 +210,7 @@ def register_building(
     data["datasets"][name] = dataset
     with atomic_path(params_path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
         rt.dump(data, fh)
+    write_pipeline(name, params_path.parent)
 
 
 def _copy_scan(source: Path, target: Path) -> None:
@@ -235,10 +298,11 @@ def add_dataset(
         shutil.rmtree(target, ignore_errors=True)
         raise
     register_dataset(name, unit_scale, labels, params_path, force=force)
+    pipeline = write_pipeline(name, root)
     rel = target.relative_to(root)
     return AddedDataset(
         name=name,
         raw_dir=rel,
         n_points=len(points),
-        to_commit=(f"{rel}.dvc", str(rel.parent / ".gitignore"), PARAMS_FILE),
+        to_commit=(f"{rel}.dvc", str(rel.parent / ".gitignore"), PARAMS_FILE, str(pipeline.relative_to(root))),
     )

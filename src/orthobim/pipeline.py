@@ -16,7 +16,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Mapping
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any
 
 import yaml
@@ -183,11 +183,25 @@ def process_usage() -> dict[str, float | int]:
     return {"cpu_seconds": cpu, "peak_memory_bytes": max(me.ru_maxrss, children.ru_maxrss) * unit}
 
 
+def stage_label(address: str) -> str:
+    """``STAGE@NAME`` for a stage dvc names by its address: the stage of a dataset's own
+    dvc.yaml is labelled by the dataset's folder, a stage of the project's dvc.yaml keeps its name.
+
+    >>> stage_label("pipelines/demo/dvc.yaml:fit_model"), stage_label("report@demo")
+    ('fit_model@demo', 'report@demo')
+    """
+    file, sep, stage = address.rpartition(":")
+    if not sep:
+        return address
+    return f"{stage}@{PurePosixPath(file).parent.name}"
+
+
 def log_stage_time(seconds: float, environ: Mapping[str, str] = os.environ,
                    usage: Mapping[str, float | int | None] | None = None) -> Path | None:
     """Log a stage's wall-clock duration (seconds) and cost to :data:`TIMES_DIR`, if DVC ran it.
 
-    DVC names the stage (``DVC_STAGE``, e.g. ``fit_model@demo``) and the project (``DVC_ROOT``)
+    DVC names the stage (``DVC_STAGE``, e.g. ``pipelines/demo/dvc.yaml:fit_model`` or
+    ``report@demo``; logged as :func:`stage_label` names it) and the project (``DVC_ROOT``)
     in the environment of every command it runs; a script run by hand, or by a test, logs
     nothing. A queued or ``--temp`` experiment logs into its temporary copy, which goes.
     ``usage`` adds fields to the record (as :func:`run_stage` logs them: ``cpu_seconds``,
@@ -197,6 +211,7 @@ def log_stage_time(seconds: float, environ: Mapping[str, str] = os.environ,
     stage, root = environ.get("DVC_STAGE"), environ.get("DVC_ROOT")
     if not stage or not root:
         return None
+    stage = stage_label(stage)
     path = Path(root) / TIMES_DIR / f"{stage}.json"
     extra = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in (usage or {}).items()}
     try:

@@ -25,6 +25,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from orthobim.datasets import PIPELINE_FILE
 from orthobim.errors import OrthobimError
 
 
@@ -66,11 +67,15 @@ class PaperValue:
     note: str
 
 
+#: A per-dataset study's target: the evaluate stage of the dataset's own pipeline.
+_DATASET_EVALUATE = PIPELINE_FILE.format(name="{dataset}") + ":evaluate"
+
+
 @dataclass(frozen=True)
 class Study:
     name: str
     figure: str
-    target: str  # the dvc.yaml stage the experiments reproduce; may hold {dataset}
+    target: str  # the stage the experiments reproduce, as dvc addresses it; may hold {dataset}
     axes: tuple[Axis, ...]
     metrics: tuple[Metric, ...]
     paper: tuple[PaperValue, ...] = ()
@@ -122,7 +127,7 @@ STUDIES: dict[str, Study] = {
         Study(
             name="spaces",
             figure="Fig. 27: ceiling-to-wall distance and DBSCAN eps against the Rand Index",
-            target="evaluate@{dataset}",
+            target=_DATASET_EVALUATE,
             axes=(
                 Axis("parse_spaces.ceiling_wall_distance", (0.15, 0.25, 0.35, 0.45, 0.55),
                      "ceiling-to-wall points distance (m)"),
@@ -139,7 +144,7 @@ STUDIES: dict[str, Study] = {
         Study(
             name="grid",
             figure="Fig. 28: footprint grid against wall matching and errors",
-            target="evaluate@{dataset}",
+            target=_DATASET_EVALUATE,
             axes=(Axis("extract_footprints.grid_size", (0.25, 0.5, 1.0), "footprint grid (m)"),),
             metrics=_WALL_METRICS,
             paper=(
