@@ -206,3 +206,33 @@ def test_split_ceilings_merge_in_chains_and_keep_the_largest_patchs_number():
     # components {0, 4, 3, 2} and {1}: numbered by their lowest cluster
     assert [int(merged[labels == c][0]) for c in range(5)] == [0, 1, 0, 0, 0]
     assert merge_split_ceilings(xy, np.where(labels == 1, -1, labels), wall, 0.5, 0.1).max() == 0
+
+
+def test_nearest_spaces_are_the_two_closest_ceilings_ties_to_the_lower_label():
+    from orthobim.spaces import nearest_spaces
+
+    rng = np.random.default_rng(11)
+    # points and ceilings on a 0.5 m lattice, so that many distances tie exactly
+    xy = rng.integers(0, 30, (400, 2)) * 0.5
+    ceiling = rng.integers(0, 30, (300, 2)) * 0.5
+    labels = rng.integers(0, 6, 300)
+    first, second, d_first, d_second = nearest_spaces(xy, ceiling, labels, 6)
+    dist = np.linalg.norm(xy[:, None, :] - ceiling[None, :, :], axis=2)
+    per_space = np.stack([dist[:, labels == c].min(axis=1) for c in range(6)], axis=1)
+    order = np.argsort(per_space, axis=1, kind="stable")  # equal distances: the lower label first
+    assert np.array_equal(first, order[:, 0]) and np.array_equal(second, order[:, 1])
+    assert np.allclose(d_first, per_space[np.arange(400), order[:, 0]], rtol=0, atol=1e-12)
+    assert np.allclose(d_second, per_space[np.arange(400), order[:, 1]], rtol=0, atol=1e-12)
+    ties = np.isclose(per_space[np.arange(400), order[:, 0]], per_space[np.arange(400), order[:, 1]])
+    assert ties.sum() > 10  # the lattice did make ties, and they went to the lower label
+    one = nearest_spaces(xy, ceiling, np.zeros(300, dtype=int), 1)
+    assert (one[0] == 0).all() and (one[1] == -1).all() and np.isinf(one[3]).all()
+
+
+def test_ceiling_cover_counts_the_scanned_cells_with_a_ceiling_point():
+    from orthobim.spaces import ceiling_cover
+
+    scanned = np.array([[x + 0.5, y + 0.5] for x in range(4) for y in range(-2, 3)])  # 20 cells of 1 m
+    ceiling = np.array([[0.2, -1.7], [0.9, -1.1], [3.5, 2.5], [9.5, 9.5]])  # 2 scanned cells, one beyond
+    assert ceiling_cover(scanned, ceiling, 1.0) == 2 / 20
+    assert ceiling_cover(scanned, ceiling[:0], 1.0) == 0.0 and ceiling_cover(scanned[:0], ceiling, 1.0) == 0.0

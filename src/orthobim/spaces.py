@@ -189,11 +189,20 @@ def merge_split_ceilings(
     if n < 2:
         return labels
     wall_tree = cKDTree(wall_xy) if len(wall_xy) else None
-    trees = [cKDTree(ceiling_xy[labels == c]) for c in range(n)]
+    members = [ceiling_xy[labels == c] for c in range(n)]
+    trees = [cKDTree(m) for m in members]
+    # clusters whose bounding boxes lie more than gap apart have no points within gap: on a
+    # floor of many rooms most pairs are such, and their queries were most of the work
+    low = np.array([m.min(axis=0) if len(m) else (np.inf, np.inf) for m in members])  # an empty one is near none
+    high = np.array([m.max(axis=0) if len(m) else (-np.inf, -np.inf) for m in members])
     pairs = []
     for a in range(n):
-        pts_a = ceiling_xy[labels == a]
+        pts_a = members[a]
+        box_gap = np.maximum(0.0, np.maximum(low - high[a], low[a] - high))
+        near = np.hypot(box_gap[:, 0], box_gap[:, 1]) <= gap
         for b in range(a + 1, n):
+            if not near[b]:
+                continue
             d, j = trees[b].query(pts_a, k=1, distance_upper_bound=gap)
             if not np.isfinite(d).any():
                 continue
@@ -215,24 +224,30 @@ def merge_split_ceilings(
 def nearest_spaces(xy: np.ndarray, ceiling_xy: np.ndarray, labels: np.ndarray, n_spaces: int):
     """For every point, the nearest and second-nearest space by XY distance to their ceilings.
 
+    Ties go to the lower space label. The two best are kept as each space's distances come, so
+    memory is a few arrays of the points, not a points-by-spaces matrix (144 rooms of a large
+    floor made that 4 GB, and sorting it row by row took longer than the distances).
+
     Returns
     -------
     first, second : ndarray of int, shape (n,)
         Space labels; ``second`` is -1 where there is only one space.
     d_first, d_second : ndarray of float, shape (n,), metres
     """
-    dist = np.full((len(xy), max(n_spaces, 1)), np.inf)
+    n = len(xy)
+    first, second = np.full(n, -1, dtype=np.intp), np.full(n, -1, dtype=np.intp)
+    d_first, d_second = np.full(n, np.inf), np.full(n, np.inf)
     for c in range(n_spaces):
-        dist[:, c] = cKDTree(ceiling_xy[labels == c]).query(xy, k=1, workers=-1)[0]
-    order = np.argsort(dist, axis=1, kind="stable")
-    first = order[:, 0]
-    d_first = dist[np.arange(len(xy)), first]
-    if n_spaces > 1:
-        second = order[:, 1]
-        d_second = dist[np.arange(len(xy)), second]
-    else:
-        second = np.full(len(xy), -1)
-        d_second = np.full(len(xy), np.inf)
+        d = cKDTree(ceiling_xy[labels == c]).query(xy, k=1, workers=-1)[0]
+        # spaces come in label order, so a tie keeps the label already held
+        beats_first = (d < d_first) | (first < 0)
+        beats_second = ~beats_first & ((d < d_second) | (second < 0))
+        second = np.where(beats_first, first, np.where(beats_second, c, second))
+        d_second = np.where(beats_first, d_first, np.where(beats_second, d, d_second))
+        first = np.where(beats_first, c, first)
+        d_first = np.where(beats_first, d, d_first)
+    if n_spaces <= 1:
+        first = np.zeros(n, dtype=np.intp)
     return first, second, d_first, d_second
 
 
@@ -373,13 +388,16 @@ def ceiling_cover(nonwall_xy: np.ndarray, ceiling_xy: np.ndarray, cell: float) -
     """
     if len(nonwall_xy) == 0:
         return 0.0
-    occupied = np.unique(np.floor(nonwall_xy / cell).astype(np.int64), axis=0)
     if len(ceiling_xy) == 0:
         return 0.0
-    ceiled = np.unique(np.floor(ceiling_xy / cell).astype(np.int64), axis=0)
-    both = np.vstack([occupied, ceiled])
-    n_union = len(np.unique(both, axis=0))
-    return float(len(occupied) + len(ceiled) - n_union) / float(len(occupied))
+    # one integer per cell (np.unique of rows sorts them as records, several times slower)
+    cells = np.floor(np.vstack([nonwall_xy, ceiling_xy]) / cell).astype(np.int64)
+    cells -= cells.min(axis=0)
+    flat = cells[:, 0] * (int(cells[:, 1].max()) + 1) + cells[:, 1]
+    occupied = np.unique(flat[: len(nonwall_xy)])
+    ceiled = np.unique(flat[len(nonwall_xy):])
+    n_both = len(np.intersect1d(occupied, ceiled, assume_unique=True))
+    return float(n_both) / float(len(occupied))
 
 
 def free_space_seeds(
