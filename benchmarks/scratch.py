@@ -114,6 +114,7 @@ def sync_files(root: Path, work: Path, files: Iterable[str]) -> list[str]:
             scratch_lock = yaml.safe_load(dst.read_text()) if dst.is_file() else None
             merged = merge_lock(yaml.safe_load(src.read_text()), scratch_lock)
             if merged != scratch_lock:
+                dst.parent.mkdir(parents=True, exist_ok=True)
                 dst.write_text(yaml.safe_dump(merged, sort_keys=False))
                 written.append(name)
             continue

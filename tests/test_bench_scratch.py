@@ -81,10 +81,11 @@ def test_sync_copies_what_differs_removes_what_went_and_merges_the_lock(tmp_path
         "train_classifier": {"cmd": "train v2"},  # ...the project's classifier wins
     }
     assert scratch.sync_files(root, work, ["dvc.lock", "src/a.py"]) == []  # nothing differs now
-    # a dataset's own pipeline lock is merged the same way
+    # a dataset's own pipeline lock: copied into a folder the scratch does not have yet, then
+    # merged the same way
     (root / "pipelines/demo").mkdir(parents=True)
     (root / "pipelines/demo/dvc.lock").write_text(yaml.safe_dump({"stages": {"ingest": {"cmd": "v1"}}}))
-    (work / "pipelines/demo").mkdir(parents=True)
+    assert scratch.sync_files(root, work, ["pipelines/demo/dvc.lock"]) == ["pipelines/demo/dvc.lock"]
     (work / "pipelines/demo/dvc.lock").write_text(yaml.safe_dump({"stages": {"fit_model": {"cmd": "mine"}}}))
     assert scratch.sync_files(root, work, ["pipelines/demo/dvc.lock"]) == ["pipelines/demo/dvc.lock"]
     assert yaml.safe_load((work / "pipelines/demo/dvc.lock").read_text())["stages"] == {
