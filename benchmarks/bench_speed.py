@@ -69,7 +69,7 @@ BUILDINGS: dict[str, tuple[str, str, dict, int]] = {
     "speed_8m_density": ("8M", "density", _grown(step=0.3), 8_212_760),
     "speed_8m_area": ("8M", "area", _grown(rooms=144, size=[96.0, 56.0]), 7_551_184),
     # the large scan: the base storey twice over, scanned 48 times as densely
-    "speed_50m_two_storeys": ("50M", "two storeys, density", {**_grown(step=0.168), "storeys": 2}, 50_700_000),
+    "speed_50m_two_storeys": ("50M", "two storeys, density", {**_grown(step=0.168), "storeys": 2}, 50_665_710),
 }
 SIZES = ("tiny", "0.5M", "2M", "8M", "50M")
 
