@@ -225,6 +225,15 @@ def test_nearest_spaces_are_the_two_closest_ceilings_ties_to_the_lower_label():
     assert np.allclose(d_second, per_space[np.arange(400), order[:, 1]], rtol=0, atol=1e-12)
     ties = np.isclose(per_space[np.arange(400), order[:, 0]], per_space[np.arange(400), order[:, 1]])
     assert ties.sum() > 10  # the lattice did make ties, and they went to the lower label
+    # a second space looked for only for some points, and only within a distance: the same
+    # where it is that near, none where it is not
+    walls = rng.random(400) < 0.4
+    near = nearest_spaces(xy, ceiling, labels, 6, second_for=walls, second_within=1.0)
+    d2 = per_space[np.arange(400), order[:, 1]]
+    keep = walls & (d2 <= 1.0)
+    assert np.array_equal(near[0], first) and np.array_equal(near[2], d_first)
+    assert np.array_equal(near[1], np.where(keep, second, -1)) and np.array_equal(near[3], np.where(keep, d_second, np.inf))
+    assert 0 < keep.sum() < walls.sum()  # some within the metre, some beyond
     one = nearest_spaces(xy, ceiling, np.zeros(300, dtype=int), 1)
     assert (one[0] == 0).all() and (one[1] == -1).all() and np.isinf(one[3]).all()
 

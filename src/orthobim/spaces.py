@@ -221,33 +221,80 @@ def merge_split_ceilings(
     return np.where(labels >= 0, new[np.maximum(labels, 0)], -1)
 
 
-def nearest_spaces(xy: np.ndarray, ceiling_xy: np.ndarray, labels: np.ndarray, n_spaces: int):
+#: Neighbours asked of the one tree of every space's seeds: enough to see past ties.
+_TIES = 4
+
+
+def nearest_spaces(xy: np.ndarray, ceiling_xy: np.ndarray, labels: np.ndarray, n_spaces: int, *,
+                   second_for: np.ndarray | None = None, second_within: float = np.inf):
     """For every point, the nearest and second-nearest space by XY distance to their ceilings.
 
-    Ties go to the lower space label. The two best are kept as each space's distances come, so
-    memory is a few arrays of the points, not a points-by-spaces matrix (144 rooms of a large
-    floor made that 4 GB, and sorting it row by row took longer than the distances).
+    Ties go to the lower space label. The nearest comes from one k-d tree of every space's
+    points (the nearest point's space); the second, for the points ``second_for`` names, from
+    each space's own tree, asked only of the points its bounding box lies within
+    ``second_within`` of: a floor of 144 rooms asked every room's tree of every point before.
+
+    Parameters
+    ----------
+    xy : ndarray of shape (n, 2)
+    ceiling_xy, labels : ndarray of shape (m, 2) and (m,)
+        The spaces' points and their labels (``0..n_spaces-1``; others are not a space).
+    n_spaces : int
+    second_for : ndarray of bool, shape (n,), optional
+        The points whose second space is wanted (default: all); the others get -1 and inf.
+    second_within : float, metres
+        A second space farther than this is not looked for: -1 and inf.
 
     Returns
     -------
     first, second : ndarray of int, shape (n,)
-        Space labels; ``second`` is -1 where there is only one space.
+        Space labels; ``second`` is -1 where there is only one space (or none near enough).
     d_first, d_second : ndarray of float, shape (n,), metres
     """
+    xy = np.asarray(xy, dtype=np.float64)
     n = len(xy)
-    first, second = np.full(n, -1, dtype=np.intp), np.full(n, -1, dtype=np.intp)
+    first, second = np.zeros(n, dtype=np.intp), np.full(n, -1, dtype=np.intp)
     d_first, d_second = np.full(n, np.inf), np.full(n, np.inf)
-    for c in range(n_spaces):
-        d = cKDTree(ceiling_xy[labels == c]).query(xy, k=1, workers=-1)[0]
-        # spaces come in label order, so a tie keeps the label already held
-        beats_first = (d < d_first) | (first < 0)
-        beats_second = ~beats_first & ((d < d_second) | (second < 0))
-        second = np.where(beats_first, first, np.where(beats_second, c, second))
-        d_second = np.where(beats_first, d_first, np.where(beats_second, d, d_second))
-        first = np.where(beats_first, c, first)
-        d_first = np.where(beats_first, d, d_first)
-    if n_spaces <= 1:
-        first = np.zeros(n, dtype=np.intp)
+    ours = (labels >= 0) & (labels < n_spaces)
+    if n == 0 or not ours.any():
+        return first, second, d_first, d_second
+    points, point_labels = ceiling_xy[ours], np.asarray(labels)[ours].astype(np.intp)
+    k = min(_TIES, len(points))
+    d, i = cKDTree(points).query(xy, k=k, workers=-1)
+    d, i = d.reshape(n, k), i.reshape(n, k)
+    near = point_labels[i]
+    # the lowest label among the neighbours as near as the nearest
+    tied = d == d[:, :1]
+    first = np.where(tied, near, np.iinfo(np.intp).max).min(axis=1)
+    d_first = d[:, 0].copy()
+    unsure = tied[:, -1] & (k < len(points))  # every neighbour asked ties: more may, beyond them
+    members = [points[point_labels == c] for c in range(n_spaces)]
+    if unsure.any():
+        rows = np.flatnonzero(unsure)
+        best = np.full(len(rows), np.inf)
+        for c, m in enumerate(members):
+            if len(m):
+                dc = cKDTree(m).query(xy[rows], k=1, workers=-1)[0]
+                better = dc < best
+                first[rows[better]], best[better] = c, dc[better]
+    wanted = np.arange(n) if second_for is None else np.flatnonzero(second_for)
+    bound = np.nextafter(second_within, np.inf) if np.isfinite(second_within) else np.inf
+    by_x = wanted[np.argsort(xy[wanted, 0], kind="stable")]
+    xs = xy[by_x, 0]
+    for c, m in enumerate(members):
+        if not len(m):
+            continue
+        low, high = m.min(axis=0), m.max(axis=0)
+        # the points in the strip of x the box reaches, then those its box lies within reach of
+        strip = by_x[np.searchsorted(xs, low[0] - second_within, "left"):np.searchsorted(xs, high[0] + second_within, "right")]
+        gap = np.maximum(0.0, np.maximum(low - xy[strip], xy[strip] - high))
+        rows = strip[(first[strip] != c) & (np.hypot(gap[:, 0], gap[:, 1]) <= second_within)]
+        if not len(rows):
+            continue
+        dc = cKDTree(m).query(xy[rows], k=1, distance_upper_bound=bound, workers=-1)[0]
+        # spaces come in label order: a tie keeps the label already held
+        better = (dc <= second_within) & ((dc < d_second[rows]) | (second[rows] < 0))
+        second[rows[better]], d_second[rows[better]] = c, dc[better]
     return first, second, d_first, d_second
 
 
@@ -507,14 +554,16 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
     """Algorithm 1 on one storey's points (columns x, y, z, class, and nz if known), or, where
     the ceiling covers less than ``full_cover`` of the storey, the free space between its walls.
 
-    ``settings`` as for :func:`parse_spaces` (``adjacency_distance`` is not used here).
+    ``settings`` as for :func:`parse_spaces` (``adjacency_distance``: how far a wall point's
+    second space is looked for).
 
     Returns
     -------
     space, space2 : ndarray of int, shape (n,)
         Local space labels ``0..k-1`` (``space2`` -1 except for wall points between spaces).
     d_second : ndarray of float, shape (n,)
-        XY distance of each point to its second space's seeds (ceiling or free-space core), metres.
+        XY distance of a wall point to its second space's seeds (ceiling or free-space core),
+        metres; inf beyond ``adjacency_distance`` and for every other point.
     report : dict
         ``ceiling_cover`` (see :func:`ceiling_cover`), ``space_source`` (``"ceiling"``: Algorithm
         1; ``"ceiling+floor"``: ceiling clusters and free-space cores where no ceiling is;
@@ -598,7 +647,10 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
         report["space_source"] = "storey"
         n = len(points)
         return np.zeros(n, dtype=np.int64), np.full(n, -1, dtype=np.int64), np.full(n, np.inf), report
-    first, second, d_first, d_second = nearest_spaces(xyz[:, :2], core, labels, n_spaces)
+    # a second space matters only to a wall point, and only as near as a shared wall's is
+    second_for, second_within = is_wall, p.adjacency_distance
+    first, second, d_first, d_second = nearest_spaces(xyz[:, :2], core, labels, n_spaces,
+                                                      second_for=second_for, second_within=second_within)
     if label_cell > 0:
         cells, cell_labels, label_at = spread_within_walls(
             core, labels, xyz[cutting, :2], label_cell, barrier_min_points, barrier_close,
@@ -610,7 +662,8 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
             # a free-space core stops door_radius short of its walls, farther than a ceiling
             # patch: by their seeds the walls of a room without ceiling would go to the rooms
             # behind them; the spread labels reach every room's faces alike
-            first, second, d_first, d_second = nearest_spaces(xyz[:, :2], cells, cell_labels, n_spaces)
+            first, second, d_first, d_second = nearest_spaces(xyz[:, :2], cells, cell_labels, n_spaces,
+                                                              second_for=second_for, second_within=second_within)
         first = first.copy()
         # a floor, ceiling or furniture point takes the space spread to its cell (or the
         # nearest spread cell); a wall point lies between two rooms: near a ceiling patch it
@@ -621,7 +674,8 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
         first[inside] = own[inside]
         rest = ~inside & (~is_wall | (d_first > nearest_radius))
         if rest.any():
-            first[rest] = nearest_spaces(xyz[rest, :2], cells, cell_labels, n_spaces)[0]
+            first[rest] = nearest_spaces(xyz[rest, :2], cells, cell_labels, n_spaces,
+                                         second_for=np.zeros(int(rest.sum()), dtype=bool))[0]
         if face_probe > 0 and {"nx", "ny"} <= set(points.columns):
             walls = np.flatnonzero(is_wall)
             own, other, d_other = wall_face_sides(
@@ -814,31 +868,48 @@ def _add_storey_to_graph(graph: nx.Graph, part: pd.DataFrame, storey: int, ids, 
     space = part["space"].to_numpy()
     space2 = part["space2"].to_numpy()
     cls = part["class"].to_numpy()
+    # each space's points in their order, from one sort (not a mask of every point per space)
+    order = np.argsort(space, kind="stable")
+    starts = np.searchsorted(space[order], list(ids), "left")
+    ends = np.searchsorted(space[order], list(ids), "right")
     trees = {}
-    for s in ids:
-        mine = space == s
-        floor_z = xyz[mine & (cls == PointClass.FLOOR), 2]
-        ceiling_z = xyz[mine & (cls == PointClass.CEILING), 2]
+    for s, start, end in zip(ids, starts, ends):
+        mine = order[start:end]
+        mine_cls = cls[mine]
+        floor_z = xyz[mine[mine_cls == PointClass.FLOOR], 2]
+        ceiling_z = xyz[mine[mine_cls == PointClass.CEILING], 2]
         graph.add_node(
             int(s),
             storey=int(storey),
-            n_points=int(mine.sum()),
-            area=round(_occupied_area(xyz[mine & (cls != PointClass.WALL), :2], distance / 4), 3),
+            n_points=len(mine),
+            area=round(_occupied_area(xyz[mine[mine_cls != PointClass.WALL], :2], distance / 4), 3),
             floor=float(np.median(floor_z)) if len(floor_z) else None,
             ceiling=float(np.median(ceiling_z)) if len(ceiling_z) else None,
         )
-        kept, _ = thin_xy(xyz[mine, :2], distance / 10) if mine.any() else (np.empty(0, int), None)
-        trees[s] = cKDTree(xyz[mine][kept, :2]) if mine.any() else None
+        kept, _ = thin_xy(xyz[mine, :2], distance / 10) if len(mine) else (np.empty(0, int), None)
+        trees[s] = cKDTree(xyz[mine][kept, :2]) if len(mine) else None
+    # wall points between two spaces, counted once per pair of spaces
+    between = (space2 >= 0) & (space2 != space)
+    pair_keys, pair_counts = np.unique(
+        np.stack([np.minimum(space, space2)[between], np.maximum(space, space2)[between]], axis=1), axis=0,
+        return_counts=True,
+    ) if between.any() else (np.empty((0, 2), dtype=np.int64), np.empty(0, dtype=np.int64))
+    counts = {(int(a), int(b)): int(n) for (a, b), n in zip(pair_keys, pair_counts)}
     ids = list(ids)
+    boxes = {s: (t.mins, t.maxes) for s, t in trees.items() if t is not None}
     for i, a in enumerate(ids):
         for b in ids[i + 1 :]:
             if trees[a] is None or trees[b] is None:
                 continue
+            # spaces whose boxes lie farther apart than distance have no points that close
+            gap = np.maximum(0.0, np.maximum(boxes[b][0] - boxes[a][1], boxes[a][0] - boxes[b][1]))
+            if np.hypot(gap[0], gap[1]) > distance:
+                continue
             d, _ = trees[b].query(trees[a].data, k=1, distance_upper_bound=distance)
             if not np.isfinite(d).any():
                 continue
-            between = int((((space == a) & (space2 == b)) | ((space == b) & (space2 == a))).sum())
-            graph.add_edge(int(a), int(b), distance=round(float(d[np.isfinite(d)].min()), 3), wall_points=between)
+            graph.add_edge(int(a), int(b), distance=round(float(d[np.isfinite(d)].min()), 3),
+                           wall_points=counts.get((min(int(a), int(b)), max(int(a), int(b))), 0))
 
 
 def graph_to_json(graph: nx.Graph) -> dict:
