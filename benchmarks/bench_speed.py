@@ -243,11 +243,14 @@ def measure(work: Path, name: str, entry: dict) -> dict:
 #: Stages one library call does the work of, checked against it (the issue: no stage slower
 #: than twice what its library can do on the same points).
 LIBRARY_RATIO = 2.0
+#: How orthobim.io.write_points compresses a point table: the floor writes the same file.
+WRITE_COMPRESSION = "zstd"
 
 
 def library_floor(work: Path, name: str) -> dict[str, dict]:
     """What the libraries take for the work of the stages one call of theirs does, on the
-    points the stage had, in this process: each with the stage's own Parquet read and write.
+    points the stage had, in this process: each with the stage's own Parquet read and write
+    (the table the stage wrote, compressed as orthobim.io writes it).
 
     - ingest: pyarrow reads the raw scan's Parquet file and writes the point table;
     - subsample: open3d's voxel grid of the points (params' cell);
@@ -270,7 +273,7 @@ def library_floor(work: Path, name: str) -> dict[str, dict]:
     def round_trip(src, dst_table, op):
         table = pq.read_table(src)
         n = op(table)
-        pq.write_table(dst_table, work / ".bench-floor.parquet")
+        pq.write_table(dst_table, work / ".bench-floor.parquet", compression=WRITE_COMPRESSION)
         return n
 
     def xyz(table):
