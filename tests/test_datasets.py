@@ -168,3 +168,47 @@ def test_register_building_adds_the_building_and_its_dataset(tmp_path):
         register_building("small", building, params_path)
     with pytest.raises(DatasetError, match="cannot name a dataset"):
         register_building("Small One", building, params_path)
+
+
+def test_remove_takes_out_what_add_put_in_and_leaves_the_others(project, tmp_path, capsys):
+    scan = _ply(tmp_path / "floor.ply")
+    add_dataset(scan, "floor_2", root=project)
+    add_dataset(_ply(tmp_path / "other.ply"), "floor_3", root=project)
+    for folder in ("data/floor_2", "metrics/floor_2"):  # what dvc repro would have made
+        (project / folder).mkdir(parents=True)
+        (project / folder / "x.json").write_text("{}")
+    (project / "dvc.lock").write_text("schema: '2.0'\nstages:\n  report@floor_2:\n    cmd: r\n  report@floor_3:\n    cmd: s\n")
+    assert main(["remove", "floor_2", "--project", str(project)]) == 0
+    out = capsys.readouterr().out
+    assert "removed dataset floor_2" in out and "git add -A params.yaml dvc.lock" in out
+    params = yaml.safe_load((project / "params.yaml").read_text())
+    assert "floor_2" not in params["datasets"] and "floor_3" in params["datasets"]
+    assert "# Seed of every random choice" in (project / "params.yaml").read_text()  # comments survive
+    for gone in ("pipelines/floor_2", "data/raw/floor_2", "data/raw/floor_2.dvc", "data/floor_2", "metrics/floor_2"):
+        assert not (project / gone).exists(), gone
+    assert (project / "pipelines/floor_3/dvc.yaml").is_file() and (project / "data/raw/floor_3.dvc").is_file()
+    assert "/floor_2" not in (project / "data/raw/.gitignore").read_text().split()
+    assert "/floor_3" in (project / "data/raw/.gitignore").read_text().split()
+    assert list(yaml.safe_load((project / "dvc.lock").read_text())["stages"]) == ["report@floor_3"]
+    assert scan.is_file()  # the scan it was copied from stays
+
+
+def test_remove_refuses_an_unknown_dataset_and_one_the_classifier_trains_on(project):
+    from orthobim.datasets import remove_dataset
+
+    with pytest.raises(DatasetError, match="no dataset 'nope'"):
+        remove_dataset("nope", project)
+    with pytest.raises(DatasetError, match="the classifier trains on 'train_1'"):
+        remove_dataset("train_1", project)
+    assert "train_1" in yaml.safe_load((project / "params.yaml").read_text())["datasets"]  # nothing changed
+
+
+def test_remove_takes_a_synthetic_building_out_of_the_simulator_too(project):
+    from orthobim.datasets import register_building, remove_dataset
+
+    building = {"seed": 7, "storeys": 1, "rooms": 4, "size": [12.0, 9.0], "rotation": 0.0, "offset": [0.0, 0.0, 0.0]}
+    register_building("small", building, project / "params.yaml")
+    removed = remove_dataset("small", project)
+    params = yaml.safe_load((project / "params.yaml").read_text())
+    assert "small" not in params["datasets"] and "small" not in params["synthesize"]["buildings"]
+    assert removed.removed == ("pipelines/small",) and not (project / "pipelines/small").exists()

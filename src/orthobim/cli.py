@@ -30,6 +30,14 @@ def _cmd_add(args: argparse.Namespace) -> None:
     print(f"then commit:     git add {' '.join(added.to_commit)}")
 
 
+def _cmd_remove(args: argparse.Namespace) -> None:
+    from orthobim.datasets import remove_dataset
+
+    removed = remove_dataset(args.name, root=args.project)
+    print(f"removed dataset {removed.name}: its params entries" + "".join(f", {p}/" for p in removed.removed))
+    print(f"then commit:     git add -A {' '.join(removed.to_commit)}")
+
+
 def _cmd_synth(args: argparse.Namespace) -> None:
     from orthobim.synth import Synthesize, synthesize, write_scene
 
@@ -172,6 +180,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace an existing dataset of the same name")
     p.add_argument("--project", default=".", help="project folder (default: the current one)")
     p.set_defaults(func=_cmd_add)
+
+    p = sub.add_parser(
+        "remove",
+        help="take a dataset out of the project (its params entries, pipeline, products and scan copy)",
+        description="Remove dataset NAME as `orthobim add` put it in: its params.yaml entries, pipelines/NAME/, "
+        "its products and the copy of its scan with its .dvc file. The scan it was copied from and the DVC cache stay.",
+    )
+    p.add_argument("name", help="the dataset (orthobim datasets lists them)")
+    p.add_argument("--project", default=".", help="project folder (default: the current one)")
+    p.set_defaults(func=_cmd_remove)
 
     p = sub.add_parser(
         "synth",

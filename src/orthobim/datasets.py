@@ -57,6 +57,15 @@ class Ingest(Settings):
 
 
 @dataclass(frozen=True)
+class RemovedDataset:
+    """What :func:`remove_dataset` did: the paths it removed and the files to commit."""
+
+    name: str
+    removed: tuple[str, ...]
+    to_commit: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class AddedDataset:
     """What :func:`add_dataset` did: where the scan went and which files to commit."""
 
@@ -306,3 +315,79 @@ def add_dataset(
         n_points=len(points),
         to_commit=(f"{rel}.dvc", str(rel.parent / ".gitignore"), PARAMS_FILE, str(pipeline.relative_to(root))),
     )
+
+
+def product_dirs(name: str, root: str | Path = ".") -> list[Path]:
+    """The folders named after dataset ``name`` that its pipeline's outputs land in (from the
+    template: ``data/NAME`` and ``metrics/NAME``), in the order the stages first write them."""
+    dirs: list[Path] = []
+    for body in (yaml.safe_load(pipeline_text(name, root)) or {}).get("stages", {}).values():
+        for out in [*body.get("outs", []), *body.get("plots", []), *body.get("metrics", [])]:
+            parts = Path(out if isinstance(out, str) else next(iter(out))).parts
+            if name in parts:
+                folder = Path(root) / Path(*parts[: parts.index(name) + 1])
+                if folder not in dirs:
+                    dirs.append(folder)
+    return dirs
+
+
+def remove_dataset(name: str, root: str | Path = ".") -> RemovedDataset:
+    """Take dataset ``name`` out of the project, as :func:`add_dataset` (or a synthetic building's
+    entry) put it in.
+
+    Its entries in params.yaml go (``datasets.NAME``, and ``synthesize.buildings.NAME`` for a
+    synthetic building), and with them its pipeline and lock (``pipelines/NAME/``), its lock
+    entries in the project's dvc.lock, its products (``data/NAME/``, ``metrics/NAME/``) and the
+    copy of its scan under the raw data with the ``.dvc`` file tracking it. The scan it was
+    copied from and everything in the DVC cache stay. A dataset the classifier trains on is
+    refused: take it out of ``sample_training.datasets`` first (and retrain).
+    """
+    from dvc.utils.serialize import modify_yaml
+
+    root = Path(root).resolve()
+    check_name(name)
+    params_path = root / PARAMS_FILE
+    params = load_params(params_path)
+    if name not in (params.get("datasets") or {}):
+        raise DatasetError(f"no dataset {name!r} in {params_path}: `orthobim datasets` lists them")
+    trains = set((params.get("sample_training") or {}).get("datasets") or ())
+    trains |= set((params.get("train_classifier") or {}).get("ceiling_datasets") or ())
+    if name in trains:
+        raise DatasetError(
+            f"the classifier trains on {name!r}: take it out of sample_training.datasets (and "
+            "train_classifier.ceiling_datasets) in params.yaml and retrain first"
+        )
+    raw = raw_dir(name, root)
+    rt = _round_trip_yaml()
+    data = rt.load(params_path.read_text(encoding="utf-8"))
+    del data["datasets"][name]
+    buildings = (data.get("synthesize") or {}).get("buildings") or {}
+    if name in buildings:
+        del buildings[name]
+    with atomic_path(params_path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        rt.dump(data, fh)
+    removed = []
+    lock = root / "dvc.lock"
+    if lock.is_file():
+        with modify_yaml(lock) as entries:  # dvc's own reading and writing of its lock
+            for stage in [s for s in (entries.get("stages") or {}) if s.endswith(f"@{name}")]:
+                del entries["stages"][stage]
+    tracked = raw.with_name(raw.name + ".dvc")
+    if tracked.is_file():
+        tracked.unlink()
+        removed.append(tracked)
+    ignore = raw.parent / ".gitignore"
+    if ignore.is_file():  # dvc's entry for the scan (or the building's synthesized scan)
+        lines = ignore.read_text(encoding="utf-8").splitlines()
+        kept = [line for line in lines if line.strip() != f"/{raw.name}"]
+        if kept != lines:
+            with atomic_path(ignore) as tmp:
+                Path(tmp).write_text("".join(f"{line}\n" for line in kept), encoding="utf-8")
+    for path in (raw, (root / PIPELINE_FILE.format(name=name)).parent, *product_dirs(name, root)):
+        if path.exists():
+            shutil.rmtree(path)
+            removed.append(path)
+    rel = [str(p.relative_to(root)) for p in removed]
+    log.info("%s: removed %s", name, ", ".join(rel) or "its params entries only")
+    return RemovedDataset(name=name, removed=tuple(rel),
+                          to_commit=(PARAMS_FILE, "dvc.lock", *rel, str(ignore.relative_to(root))))
