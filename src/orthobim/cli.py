@@ -34,7 +34,7 @@ def _cmd_remove(args: argparse.Namespace) -> None:
     from orthobim.datasets import remove_dataset
 
     removed = remove_dataset(args.name, root=args.project)
-    print(f"removed dataset {removed.name}: its params entries" + "".join(f", {p}/" for p in removed.removed))
+    print(f"removed dataset {removed.name}: its params entries" + "".join(f", {p}" for p in removed.removed))
     print(f"then commit:     git add -A {' '.join(removed.to_commit)}")
 
 

@@ -13,7 +13,8 @@ from __future__ import annotations
 import logging
 import re
 import shutil
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -173,22 +174,30 @@ def _round_trip_yaml() -> YAML:
     return rt
 
 
+@contextmanager
+def _editing_params(params_path: Path) -> Iterator[CommentedMap]:
+    """params.yaml as a round-trip mapping to change in place; written back (comments kept,
+    atomically) when the block ends without an exception, left as it was otherwise."""
+    rt = _round_trip_yaml()
+    data = rt.load(params_path.read_text(encoding="utf-8"))
+    yield data
+    with atomic_path(params_path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        rt.dump(data, fh)
+
+
 def register_dataset(
     name: str, unit_scale: float, labels: str, params_path: str | Path = PARAMS_FILE, force: bool = False
 ) -> None:
     """Add (or with ``force`` replace) ``datasets.NAME`` in params.yaml, keeping its comments."""
     params_path = Path(params_path)
-    rt = _round_trip_yaml()
-    data = rt.load(params_path.read_text(encoding="utf-8"))
-    if data is None or "datasets" not in data:
-        raise ParamsError(f"{params_path} has no 'datasets:' section to register {name!r} in")
-    if name in data["datasets"] and not force:
-        raise DatasetError(f"dataset {name!r} already exists in {params_path}: pick another --name or pass --force")
-    entry = CommentedMap(unit_scale=float(unit_scale), labels=labels)
-    entry.fa.set_flow_style()
-    data["datasets"][name] = entry
-    with atomic_path(params_path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
-        rt.dump(data, fh)
+    with _editing_params(params_path) as data:
+        if data is None or "datasets" not in data:
+            raise ParamsError(f"{params_path} has no 'datasets:' section to register {name!r} in")
+        if name in data["datasets"] and not force:
+            raise DatasetError(f"dataset {name!r} already exists in {params_path}: pick another --name or pass --force")
+        entry = CommentedMap(unit_scale=float(unit_scale), labels=labels)
+        entry.fa.set_flow_style()
+        data["datasets"][name] = entry
 
 
 def register_building(
@@ -204,21 +213,18 @@ def register_building(
     check_name(name)
     params_path = Path(params_path)
     pipeline_text(name, params_path.parent)  # the template is there, before params.yaml changes
-    rt = _round_trip_yaml()
-    data = rt.load(params_path.read_text(encoding="utf-8"))
-    if data is None or "datasets" not in data or "buildings" not in (data.get("synthesize") or {}):
-        raise ParamsError(f"{params_path} has no 'datasets:' or 'synthesize: buildings:' to add {name!r} to")
-    buildings = data["synthesize"]["buildings"]
-    if (name in buildings or name in data["datasets"]) and not force:
-        raise DatasetError(f"dataset {name!r} already exists in {params_path}: pick another name or pass force")
-    entry = CommentedMap(building)
-    entry.fa.set_flow_style()
-    buildings[name] = entry
-    dataset = CommentedMap(unit_scale=1.0, labels="none")  # the simulator writes metres, with its own truth
-    dataset.fa.set_flow_style()
-    data["datasets"][name] = dataset
-    with atomic_path(params_path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
-        rt.dump(data, fh)
+    with _editing_params(params_path) as data:
+        if data is None or "datasets" not in data or "buildings" not in (data.get("synthesize") or {}):
+            raise ParamsError(f"{params_path} has no 'datasets:' or 'synthesize: buildings:' to add {name!r} to")
+        buildings = data["synthesize"]["buildings"]
+        if (name in buildings or name in data["datasets"]) and not force:
+            raise DatasetError(f"dataset {name!r} already exists in {params_path}: pick another name or pass force")
+        entry = CommentedMap(building)
+        entry.fa.set_flow_style()
+        buildings[name] = entry
+        dataset = CommentedMap(unit_scale=1.0, labels="none")  # the simulator writes metres, with its own truth
+        dataset.fa.set_flow_style()
+        data["datasets"][name] = dataset
     write_pipeline(name, params_path.parent)
 
 
@@ -358,14 +364,11 @@ def remove_dataset(name: str, root: str | Path = ".") -> RemovedDataset:
             "train_classifier.ceiling_datasets) in params.yaml and retrain first"
         )
     raw = raw_dir(name, root)
-    rt = _round_trip_yaml()
-    data = rt.load(params_path.read_text(encoding="utf-8"))
-    del data["datasets"][name]
-    buildings = (data.get("synthesize") or {}).get("buildings") or {}
-    if name in buildings:
-        del buildings[name]
-    with atomic_path(params_path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
-        rt.dump(data, fh)
+    with _editing_params(params_path) as data:
+        del data["datasets"][name]
+        buildings = (data.get("synthesize") or {}).get("buildings") or {}
+        if name in buildings:
+            del buildings[name]
     removed = []
     lock = root / "dvc.lock"
     if lock.is_file():
