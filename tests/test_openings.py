@@ -131,6 +131,23 @@ def test_a_door_standing_open_with_its_leaf_in_the_room():
     _check(door, "door", *DOOR)
 
 
+def test_a_door_standing_open_in_a_one_faced_wall_is_not_joined_to_the_shadow_beside_it():
+    """As in the S3DIS room's doors: a wall seen from the room only, its door's leaf standing open into the room,
+    hinged 5 cm inside the right jamb (its one side seen); the leaf hides the face beyond the jamb down to the floor,
+    where a box stands against the wall. The leaf's edge is a line of face points over the door's height: the door
+    stops there, and the shadow beyond (a gap with a low "sill", the box) is neither joined to it nor makes it a
+    window (it was: a window 1.5 m wide, its sill 0.15 m)."""
+    t = 0.3
+    scene = Scene(thickness=t, exterior=True, openings=[DOOR])
+    ly, lz = np.meshgrid(np.arange(t / 2 + 0.02, t / 2 + 0.9, 0.03), np.arange(0.0, 2.08, 0.03))
+    scene.add(np.full(ly.size, DOOR[1] - 0.05), ly.ravel(), lz.ravel(), CLUTTER)
+    scene.shadow(1, DOOR[1] + 0.01, 3.5, 0.0, 2.1)
+    bx, bz = np.meshgrid(np.arange(3.05, 3.35, 0.03), np.arange(0.0, 0.15, 0.03))
+    scene.add(bx.ravel(), np.full(bx.size, t / 2 + 0.03), bz.ravel(), CLUTTER)
+    (door,), _ = scene.detect()
+    _check(door, "door", *DOOR)
+
+
 def test_a_window_with_outside_points_seen_through_it():
     """Outside points beyond an exterior wall (a tree, a façade across the street) neither close the window nor move it."""
     scene = Scene(thickness=0.35, exterior=True, openings=[WINDOW])

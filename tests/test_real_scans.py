@@ -156,9 +156,11 @@ def test_s3dis_room_is_one_space_with_four_walls(s3dis):
 def test_s3dis_room_door_is_found_where_its_labels_are(s3dis):
     """Its labelled door and window instances made the reference on the fitted walls (as bench_real scores them).
 
-    Today one of its two doors (the other, standing open, is read as a low window) and neither
-    window (their glass was scanned as a surface in the wall: no gap), and three false windows;
-    a change that loses the door, calls it something else or adds false openings fails here.
+    Today both doors (one stands open, its leaf's hinged edge a line of points in the doorway:
+    it was read as a low window joined to the shadow beside it) and neither window (their glass
+    was scanned as a surface 12 cm behind the wall's face, and the wall fitted to the glass: no
+    gap), and two false windows (holes high in the wall where S3DIS's clutter was taken out);
+    a change that loses a door, calls it something else or adds false openings fails here.
     """
     from plyfile import PlyData
 
@@ -176,9 +178,9 @@ def test_s3dis_room_door_is_found_where_its_labels_are(s3dis):
     assert [o.kind for o in reference.openings] == ["door", "door", "window", "window"]
     scores = evaluate_openings(reference, model, settings=settings(Evaluate))
     door = scores["door"]
-    assert (door["n_matched"], door["n_result"]) == (1, 1)  # the door at y 0.7-1.6 m, and no false door
-    assert door["width"] <= 0.08 and door["head"] <= 0.10  # 5.8 and 8.3 cm today
-    assert scores["window"]["n_result"] <= 3
+    assert (door["n_matched"], door["n_result"]) == (2, 2)  # the doors at y 0.7-1.6 and 4.7-5.7 m, no false door
+    assert door["width"] <= 0.08 and door["head"] <= 0.10  # 7.2 and 6.5 cm today (the labels hold the casing)
+    assert scores["window"]["n_result"] <= 2
 
 
 # --- the NavVis room: instance labels, no floor or ceiling --------------------------------------------

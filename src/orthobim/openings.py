@@ -243,14 +243,18 @@ def _columns(empty: np.ndarray, p: DetectOpenings) -> list[tuple[str, float, flo
     return out
 
 
-def _group(columns: list, p: DetectOpenings, one_face: bool) -> list[tuple[str, int, int, float, float]]:
+def _group(columns: list, p: DetectOpenings, one_face: bool,
+           seen: np.ndarray) -> list[tuple[str, int, int, float, float]]:
     """Runs of neighbouring columns that agree on their head: (kind, first, last, sill, head).
 
     Two runs that agree and are parted by no more than a grown cell (``2 * close_radius`` and
-    one cell: a stray point in the opening) are one. Furniture below a window shadows the
-    wall under its sill, so a window's columns may reach lower than its sill (the sill is
-    their upper quartile, refined from its points later); on a wall seen from one side only
-    they may reach the floor, and door-like columns beside window-like ones are that window.
+    one cell: a stray point in the opening) are one, unless the face points between them
+    (``seen``: the cells holding one, ungrown) stand as a jamb does, over ``reveal_spread`` of
+    the opening's height: the hinged edge of a leaf standing open, a mullion. Furniture below
+    a window shadows the wall under its sill, so a window's columns may reach lower than its
+    sill (the sill is their upper quartile, refined from its points later); on a wall seen
+    from one side only they may reach the floor, and door-like columns beside window-like
+    ones are that window.
     """
     runs, current = [], None
     for i, c in enumerate(columns + [None]):
@@ -270,7 +274,8 @@ def _group(columns: list, p: DetectOpenings, one_face: bool) -> list[tuple[str, 
         prev = merged[-1] if merged else None
         if prev is not None and g["first"] - prev["last"] - 1 <= bridge \
                 and abs(np.median(g["head"]) - np.median(prev["head"])) <= p.head_tolerance \
-                and (one_face or set(g["kind"]) == set(prev["kind"])):
+                and (one_face or set(g["kind"]) == set(prev["kind"])) \
+                and not _jamb_between(seen, prev, g, p):
             for key in ("kind", "sill", "head"):
                 prev[key] += g[key]
             prev["last"] = g["last"]
@@ -283,6 +288,18 @@ def _group(columns: list, p: DetectOpenings, one_face: bool) -> list[tuple[str, 
         out.append((kind, g["first"], g["last"], float(np.quantile(sills, 0.75)) if sills else 0.0,
                     float(np.median(g["head"]))))
     return out
+
+
+def _jamb_between(seen: np.ndarray, prev: dict, g: dict, p: DetectOpenings) -> bool:
+    """Whether the face points in the columns between runs ``prev`` and ``g`` span ``reveal_spread`` of their height."""
+    if g["first"] <= prev["last"] + 1:
+        return False
+    sill = min(min(prev["sill"]), min(g["sill"]))
+    head = float(np.median(prev["head"] + g["head"]))
+    rows = np.flatnonzero(seen[prev["last"] + 1:g["first"]].any(axis=0))
+    h = p.floor_clear + (rows + 0.5) * p.cell
+    h = h[(h >= sill) & (h <= head)]
+    return len(h) > 0 and float(np.ptp(h)) >= p.reveal_spread * (head - sill)
 
 
 def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
@@ -324,9 +341,10 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
     for band in faces:
         empty &= ~_grid(wp.along[band], wp.h[band], shape, p.cell, p.floor_clear, radius)
         face_any |= band
+    seen = _grid(wp.along[face_any], wp.h[face_any], shape, p.cell, p.floor_clear, 0)
     r = radius * p.cell
     out = []
-    for kind, i0, i1, sill, head in _group(_columns(empty, p), p, one_face=len(faces) == 1):
+    for kind, i0, i1, sill, head in _group(_columns(empty, p), p, one_face=len(faces) == 1, seen=seen):
         left, right = i0 * p.cell - r, (i1 + 1) * p.cell + r
         if right - left < p.min_width - 2 * p.cell or right - left > p.max_width + 2 * p.cell:
             continue
