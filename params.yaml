@@ -294,6 +294,7 @@ detect_openings:
 export_ifc:
   filling_depth: 0.05         # thickness of a door's or window's box (m): the scan gives its opening, not its leaf
   opening_overcut: 0.05       # an opening's box reaches this far beyond each wall face (m), so viewers cut clean
+  type_step: 0.01             # a wall's type is its fitted thickness rounded to this (m), and it is written at it: a few types a modeller edits by, not one per fitted 0.1 mm (0: as fitted)
   on_ids_failure: fail        # a model that breaks the IDS stops the stage; warn: log it and go on
   picture:                    # model_3d.png: the written IFC as ifcopenshell triangulates it, a panel per storey
     elev: 35.0                # camera elevation above the horizon (degrees)

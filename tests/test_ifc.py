@@ -401,6 +401,37 @@ def test_walls_and_slabs_are_layered_by_type(written, two_room_model):
     assert f.by_type("IfcCovering")[0].HasAssociations == ()  # a ceiling finish: no layers claimed
 
 
+@pytest.mark.parametrize("step, names", [
+    (0.01, {"Wall 150 mm": 3, "Wall 300 mm": 1}),
+    (0.0, {"Wall 148.4 mm": 1, "Wall 149.7 mm": 1, "Wall 150.2 mm": 1, "Wall 296.1 mm": 1}),
+])
+def test_walls_are_typed_and_written_at_their_thickness_rounded_to_the_type_step(tmp_path, step, names):
+    """Fitted thicknesses differ by tenths of a millimetre; a modeller edits walls by a few types. Each wall is
+    written at its type's thickness (the Body, the layer set, the quantities) and keeps its fitted one in
+    Orthobim_Fit; a step of 0 keeps the fitted thickness, one type per thickness."""
+    fitted = [0.1484, 0.1497, 0.1502, 0.2961]
+    walls = [{"id": f"w{k}", "storey": 0, "start": [0.0, 3.0 * k], "end": [4.0, 3.0 * k], "thickness": t,
+              "height": 3.0, "base": 0.0, "spaces": [-1, -1]} for k, t in enumerate(fitted)]
+    model = {"storeys": [{"id": 0, "floor": 0.0, "ceiling": 3.0}], "walls": walls}
+    path = tmp_path / "model.ifc"
+    write_ifc(model, path, "typed", settings=settings(ExportIfc, type_step=step))
+    f = ifcopenshell.open(str(path))
+    types = {t.Name: len(ifcopenshell.util.element.get_types(t)) for t in f.by_type("IfcWallType")}
+    assert types == names
+    for wall in f.by_type("IfcWall"):
+        t = fitted[int(wall.Name[1:])]
+        typed = round(t, 2) if step else t
+        usage = ifcopenshell.util.element.get_material(wall)
+        assert [layer.LayerThickness for layer in usage.ForLayerSet.MaterialLayers] == pytest.approx([typed])
+        profile = next(r for r in wall.Representation.Representations if r.RepresentationIdentifier == "Body").Items[0].SweptArea
+        assert profile.YDim == pytest.approx(typed)
+        assert usage.OffsetFromReferenceLine == pytest.approx(-typed / 2)
+        props = ifcopenshell.util.element.get_psets(wall)
+        assert props["Qto_WallBaseQuantities"]["Width"] == pytest.approx(typed)
+        assert props["Orthobim_Fit"]["Thickness"] == pytest.approx(t)
+    assert validate_ifc(path) == []
+
+
 def test_the_model_meets_its_ids(written):
     path, _, _ = written
     report = check_ids(path, IDS)

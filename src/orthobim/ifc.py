@@ -21,9 +21,14 @@ What is written, and why
   wall. Openings become IfcOpeningElement voids (IfcRelVoidsElement), boxes thicker than the
   wall by ``opening_overcut`` on each side, so that every viewer's boolean cuts clean through.
 * **Layers and types.** Every wall is an occurrence of an IfcWallType (STANDARD) named after its
-  thickness, "Wall 213.4 mm" (walls of equal thickness, to the micrometre, share it), declared in
-  the project and holding an IfcMaterialLayerSet of the same name: one IfcMaterialLayer of the
-  fitted thickness, of the one material "Unknown" (a scan measures thicknesses, not materials).
+  thickness, "Wall 150 mm", declared in the project and holding an IfcMaterialLayerSet of the
+  same name: one IfcMaterialLayer of that thickness, of the one material "Unknown" (a scan
+  measures thicknesses, not materials). The type's thickness is the fitted one rounded to
+  ``type_step`` (1 cm), and the wall is written at it (its Body, its boundaries, its openings'
+  boxes), so that a floor's walls fall into the few types a modeller edits them by, not one
+  type per fitted tenth of a millimetre (the demo building's 70 walls had 48); the fitted
+  thickness stays in the wall's ``Orthobim_Fit`` set. ``type_step: 0`` writes each wall at its
+  fitted thickness, walls of equal thickness to the micrometre sharing a type.
   Each wall has its own IfcMaterialLayerSetUsage (occurrence data in IFC4): LayerSetDirection
   AXIS2, DirectionSense POSITIVE, OffsetFromReferenceLine = -thickness/2, so the layers run from
   -t/2 to +t/2 across the axis, exactly the Body's rectangle: the axis is the centre-line, as
@@ -164,6 +169,9 @@ class ExportIfc(Settings):
         How far an opening's box (IfcOpeningElement) reaches beyond each face of its wall, so
         that a viewer's boolean cut goes clean through it; 0 cuts flush with the faces, which
         some kernels leave as a skin.
+    type_step : float, metres
+        A wall is typed by its fitted thickness rounded to this, and written at that thickness
+        (see the module docstring); 0 keeps each wall's fitted thickness.
     on_ids_failure : {"fail", "warn"}
         What the stage does when the IFC file breaks a specification of the project's IDS
         (``ids/orthobim_model.ids``, see :func:`check_ids`): fail (the default: a model that
@@ -177,6 +185,7 @@ class ExportIfc(Settings):
 
     filling_depth: float = number(low=0, low_open=True, unit="m")
     opening_overcut: float = number(low=0, unit="m")
+    type_step: float = number(low=0, unit="m")
     on_ids_failure: str = choice("fail", "warn")
     picture: IfcPicture = group(IfcPicture, param="export_ifc.picture")
 
@@ -628,6 +637,13 @@ class _Writer:
         rel.InternalOrExternalBoundary = internal_or_external
         return rel
 
+    def thickness(self, w: Wall) -> float:
+        """The thickness ``w`` is written at: its fitted one rounded to ``type_step`` (at least one step), metres."""
+        step = self.settings.type_step
+        if step <= 0:
+            return float(w.thickness)
+        return round(max(math.floor(w.thickness / step + 0.5), 1) * step, 9)
+
     # -- the file, in build order ----------------------------------------------------------
 
     def add_project(self) -> None:
@@ -708,7 +724,7 @@ class _Writer:
 
         rows = self.model.walls
         ends = [self.frame.to_local(np.asarray([w.start, w.end], dtype=np.float64)) for w in rows]
-        footprints = [_wall_footprint(a, b, w.thickness) for (a, b), w in zip(ends, rows)]
+        footprints = [_wall_footprint(a, b, self.thickness(w)) for (a, b), w in zip(ends, rows)]
         tree = shapely.STRtree(footprints)
         storeys = [w.storey for w in rows]
         for index, (w, (start, end)) in enumerate(zip(rows, ends)):
@@ -723,7 +739,7 @@ class _Writer:
         f = self.f
         length = float(np.linalg.norm(end - start))
         direction = (end - start) / length
-        thickness, height, base = w.thickness, w.height, w.base
+        thickness, height, base = self.thickness(w), w.height, w.base
         wall = self.create("IfcWall", "wall", w.id, name=str(w.id), predefined_type="STANDARD")
         wall.Tag = str(w.id)
         self.layered(wall, "IfcWallType", "STANDARD", "Wall", thickness)
@@ -742,7 +758,7 @@ class _Writer:
         })
         _add_pset(f, wall, "Orthobim_Fit", {
             "Length": _typed(f, "IfcPositiveLengthMeasure", length),
-            "Thickness": _typed(f, "IfcPositiveLengthMeasure", thickness),
+            "Thickness": _typed(f, "IfcPositiveLengthMeasure", w.thickness),  # as fitted, not as typed
             "Height": _typed(f, "IfcPositiveLengthMeasure", height),
             "Base": _typed(f, "IfcLengthMeasure", base),
             "FaceHeightA": _optional(f, "IfcLengthMeasure", faces[0]),
@@ -765,7 +781,7 @@ class _Writer:
         rel = self.boundary(space, wall, f"{sid}/wall/{w.id}/{side}", "EXTERNAL" if other == -1 else "INTERNAL")
         self.faces[(w.id, side)] = (rel, None)
         hint = (1 if side == 0 else -1) if other == sid else 0
-        found = _wall_face(start, end, w.thickness, poly, hint, others)
+        found = _wall_face(start, end, self.thickness(w), poly, hint, others)
         floor = row.floor
         z0 = max(0.0, w.base - floor)  # in the space's frame: 0 at its floor
         z1 = min(row.ceiling - floor, w.base + w.height - floor)
@@ -797,7 +813,7 @@ class _Writer:
             by_wall.setdefault(o.wall, []).append(o)
         for wall_id, items in by_wall.items():
             wall, start, direction, length, w = self.walls[wall_id]
-            thickness = w.thickness
+            thickness = self.thickness(w)
             # numbered along the wall, so an opening's GlobalId survives edits to other walls
             for k, o in enumerate(sorted(items, key=lambda o: o.position)):
                 u = o.position
@@ -925,8 +941,8 @@ class _Writer:
     def layered(self, element, type_class: str, predefined: str, label: str, thickness: float) -> None:
         """Note ``element`` as an occurrence of the layered type of its class and thickness (metres).
 
-        Elements of equal thickness (to the micrometre) share one type, e.g. IfcWallType
-        "Wall 213.4 mm", whose IfcMaterialLayerSet of that name has one layer of that thickness:
+        Elements of equal thickness (to the micrometre: walls are rounded to ``type_step`` before)
+        share one type, e.g. IfcWallType "Wall 150 mm", whose IfcMaterialLayerSet of that name has one layer of that thickness:
         what BIM tools expect of a layered wall or slab. :meth:`assign_types` makes them.
         """
         mm = f"{thickness * 1000.0:.3f}".rstrip("0").rstrip(".")
