@@ -170,6 +170,19 @@ def test_a_window_shadowed_below_by_a_desk_is_a_window_not_a_door():
     _check(window, "window", *WINDOW)
 
 
+def test_a_window_beside_a_column_takes_its_hidden_side_from_its_sill_and_head():
+    """As in the robustness matrix's columns cell: a column stands against the wall right of the window and hides
+    the face there over the wall's whole height, and the right jamb was not seen. Only the grid bounded that side
+    (20 cm out); the sill and the head run from jamb to jamb, so the window ends where their points do."""
+    scene = Scene(thickness=0.35, exterior=True, openings=[WINDOW])
+    x1 = WINDOW[1]
+    scene.shadow(1, x1 - 0.01, x1 + 0.8, 0.0, HEIGHT)
+    scene.parts = [p[~((np.abs(p["x"] - x1) < 0.01) & (np.abs(p["y"]) < 0.17))] for p in scene.parts]  # no jamb
+    (window,), _ = scene.detect()
+    _check(window, "window", *WINDOW, tol=0.03)
+    assert window.extra["evidence"]["reveals"] == ["head", "left", "sill"]
+
+
 def test_a_door_partly_occluded_on_one_face():
     """A cabinet hides one face beside the door and a third of its nearer jamb: the door keeps its width."""
     scene = Scene(openings=[DOOR])

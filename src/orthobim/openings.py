@@ -311,7 +311,7 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
         ``kind``, ``position`` (centre, metres from the wall's start), ``width``, ``sill``,
         ``head`` (metres above its base), ``evidence`` (reveal points, points seen through),
         ``edges`` (how each of left, right, sill, head was found: ``reveal``, ``face``,
-        ``grid``, ``floor``).
+        ``grid``, ``span`` (a window's side from its sill's and head's extent), ``floor``).
     """
     half = wp.thickness / 2.0
     faces, positions = [], {}
@@ -390,6 +390,8 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
             sill = value if value is not None else sill
         else:
             sill, how["sill"] = 0.0, "floor"
+        if how["sill"] == how["head"] == "reveal":
+            left, right = _span_edges(left, right, how, (sill, head), a, hh, ins, p)
         through = int((beyond & (a > left) & (a < right) & (hh > sill) & (hh < head)).sum())
         evidence = {"reveals": sorted(k for k, v in how.items() if v == "reveal"), "through": through}
         if len(evidence["reveals"]) + (through >= p.min_reveal_points) < p.min_evidence:
@@ -401,6 +403,29 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
         out.append({"kind": kind, "position": 0.5 * (left + right), "width": right - left, "sill": sill,
                     "head": head, "evidence": evidence, "edges": how})
     return _framed(_distinct(out), empty, p)
+
+
+def _span_edges(left: float, right: float, how: dict, levels: tuple[float, float], along: np.ndarray,
+                h: np.ndarray, inside: np.ndarray, p: DetectOpenings) -> tuple[float, float]:
+    """A window's sides that only the grid bounded, from its sill's and head's reveals (at ``levels``).
+
+    A sill and a head run from jamb to jamb, so the window reaches as far as their points
+    inside the wall (within ``noise`` of their levels) do. A side with neither a jamb's points
+    nor the face's beside it (``how`` "grid": a sparse scan's lines, a mobile scanner's, leave
+    the grid's growth as its only bound) is put where they end, and ``how`` notes "span". A
+    door's head alone does not bound it: a leaf standing open hides part of it.
+    """
+    s = p.edge_search
+    on = inside & (along >= left - s) & (along <= right + s)
+    on &= (np.abs(h - levels[0]) <= p.noise) | (np.abs(h - levels[1]) <= p.noise)
+    if on.sum() < p.min_reveal_points:
+        return left, right
+    lo, hi = float(along[on].min()), float(along[on].max())
+    if how["left"] == "grid" and lo > left:
+        left, how["left"] = lo, "span"
+    if how["right"] == "grid" and hi < right:
+        right, how["right"] = hi, "span"
+    return left, right
 
 
 def _framed(found: list[dict], empty: np.ndarray, p: DetectOpenings) -> list[dict]:
