@@ -202,7 +202,7 @@ FIXED_TIMESTAMP = "1970-01-01T00:00:00"
 PLACEHOLDER_CRS = "orthobim:unknown-scan-crs"
 
 #: IfcMaterial.Name of the one material every layer is made of: a scan measures thicknesses, not
-#: materials. Layer sets are named after their element and thickness ("Wall 213.4 mm"), never so.
+#: materials. Layer sets are named after their element and thickness ("Wall 150 mm"), never so.
 UNKNOWN_MATERIAL = "Unknown"
 
 _MIN_LENGTH = 1e-3  # metres: shorter walls and thinner elements are fitting failures, not walls
