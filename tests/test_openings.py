@@ -148,6 +148,38 @@ def test_a_door_standing_open_in_a_one_faced_wall_is_not_joined_to_the_shadow_be
     _check(door, "door", *DOOR)
 
 
+def _threshold_scene(floor_through_wall: str):
+    """A door in a one-faced wall (0.3 m), a box against the wall in it 10 cm from its left jamb (0.85-1.0 m up):
+    columns of the gap that start above the floor, as a mobile scan's grown jamb edge gives them. The floor is seen
+    on both sides and, as ``floor_through_wall`` says, inside the wall under the door only ("door"), nowhere ("none") or
+    all along it ("all": a wall fitted over the floor's edge)."""
+    t = 0.3
+    scene = Scene(thickness=t, exterior=True, openings=[DOOR])
+    x0, x1 = DOOR[0], DOOR[1]
+    keep = {"door": lambda x, y: (np.abs(y) >= t / 2) | ((x > x0) & (x < x1)), "none": lambda x, y: np.abs(y) >= t / 2,
+            "all": lambda x, y: np.ones(len(x), dtype=bool)}[floor_through_wall]
+    scene.parts = [p[(p["class"] != FLOOR) | keep(p["x"].to_numpy(), p["y"].to_numpy())] for p in scene.parts]
+    if floor_through_wall == "door":  # the threshold, sampled as the subsampled scan is
+        tx, ty = np.meshgrid(np.arange(x0 + 0.025, x1, STEP), np.arange(-t / 2 + 0.05, t / 2, STEP))
+        scene.add(tx.ravel(), ty.ravel(), np.zeros(tx.size), FLOOR)
+    bx, bz = np.meshgrid(np.arange(x0 + 0.1, x0 + 0.14, 0.02), np.arange(0.85, 1.0, 0.03))
+    scene.add(bx.ravel(), np.full(bx.size, t / 2 + 0.02), bz.ravel(), CLUTTER)
+    return scene
+
+
+def test_the_floor_running_through_a_wall_under_a_gap_makes_it_a_door():
+    """A gap whose columns mostly reach the floor, one of them starting higher: on a one-faced wall that reads as a
+    window (a desk may shadow a window's wall below, down to the floor). The threshold, the floor seen inside the
+    wall under it and not along the rest of the wall, says door; without it, or with the floor seen inside the
+    wall all along, it stays a window."""
+    (door,), _ = _threshold_scene("door").detect()
+    _check(door, "door", *DOOR, tol=0.03)
+    assert door.extra["evidence"]["threshold"] is True
+    for floor in ("none", "all"):
+        (window,), _ = _threshold_scene(floor).detect()
+        assert window.kind == "window" and window.sill > 0.8
+
+
 def test_a_window_with_outside_points_seen_through_it():
     """Outside points beyond an exterior wall (a tree, a façade across the street) neither close the window nor move it."""
     scene = Scene(thickness=0.35, exterior=True, openings=[WINDOW])

@@ -15,7 +15,9 @@ a jamb's points give its side, a head's its top, a sill's its bottom (the median
 near the grid's estimate), else the face points nearest the gap. An opening needs
 ``min_evidence`` such points or points seen through it beyond the wall: a one-faced exterior
 wall's shadow behind furniture has neither. A door-like gap with a sill's points across it at
-a window's height is a window whose wall below was shadowed.
+a window's height is a window whose wall below was shadowed, unless the floor runs through the
+wall under it (a threshold): a gap over a threshold is a door, whatever starts above the floor
+in a few of its columns.
 
 Pure functions on arrays: :func:`detect_openings` for a model and its points,
 :func:`wall_openings` for one wall, :func:`mark_doors` for the adjacency graph.
@@ -144,6 +146,8 @@ class WallPoints:
     length, height, thickness : float, metres
     rooms : (int, int)
         The space on the wall's right (-1 side of ``across``) and left (+1); -1 outside.
+    threshold : ndarray of shape (m,), metres, or None
+        Along the wall, the floor points inside it (see :func:`threshold_points`).
     """
 
     along: np.ndarray
@@ -153,6 +157,7 @@ class WallPoints:
     height: float
     thickness: float
     rooms: tuple[int, int]
+    threshold: np.ndarray | None = None
 
 
 def wall_axes(wall: Wall) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -199,6 +204,22 @@ def select_wall_points(wall: Wall, xy: np.ndarray, z: np.ndarray, rooms: tuple[i
     if sel.any():
         height = max(height, float(h[sel].max()))
     return WallPoints(along[sel], across[sel], h[sel], length, float(height), wall.thickness, rooms)
+
+
+def threshold_points(wall: Wall, xy: np.ndarray, z: np.ndarray, *, floor_clear: float, noise: float) -> np.ndarray:
+    """Along ``wall`` (metres from its start), its floor points ``xy``, ``z`` (world) lying inside it.
+
+    Under a wall there is no floor to see, except in a doorway: the floor runs through it (a
+    threshold). These are the points within ``floor_clear`` of the wall's base, inside its
+    faces by more than ``noise``.
+    """
+    start, d, n, length = wall_axes(wall)
+    rel = xy - start
+    along, across = rel @ d, rel @ n
+    h = z - (wall.base if wall.base is not None else 0.0)
+    inside = np.abs(across) < wall.thickness / 2.0 - noise
+    sel = (along >= 0) & (along <= length) & inside & (np.abs(h) <= floor_clear)
+    return along[sel]
 
 
 def _grid(along: np.ndarray, h: np.ndarray, shape: tuple[int, int], cell: float, h0: float, radius: int) -> np.ndarray:
@@ -309,9 +330,11 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
     -------
     list of dict
         ``kind``, ``position`` (centre, metres from the wall's start), ``width``, ``sill``,
-        ``head`` (metres above its base), ``evidence`` (reveal points, points seen through),
+        ``head`` (metres above its base), ``evidence`` (reveal points, points seen through,
+        whether the floor runs through the wall under it),
         ``edges`` (how each of left, right, sill, head was found: ``reveal``, ``face``,
-        ``grid``, ``span`` (a window's side from its sill's and head's extent), ``floor``).
+        ``grid``, ``span`` (a window's side from its sill's and head's extent), ``floor``,
+        ``threshold`` (a door's sill where the floor runs through its wall)).
     """
     half = wp.thickness / 2.0
     faces, positions = [], {}
@@ -344,7 +367,8 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
     seen = _grid(wp.along[face_any], wp.h[face_any], shape, p.cell, p.floor_clear, 0)
     r = radius * p.cell
     out = []
-    for kind, i0, i1, sill, head in _group(_columns(empty, p), p, one_face=len(faces) == 1, seen=seen):
+    columns = _columns(empty, p)
+    for kind, i0, i1, sill, head in _group(columns, p, one_face=len(faces) == 1, seen=seen):
         left, right = i0 * p.cell - r, (i1 + 1) * p.cell + r
         if right - left < p.min_width - 2 * p.cell or right - left > p.max_width + 2 * p.cell:
             continue
@@ -373,7 +397,11 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
             if len(top):
                 value, how["head"] = float(top.min()), "face"
         head = value if value is not None else head
-        if kind == "door":
+        # the floor running through the wall under the gap: a doorway's threshold
+        threshold = _threshold(wp.threshold, left, right, wp.length, p)
+        if kind == "window" and threshold and any(c is not None and c[0] == "door" for c in columns[i0:i1 + 1]):
+            kind = "door"  # window-like columns in it are a leaf's foot or a grown edge, not a sill
+        if kind == "door" and not threshold:
             # a sill's points across the gap: a window whose wall below was shadowed
             mid = ins & span & (hh >= p.min_sill) & (hh <= head - p.min_window_height)
             level = _plane(hh[mid], a[mid], p.reveal_spread * (right - left), p)
@@ -389,11 +417,12 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
                     value, how["sill"] = float(bottom.max()), "face"
             sill = value if value is not None else sill
         else:
-            sill, how["sill"] = 0.0, "floor"
+            sill, how["sill"] = 0.0, "threshold" if threshold else "floor"
         if how["sill"] == how["head"] == "reveal":
             left, right = _span_edges(left, right, how, (sill, head), a, hh, ins, p)
         through = int((beyond & (a > left) & (a < right) & (hh > sill) & (hh < head)).sum())
-        evidence = {"reveals": sorted(k for k, v in how.items() if v == "reveal"), "through": through}
+        evidence = {"reveals": sorted(k for k, v in how.items() if v == "reveal"), "through": through,
+                    "threshold": bool(threshold)}
         if len(evidence["reveals"]) + (through >= p.min_reveal_points) < p.min_evidence:
             continue
         if right - left < p.min_width or right - left > p.max_width:
@@ -469,6 +498,26 @@ def _distinct(found: list[dict]) -> list[dict]:
     return sorted(kept, key=lambda o: o["position"])
 
 
+def _threshold(along: np.ndarray | None, left: float, right: float, length: float, p: DetectOpenings) -> bool:
+    """Whether the floor runs through the wall between ``left`` and ``right`` (``along``: its floor points inside it).
+
+    Cut into ``cell`` lengths, the wall holds such points under the opening in ``reveal_spread``
+    more of its cells than along the rest of it: a wall fitted over the floor's edge holds them
+    everywhere, and that is no doorway.
+    """
+    if along is None or len(along) == 0:
+        return False
+    n = max(1, int(np.ceil(length / p.cell)))
+    seen = np.zeros(n, dtype=bool)
+    seen[np.clip((along / p.cell).astype(int), 0, n - 1)] = True
+    centres = (np.arange(n) + 0.5) * p.cell
+    under = (centres > left) & (centres < right)
+    if not under.any():
+        return False
+    rest = float(seen[~under].mean()) if (~under).any() else 0.0
+    return float(seen[under].mean()) - rest >= p.reveal_spread
+
+
 def _plane(values: np.ndarray, spread: np.ndarray, min_spread: float, p: DetectOpenings) -> float | None:
     """Where a reveal's face is: the densest band ``2 * noise`` wide of ``values`` holding
     ``min_reveal_points``, whose points spread over ``min_spread`` in the other direction (a
@@ -522,17 +571,22 @@ def detect_openings(model: BuildingModel, xyz: np.ndarray, cls: np.ndarray, stor
     """
     p = settings
     keep = evidence_points(cls, p)
+    floor = cls == int(PointClass.FLOOR)
     openings, how_counts = [], {}
-    by_storey = {}
+    by_storey, floors = {}, {}
     for s in np.unique(storey[keep]):
         sel = keep & (storey == s)
         by_storey[int(s)] = (xyz[sel, :2], xyz[sel, 2])
+        on = floor & (storey == s)
+        floors[int(s)] = (xyz[on, :2], xyz[on, 2])
     for wall in model.walls:
         if wall.storey not in by_storey or wall_axes(wall)[3] <= 0:
             continue
         xy, z = by_storey[wall.storey]
         rooms = side_rooms(wall, model.spaces)
         wp = select_wall_points(wall, xy, z, rooms, margin=p.margin, face_band=p.face_search + p.face_band)
+        wp = replace(wp, threshold=threshold_points(wall, *floors[wall.storey], floor_clear=p.floor_clear,
+                                                    noise=p.noise))
         found = sorted(wall_openings(wp, p), key=lambda o: o["position"])
         for k, o in enumerate(found):
             for edge, how in o["edges"].items():
