@@ -215,6 +215,16 @@ def test_a_window_beside_a_column_takes_its_hidden_side_from_its_sill_and_head()
     assert window.extra["evidence"]["reveals"] == ["head", "left", "sill"]
 
 
+def test_a_window_crossed_by_an_unseen_strip_of_wall_stays_one_window():
+    """As a mobile scanner's lines leave it: a strip 30 cm wide of the face unseen from the floor to 2.6 m, across
+    the window. Its columns are gaps reaching higher than the window's head; they part the window's columns by less
+    than a grown cell, and are what an unseen strip makes, not a jamb. It was a window 0.8 m wide, cut at the strip."""
+    scene = Scene(thickness=0.35, exterior=True, openings=[WINDOW])
+    scene.shadow(1, 2.1, 2.4, 0.0, 2.6)
+    (window,), _ = scene.detect()
+    _check(window, "window", *WINDOW)
+
+
 def test_a_door_partly_occluded_on_one_face():
     """A cabinet hides one face beside the door and a third of its nearer jamb: the door keeps its width."""
     scene = Scene(openings=[DOOR])

@@ -269,7 +269,8 @@ def _group(columns: list, p: DetectOpenings, one_face: bool,
     """Runs of neighbouring columns that agree on their head: (kind, first, last, sill, head).
 
     Two runs that agree and are parted by no more than a grown cell (``2 * close_radius`` and
-    one cell: a stray point in the opening) are one, unless the face points between them
+    one cell: a stray point in the opening, a strip of face unseen; shorter runs of other heads
+    between them are what those make of their columns) are one, unless the face points between them
     (``seen``: the cells holding one, ungrown) stand as a jamb does, over ``reveal_spread`` of
     the opening's height: the hinged edge of a leaf standing open, a mullion. Furniture below
     a window shadows the wall under its sill, so a window's columns may reach lower than its
@@ -292,11 +293,19 @@ def _group(columns: list, p: DetectOpenings, one_face: bool,
     bridge = 2 * round(p.close_radius / p.cell) + 1
     merged: list[dict] = []
     for g in runs:
-        prev = merged[-1] if merged else None
+        # the latest run within a bridge that agrees; shorter runs between, of another head, are
+        # what a stray point makes of the columns it stands in, and go
+        back = len(merged) - 1
+        while back >= 0 and g["first"] - merged[back]["last"] - 1 <= bridge and not (
+                abs(np.median(g["head"]) - np.median(merged[back]["head"])) <= p.head_tolerance
+                and (one_face or set(g["kind"]) == set(merged[back]["kind"]))):
+            back -= 1
+        prev = merged[back] if back >= 0 else None
         if prev is not None and g["first"] - prev["last"] - 1 <= bridge \
                 and abs(np.median(g["head"]) - np.median(prev["head"])) <= p.head_tolerance \
                 and (one_face or set(g["kind"]) == set(prev["kind"])) \
                 and not _jamb_between(seen, prev, g, p):
+            del merged[back + 1:]
             for key in ("kind", "sill", "head"):
                 prev[key] += g[key]
             prev["last"] = g["last"]
