@@ -187,16 +187,20 @@ def side_rooms(wall: Wall, spaces: Sequence) -> tuple[int, int]:
     return out[0], out[1]
 
 
+def _in_wall(wall: Wall, xy: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Points ``xy``, ``z`` (world) in the wall's own frame: along, across and above its base; and its length."""
+    start, d, n, length = wall_axes(wall)
+    rel = xy - start
+    return rel @ d, rel @ n, z - (wall.base if wall.base is not None else 0.0), length
+
+
 def select_wall_points(wall: Wall, xy: np.ndarray, z: np.ndarray, rooms: tuple[int, int], *, margin: float,
                        face_band: float) -> WallPoints:
     """The points of ``xy``, ``z`` (world) within the wall's box grown by ``face_band`` (``margin`` outside and above)."""
-    start, d, n, length = wall_axes(wall)
-    rel = xy - start
-    along, across = rel @ d, rel @ n
+    along, across, h, length = _in_wall(wall, xy, z)
     height = wall.height
     if wall.face_heights:
         height = max([height] + [f for f in wall.face_heights if f is not None])
-    h = z - (wall.base if wall.base is not None else 0.0)
     reach = [wall.thickness / 2.0 + (margin if r < 0 else face_band) for r in rooms]
     # above its fitted top too: a wall fitted short (no ceiling seen) still shows its lintels
     sel = ((along >= 0) & (along <= length) & (h >= 0) & (h <= height + margin)
@@ -213,10 +217,7 @@ def threshold_points(wall: Wall, xy: np.ndarray, z: np.ndarray, *, floor_clear: 
     threshold). These are the points within ``floor_clear`` of the wall's base, inside its
     faces by more than ``noise``.
     """
-    start, d, n, length = wall_axes(wall)
-    rel = xy - start
-    along, across = rel @ d, rel @ n
-    h = z - (wall.base if wall.base is not None else 0.0)
+    along, across, h, length = _in_wall(wall, xy, z)
     inside = np.abs(across) < wall.thickness / 2.0 - noise
     sel = (along >= 0) & (along <= length) & inside & (np.abs(h) <= floor_clear)
     return along[sel]
@@ -270,9 +271,10 @@ def _group(columns: list, p: DetectOpenings, one_face: bool,
 
     Two runs that agree and are parted by no more than a grown cell (``2 * close_radius`` and
     one cell: a stray point in the opening, a strip of face unseen; shorter runs of other heads
-    between them are what those make of their columns) are one, unless the face points between them
-    (``seen``: the cells holding one, ungrown) stand as a jamb does, over ``reveal_spread`` of
-    the opening's height: the hinged edge of a leaf standing open, a mullion. Furniture below
+    between them are what those make of their columns) are one, unless the face points
+    between them (``seen``: the cells holding one, ungrown) stand as a jamb does, over
+    ``reveal_spread`` of the opening's height: the hinged edge of a leaf standing open, a
+    mullion. Furniture below
     a window shadows the wall under its sill, so a window's columns may reach lower than its
     sill (the sill is their upper quartile, refined from its points later); on a wall seen
     from one side only they may reach the floor, and door-like columns beside window-like
@@ -291,19 +293,20 @@ def _group(columns: list, p: DetectOpenings, one_face: bool,
             runs.append(current)
         current = None if c is None else {"kind": [c[0]], "first": i, "last": i, "sill": [c[1]], "head": [c[2]]}
     bridge = 2 * round(p.close_radius / p.cell) + 1
+
+    def agree(a: dict, b: dict) -> bool:
+        return (abs(np.median(a["head"]) - np.median(b["head"])) <= p.head_tolerance
+                and (one_face or set(a["kind"]) == set(b["kind"])))
+
     merged: list[dict] = []
     for g in runs:
         # the latest run within a bridge that agrees; shorter runs between, of another head, are
         # what a stray point makes of the columns it stands in, and go
         back = len(merged) - 1
-        while back >= 0 and g["first"] - merged[back]["last"] - 1 <= bridge and not (
-                abs(np.median(g["head"]) - np.median(merged[back]["head"])) <= p.head_tolerance
-                and (one_face or set(g["kind"]) == set(merged[back]["kind"]))):
+        while back >= 0 and g["first"] - merged[back]["last"] - 1 <= bridge and not agree(g, merged[back]):
             back -= 1
         prev = merged[back] if back >= 0 else None
-        if prev is not None and g["first"] - prev["last"] - 1 <= bridge \
-                and abs(np.median(g["head"]) - np.median(prev["head"])) <= p.head_tolerance \
-                and (one_face or set(g["kind"]) == set(prev["kind"])) \
+        if prev is not None and g["first"] - prev["last"] - 1 <= bridge and agree(g, prev) \
                 and not _jamb_between(seen, prev, g, p):
             del merged[back + 1:]
             for key in ("kind", "sill", "head"):
