@@ -942,8 +942,9 @@ class _Writer:
         """Note ``element`` as an occurrence of the layered type of its class and thickness (metres).
 
         Elements of equal thickness (to the micrometre: walls are rounded to ``type_step`` before)
-        share one type, e.g. IfcWallType "Wall 150 mm", whose IfcMaterialLayerSet of that name has one layer of that thickness:
-        what BIM tools expect of a layered wall or slab. :meth:`assign_types` makes them.
+        share one type, e.g. IfcWallType "Wall 150 mm", whose IfcMaterialLayerSet of that name
+        has one layer of that thickness: what BIM tools expect of a layered wall or slab.
+        :meth:`assign_types` makes them.
         """
         mm = f"{thickness * 1000.0:.3f}".rstrip("0").rstrip(".")
         entry = self.types.setdefault((type_class, predefined, mm), (f"{label} {mm} mm", thickness, []))
