@@ -250,6 +250,7 @@ fit_model:
   facade_extent: 0.3          # façade points locate an outer face if they span this along the wall and in height
   noise: 0.02                 # the scan's range noise: reveals lie beyond it; the paper's Nelder-Mead loss is quadratic within it
   face_window: 0.05           # a face's own returns lie within this of it (its position is their median)
+  face_reach: 0.3             # a face has points this near its wall's foot and top: a plane that does not reach down, with one in front that reaches both, is glass in a window's recess
   search: 0.45                # half-width of the band searched for a wall's face points
   end_margin: 0.3             # wall ends left out of the face fit (the perpendicular walls are there)
   min_face_points: 30         # a face needs this many points to count as seen
@@ -265,6 +266,7 @@ detect_openings:
   close_radius: 0.1           # occupied cells grown by this (the scan's sampling holes); edges corrected by it
   face_band: 0.06             # a face's points lie within this of the face (its returns, what stands against it)
   face_search: 0.15           # the face is looked for within this of the wall's fitted face (the fit may be off)
+  face_reach: 0.3             # and reaches this near the wall's foot and top (glass in a window's recess does not; fit_model.face_reach)
   noise: 0.02                 # a reveal point lies more than this inside a face
   margin: 0.5                 # points this far beyond a one-faced wall's outer face are seen through its openings; and above its fitted top
   floor_clear: 0.05           # lower points are the floor's

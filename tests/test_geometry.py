@@ -582,3 +582,30 @@ def test_a_lone_room_seen_as_pieces_of_its_walls_is_the_box_they_span(caplog):
                              np.concatenate([space, room["gt_space"].to_numpy()]), np.zeros(len(xy), dtype=np.int16),
                              settings=settings(ExtractFootprints))
     assert list(fps) == [1]
+
+
+def test_glass_in_a_window_recess_behind_the_face_is_not_the_face():
+    """Room 0's outer wall (face y = 0) with two windows whose glass lies 0.13 m behind the face,
+    seen densely (a real S3DIS room's): the glass outnumbers the face, but only the face reaches
+    the floor, so the wall's interior face stays at y = 0."""
+    df = _scene()
+    rng = np.random.default_rng(8)
+    windows = [(0.7, 1.9), (2.3, 3.4)]
+    in_window = np.zeros(len(df), dtype=bool)
+    for x0, x1 in windows:
+        in_window |= (np.abs(df["y"]) < 1e-9) & (df["x"] > x0) & (df["x"] < x1) & (df["z"] > 0.8) & (df["z"] < 2.6)
+    glass = []
+    for x0, x1 in windows:
+        n = 4000  # 0.025 m spacing: denser than the 0.05 m face
+        glass.append(pd.DataFrame({"x": rng.uniform(x0, x1, n), "y": np.full(n, -0.13), "z": rng.uniform(0.8, 2.6, n)}))
+    glass = pd.concat(glass, ignore_index=True)
+    glass["gt_class"], glass["gt_space"] = np.int8(PointClass.WALL), np.int32(0)
+    glass["class"], glass["space"], glass["storey"] = glass["gt_class"], glass["gt_space"], np.int16(0)
+    scan = pd.concat([df[~in_window], glass], ignore_index=True)
+    walls = _build(scan, Frame(0.0, (0.0, 0.0, 0.0)))[1]
+    outer = [w for w in walls if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
+    assert outer["start"][1] + outer["thickness"] / 2 == pytest.approx(0.0, abs=0.01)
+    # with a reach every point has, the first estimate stands: pulled 9 cm back into the glass
+    old = _build(scan, Frame(0.0, (0.0, 0.0, 0.0)), face_reach=10.0)[1]
+    outer = [w for w in old if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
+    assert outer["start"][1] + outer["thickness"] / 2 < -0.05

@@ -360,3 +360,17 @@ def test_a_gap_in_a_wall_scanned_in_streaks_is_no_opening():
     # what the wall beside it rules out: a "door" between two strips, half a metre from the real one
     (spurious,) = scene.detect(min_frame_cover=0.0)[0]
     assert abs(spurious.position - (DOOR[0] + DOOR[1]) / 2) > 0.5
+
+
+def test_glass_in_a_wide_window_recess_is_seen_through_not_taken_for_the_face():
+    """Two windows fill most of an exterior wall, their glass (or blinds) a plane 0.13 m behind
+    the face, seen more densely than the face (a real S3DIS room's): both are windows."""
+    first, second = (0.4, 2.8, 0.8, 2.5), (3.2, 5.6, 0.8, 2.5)
+    scene = Scene(thickness=0.35, exterior=True, openings=[first, second])
+    for x0, x1, sill, head in (first, second):
+        gx, gz = np.meshgrid(np.arange(x0, x1, 0.02), np.arange(sill, head, 0.02))
+        scene.add(gx.ravel(), np.full(gx.size, 0.175 - 0.13), gz.ravel(), WALL)
+    found, _ = scene.detect()
+    assert len(found) == 2
+    _check(found[0], "window", *first, tol=0.03)
+    _check(found[1], "window", *second, tol=0.03)

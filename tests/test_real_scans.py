@@ -157,10 +157,11 @@ def test_s3dis_room_door_is_found_where_its_labels_are(s3dis):
     """Its labelled door and window instances made the reference on the fitted walls (as bench_real scores them).
 
     Today both doors (one stands open, its leaf's hinged edge a line of points in the doorway:
-    it was read as a low window joined to the shadow beside it) and neither window (their glass
-    was scanned as a surface 12 cm behind the wall's face, and the wall fitted to the glass: no
-    gap), and two false windows (holes high in the wall where S3DIS's clutter was taken out);
-    a change that loses a door, calls it something else or adds false openings fails here.
+    it was read as a low window joined to the shadow beside it) and both windows (their glass
+    was scanned as a surface 13 cm behind the wall's face and outnumbers it: the wall was fitted
+    to the glass, with no gap, until the face had to reach the floor), and two false windows
+    (holes high in the wall where S3DIS's clutter was taken out); a change that loses a door or
+    a window, calls it something else or adds false openings fails here.
     """
     from plyfile import PlyData
 
@@ -180,7 +181,13 @@ def test_s3dis_room_door_is_found_where_its_labels_are(s3dis):
     door = scores["door"]
     assert (door["n_matched"], door["n_result"]) == (2, 2)  # the doors at y 0.7-1.6 and 4.7-5.7 m, no false door
     assert door["width"] <= 0.08 and door["head"] <= 0.10  # 7.2 and 6.5 cm today (the labels hold the casing)
-    assert scores["window"]["n_result"] <= 2
+    window = scores["window"]
+    assert window["n_matched"] == 2 and window["n_result"] - window["n_matched"] <= 2
+    # 3.7 cm today; the sill 9.7 and the head 19.5 cm off (the recess runs up to the ceiling)
+    assert window["width"] <= 0.05 and window["sill"] <= 0.12
+    # the windows' wall stands at its face, the piers and the wall under the sills at x = 0.33
+    west = min((w for w in model.walls if abs(w.start[0] - w.end[0]) < 0.05), key=lambda w: w.start[0])
+    assert (west.start[0] + west.end[0]) / 2 + west.thickness / 2 == pytest.approx(0.33, abs=0.02)
 
 
 # --- the NavVis room: instance labels, no floor or ceiling --------------------------------------------

@@ -80,6 +80,10 @@ class FitModel(Settings):
         quadratic within it.
     face_window : float, metres
         A face's own returns lie within this of it (its position is their median).
+    face_reach : float, metres
+        A wall's face has points within this of the lowest and of the highest of its wall's
+        points; a plane that does not reach down so far, with one in front of it that reaches
+        both, is glass or blinds in a window's recess (see :func:`wall_face`).
     search : float, metres
         Half-width of the band searched for a wall's face points.
     end_margin : float, metres
@@ -111,6 +115,7 @@ class FitModel(Settings):
     facade_extent: float = number(low=0, low_open=True, unit="m")
     noise: float = number(low=0, low_open=True, unit="m")
     face_window: float = number(low=0, low_open=True, unit="m")
+    face_reach: float = number(low=0, low_open=True, unit="m")
     search: float = number(low=0, low_open=True, unit="m")
     end_margin: float = number(low=0, unit="m")
     min_face_points: int = integer(low=1, unit="points")
@@ -125,7 +130,8 @@ def _huber(r: np.ndarray, delta: float) -> np.ndarray:
 
 
 def face_points(
-    plan: Plan, wall: dict, u: np.ndarray, s: np.ndarray, space: np.ndarray, search: float, end_margin: float
+    plan: Plan, wall: dict, u: np.ndarray, s: np.ndarray, space: np.ndarray, search: float, end_margin: float,
+    z: np.ndarray | None = None, *, window: float = 0.05, reach: float | None = None, min_points: int = 1,
 ) -> dict[int, np.ndarray]:
     """Perpendicular coordinates of the wall points on each face of ``wall``.
 
@@ -139,6 +145,13 @@ def face_points(
         Half-width of the band around the plan's line searched for points, metres.
     end_margin : float
         Length kept clear at each end, where the perpendicular walls' faces are.
+    z : ndarray of shape (n,), optional
+        The points' heights. With ``reach``, a face whose points do not reach down to the
+        wall's foot is the plane that reaches its foot and top (:func:`wall_face`), and its
+        points are that plane's only (not glass or blinds in a window's recess behind it, nor
+        shelving in front).
+    window, reach, min_points
+        See :func:`wall_face`.
 
     Returns
     -------
@@ -148,10 +161,18 @@ def face_points(
     line = plan.lines[wall["line"]]
     lo, hi = sorted((plan.lines[wall["start_line"]]["coord"], plan.lines[wall["end_line"]]["coord"]))
     band = (np.abs(u - line["coord"]) <= search) & (s >= lo + end_margin) & (s <= hi - end_margin)
+    extent = tuple(np.quantile(z[band], [0.01, 0.99])) if z is not None and reach is not None and band.any() else None
     faces = {}
     for side, sp in zip((-1, 1), wall["spaces"]):
-        if sp >= 0:
-            faces[side] = u[band & (space == sp)]
+        if sp < 0:
+            continue
+        on = band & (space == sp)
+        faces[side] = u[on]
+        if extent is not None and on.sum() >= min_points:
+            dominant = face_position(u[on], window=window)
+            face = wall_face(u[on], z[on], window=window, reach=reach, min_points=min_points, extent=extent)
+            if face != dominant:
+                faces[side] = u[on][np.abs(u[on] - face) <= window]
     return faces
 
 
@@ -169,6 +190,53 @@ def face_position(u: np.ndarray, *, window: float, rounds: int = 2) -> float:
             break
         f = float(np.median(near))
     return f
+
+
+def wall_face(u: np.ndarray, h: np.ndarray, *, window: float, reach: float, min_points: int,
+              extent: tuple[float, float]) -> float:
+    """Where a wall's face is among the points that face one room: a plane from its foot to its top.
+
+    The face is first where most of the points are (:func:`face_position`). But glass or a
+    blind in a window's recess is a plane too, behind the face, and where windows fill much
+    of a wall it holds more points than the face around them; furniture and shelving in
+    front of a face can outnumber it too. A wall's face reaches the wall's foot and its top,
+    a window's plane does not reach down to the floor, nor furniture up to the top. So where
+    the first estimate has fewer than ``min_points`` points within ``reach`` of the wall's
+    lowest point, the face is the plane (a band ``2 * window`` wide) holding the most points
+    of those that have ``min_points`` near both ends of the wall (``extent``: its lowest and
+    highest points); the first estimate if none has. A face hidden at its foot keeps its place.
+
+    Parameters
+    ----------
+    u, h : ndarray of shape (n,)
+        The points' coordinate across the wall and their height.
+    window : float
+        A plane's points lie within this of it, metres.
+    reach : float
+        Metres from the wall's ends in height.
+    min_points : int
+    extent : (float, float)
+        The heights of the wall's foot and top (of all its points).
+
+    >>> h = np.r_[np.linspace(0.8, 2.5, 60), np.linspace(0.0, 3.0, 40)]
+    >>> u = np.r_[np.full(60, 0.20), np.full(40, 0.33)]  # glass behind, the face in front
+    >>> round(wall_face(u, h, window=0.05, reach=0.3, min_points=3, extent=(0.0, 3.0)), 2)
+    0.33
+    """
+    face = face_position(u, window=window)
+    if int(((np.abs(u - face) <= window) & (h <= extent[0] + reach)).sum()) >= min_points:
+        return face
+    order = np.argsort(u, kind="stable")
+    v = u[order]
+    low = np.r_[0, np.cumsum(h[order] <= extent[0] + reach)]
+    high = np.r_[0, np.cumsum(h[order] >= extent[1] - reach)]
+    end = np.searchsorted(v, v + 2.0 * window, side="right")
+    start = np.arange(len(v))
+    ok = (low[end] - low[start] >= min_points) & (high[end] - high[start] >= min_points)
+    if not ok.any():
+        return face
+    i = int(np.argmax(np.where(ok, end - start, -1)))
+    return face_position(v[i:end[i]], window=window)
 
 
 def reveal_depths(u: np.ndarray, face: float, outward: int, max_thickness: float, *, noise: float) -> np.ndarray:
@@ -471,7 +539,8 @@ def prepare_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, sett
         u, s, z, space = wall_xy[band, 1 - axis], wall_xy[band, axis], wall_z[band], wall_space[band]
         for i in walls:
             wall = plan.walls[i]
-            faces[i] = face_points(plan, wall, u, s, space, p.search, p.end_margin)
+            faces[i] = face_points(plan, wall, u, s, space, p.search, p.end_margin, z, window=p.face_window,
+                                   reach=p.face_reach, min_points=p.min_face_points)
             seen = {k: v for k, v in faces[i].items() if len(v) >= p.min_face_points}
             if len(seen) != 1:
                 continue

@@ -33,7 +33,7 @@ import numpy as np
 from scipy.ndimage import binary_dilation, convolve
 from shapely.geometry import Point, Polygon
 
-from orthobim.fitting import face_position
+from orthobim.fitting import wall_face
 from orthobim.model import BuildingModel, Opening, Wall
 from orthobim.openings_plots import OpeningsPicture
 from orthobim.schema import PointClass
@@ -61,6 +61,9 @@ class DetectOpenings(Settings):
     face_search : float, metres
         A face is looked for within this of the wall's fitted face (the fit may be off by some
         centimetres, a wall seen from one side more).
+    face_reach : float, metres
+        The face is a plane reaching this near the wall's foot and top: glass or blinds in a
+        window's recess, behind it, do not reach the floor (:func:`orthobim.fitting.wall_face`).
     noise : float, metres
         The scan's range noise: a reveal point lies more than this inside a face.
     margin : float, metres
@@ -110,6 +113,7 @@ class DetectOpenings(Settings):
     close_radius: float = number(low=0, unit="m")
     face_band: float = number(low=0, low_open=True, unit="m")
     face_search: float = number(low=0, low_open=True, unit="m")
+    face_reach: float = number(low=0, low_open=True, unit="m")
     noise: float = number(low=0, low_open=True, unit="m")
     margin: float = number(low=0, unit="m")
     floor_clear: float = number(low=0, unit="m")
@@ -350,12 +354,15 @@ def wall_openings(wp: WallPoints, p: DetectOpenings) -> list[dict]:
     """
     half = wp.thickness / 2.0
     faces, positions = [], {}
-    for k, room in zip((-1, 1), wp.rooms):
-        if room < 0:
-            continue
-        band = (k * wp.across >= max(half - p.face_search, 0.0)) & (k * wp.across <= half + p.face_search)
+    bands = {k: (k * wp.across >= max(half - p.face_search, 0.0)) & (k * wp.across <= half + p.face_search)
+             for k, room in zip((-1, 1), wp.rooms) if room >= 0}
+    either = np.logical_or.reduce(list(bands.values())) if bands else np.zeros(len(wp.h), dtype=bool)
+    extent = tuple(np.quantile(wp.h[either], [0.01, 0.99])) if either.any() else (0.0, wp.height)
+    for k, band in bands.items():
         if band.sum() >= p.min_face_points:
-            positions[k] = face_position(wp.across[band], window=p.face_band)
+            # not glass or blinds in a window's recess, which may outnumber the face around it
+            positions[k] = wall_face(wp.across[band], wp.h[band], window=p.face_band, reach=p.face_reach,
+                                     min_points=p.min_face_points, extent=extent)
             # the face's own returns and what stands against it; not the jambs and heads inside the wall
             depth = k * (wp.across - positions[k])
             faces.append((depth >= -p.noise) & (depth <= p.face_band))
