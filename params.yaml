@@ -250,7 +250,7 @@ fit_model:
   facade_extent: 0.3          # façade points locate an outer face if they span this along the wall and in height
   noise: 0.02                 # the scan's range noise: reveals lie beyond it; the paper's Nelder-Mead loss is quadratic within it
   face_window: 0.05           # a face's own returns lie within this of it (its position is their median)
-  face_reach: 0.3             # a face has points this near its wall's foot and top: a plane that does not reach down, with one in front that reaches both, is glass in a window's recess
+  face_reach: 0.3             # a face has points this near its wall's foot and top: where most points lie on a plane that does not reach down (glass in a window's recess), the densest that reaches both
   search: 0.45                # half-width of the band searched for a wall's face points
   end_margin: 0.3             # wall ends left out of the face fit (the perpendicular walls are there)
   min_face_points: 30         # a face needs this many points to count as seen

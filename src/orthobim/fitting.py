@@ -82,8 +82,8 @@ class FitModel(Settings):
         A face's own returns lie within this of it (its position is their median).
     face_reach : float, metres
         A wall's face has points within this of the lowest and of the highest of its wall's
-        points; a plane that does not reach down so far, with one in front of it that reaches
-        both, is glass or blinds in a window's recess (see :func:`wall_face`).
+        points: where the plane most of them are on does not reach down so far (glass or blinds
+        in a window's recess), the face is the densest plane that reaches both (:func:`wall_face`).
     search : float, metres
         Half-width of the band searched for a wall's face points.
     end_margin : float, metres
@@ -130,8 +130,8 @@ def _huber(r: np.ndarray, delta: float) -> np.ndarray:
 
 
 def face_points(
-    plan: Plan, wall: dict, u: np.ndarray, s: np.ndarray, space: np.ndarray, search: float, end_margin: float,
-    z: np.ndarray | None = None, *, window: float = 0.05, reach: float | None = None, min_points: int = 1,
+    plan: Plan, wall: dict, u: np.ndarray, s: np.ndarray, space: np.ndarray, search: float, end_margin: float, *,
+    z: np.ndarray, window: float, reach: float, min_points: int,
 ) -> dict[int, np.ndarray]:
     """Perpendicular coordinates of the wall points on each face of ``wall``.
 
@@ -145,11 +145,10 @@ def face_points(
         Half-width of the band around the plan's line searched for points, metres.
     end_margin : float
         Length kept clear at each end, where the perpendicular walls' faces are.
-    z : ndarray of shape (n,), optional
-        The points' heights. With ``reach``, a face whose points do not reach down to the
-        wall's foot is the plane that reaches its foot and top (:func:`wall_face`), and its
-        points are that plane's only (not glass or blinds in a window's recess behind it, nor
-        shelving in front).
+    z : ndarray of shape (n,)
+        The points' heights. A face whose points do not reach down to the wall's foot is the
+        plane that reaches its foot and top (:func:`wall_face`), and its points are that
+        plane's only (not glass or blinds in a window's recess behind it, nor shelving in front).
     window, reach, min_points
         See :func:`wall_face`.
 
@@ -161,7 +160,7 @@ def face_points(
     line = plan.lines[wall["line"]]
     lo, hi = sorted((plan.lines[wall["start_line"]]["coord"], plan.lines[wall["end_line"]]["coord"]))
     band = (np.abs(u - line["coord"]) <= search) & (s >= lo + end_margin) & (s <= hi - end_margin)
-    extent = tuple(np.quantile(z[band], [0.01, 0.99])) if z is not None and reach is not None and band.any() else None
+    extent = tuple(np.quantile(z[band], [0.01, 0.99])) if band.any() else None
     faces = {}
     for side, sp in zip((-1, 1), wall["spaces"]):
         if sp < 0:
@@ -539,7 +538,7 @@ def prepare_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, sett
         u, s, z, space = wall_xy[band, 1 - axis], wall_xy[band, axis], wall_z[band], wall_space[band]
         for i in walls:
             wall = plan.walls[i]
-            faces[i] = face_points(plan, wall, u, s, space, p.search, p.end_margin, z, window=p.face_window,
+            faces[i] = face_points(plan, wall, u, s, space, p.search, p.end_margin, z=z, window=p.face_window,
                                    reach=p.face_reach, min_points=p.min_face_points)
             seen = {k: v for k, v in faces[i].items() if len(v) >= p.min_face_points}
             if len(seen) != 1:
