@@ -609,3 +609,25 @@ def test_glass_in_a_window_recess_behind_the_face_is_not_the_face():
     old = _build(scan, Frame(0.0, (0.0, 0.0, 0.0)), face_reach=10.0)[1]
     outer = [w for w in old if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
     assert outer["start"][1] + outer["thickness"] / 2 < -0.05
+
+
+def test_a_notch_narrower_than_the_offset_does_not_keep_a_corridor_off_its_shared_wall():
+    """A corridor's footprint with a notch 0.2 m wide in its outer side: moved out by the
+    exterior offset, the notch's sides cross, and the corridor kept its footprint whole; its
+    side shared with the room beside it stayed on its face and the wall was drawn twice."""
+    from orthobim.floorplan import centreline_polygons
+
+    room = box(0.0, 0.0, 8.0, 3.0)
+    corridor = box(0.0, 3.2, 8.0, 5.0).difference(box(5.0, 4.4, 5.2, 5.1))
+    footprints = {0: room, 1: corridor}
+    pairs = facing_pairs(footprints, [(0, 1)], max_gap=0.6, min_overlap=0.3)
+    assert [round(p["centre"], 3) for p in pairs] == [3.1]
+    rng = np.random.default_rng(0)
+    xy = {s: np.array([q for q in rng.uniform((0.0, 0.0), (8.0, 5.0), (4000, 2)) if p.contains(shapely.Point(q))])
+          for s, p in footprints.items()}
+    out, report = centreline_polygons(footprints, pairs, 0.15, xy)
+    assert out[1].bounds[1] == pytest.approx(3.1)  # on the middle line, as the room's side
+    assert out[0].bounds[3] == pytest.approx(3.1)
+    assert report[1]["moved"] and report[1]["edges_moved"] < report[1]["edges"] == 8
+    assert out[1].is_valid and out[1].contains(shapely.Point(5.1, 4.3))  # the notch is kept, its sides as they were
+    assert report[1]["outside_after"] <= report[1]["outside_before"]

@@ -220,7 +220,11 @@ def centreline_polygons(
 
     An edge facing several partners moves to the overlap-weighted mean of their middle lines;
     an edge's unshared length counts at ``exterior_offset`` outside the face. A move that
-    would lose points of the space (objective 9 worse) is not made.
+    would lose points of the space (objective 9 worse) is not made. Where the moves together
+    break the polygon or lose points (the sides of a notch narrower than twice the offset
+    cross when both move out), they are made one at a time, smallest first, each kept if the
+    polygon stays whole and loses no points: a corridor's long sides still reach the walls it
+    shares, whatever a notch in it does. The report says how many edges moved of how many.
     """
     out, report = {}, {}
     for s, poly in footprints.items():
@@ -233,16 +237,30 @@ def centreline_polygons(
             weights = [w for w, _ in shared] + [length - covered]
             values = [c for _, c in shared] + [e["coord"] + e["side"] * exterior_offset]
             coords.append(float(np.average(values, weights=weights)) if sum(weights) > 0 else e["coord"])
-        moved = polygon_from_edge_coords(edges, coords)
         xy = points_xy.get(s)
-        before = outside_fraction(poly, xy, 0.0) if xy is not None else 0.0
-        after = outside_fraction(moved, xy, 0.0) if (moved is not None and xy is not None) else np.inf
-        if moved is None or after > before + 1e-9:
-            out[s] = poly
-            report[s] = {"moved": False, "outside_before": before, "outside_after": after if np.isfinite(after) else None}
-        else:
-            out[s] = moved
-            report[s] = {"moved": True, "outside_before": before, "outside_after": after}
+
+        def outside(polygon):
+            if polygon is None:
+                return np.inf
+            return outside_fraction(polygon, xy, 0.0) if xy is not None else 0.0
+
+        before = outside(poly)
+        moved = polygon_from_edge_coords(edges, coords)
+        after = outside(moved)
+        n_moved = sum(c != e["coord"] for c, e in zip(coords, edges))
+        if after > before + 1e-9:
+            current = [e["coord"] for e in edges]
+            for i in sorted(range(len(edges)), key=lambda k: abs(coords[k] - edges[k]["coord"])):
+                attempt = current[:i] + [coords[i]] + current[i + 1:]
+                if outside(polygon_from_edge_coords(edges, attempt)) <= before + 1e-9:
+                    current = attempt
+            n_moved = sum(c != e["coord"] for c, e in zip(current, edges))
+            moved = polygon_from_edge_coords(edges, current) if n_moved else None
+            after = outside(moved)
+        out[s] = moved if moved is not None else poly
+        report[s] = {"moved": moved is not None, "edges_moved": int(n_moved if moved is not None else 0),
+                     "edges": len(edges), "outside_before": before,
+                     "outside_after": after if np.isfinite(after) else None}
     return out, report
 
 
