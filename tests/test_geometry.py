@@ -631,3 +631,16 @@ def test_a_notch_narrower_than_the_offset_does_not_keep_a_corridor_off_its_share
     assert report[1]["moved"] and report[1]["edges_moved"] < report[1]["edges"] == 8
     assert out[1].is_valid and out[1].contains(shapely.Point(5.1, 4.3))  # the notch is kept, its sides as they were
     assert report[1]["outside_after"] <= report[1]["outside_before"]
+
+
+def test_two_rooms_whose_edges_went_onto_one_face_still_share_the_wall():
+    """Both rooms' footprints end on one face of the wall between them (the other face was
+    shadowed from its room and its points given to the room beside): touching, or overlapping
+    by less than snap_tolerance, they are a shared wall, not two exterior ones."""
+    left, right = box(0.0, 0.0, 4.0, 3.0), box(3.9995, 0.0, 8.0, 3.0)
+    pairs = facing_pairs({0: left, 1: right}, [(0, 1)], max_gap=0.6, min_overlap=0.3, same_line=0.05)
+    assert len(pairs) == 1 and pairs[0]["gap"] == 0.0 and pairs[0]["centre"] == pytest.approx(3.99975)
+    assert facing_pairs({0: left, 1: right}, [(0, 1)], max_gap=0.6, min_overlap=0.3) == []  # as before
+    # edges farther into each other than a line's tolerance are two rooms overlapping, no wall
+    deep = box(3.9, 0.0, 8.0, 3.0)
+    assert facing_pairs({0: left, 1: deep}, [(0, 1)], max_gap=0.6, min_overlap=0.3, same_line=0.05) == []

@@ -178,9 +178,15 @@ def place_footprint(
 
 
 def facing_pairs(
-    footprints: dict[int, Polygon], adjacent: list[tuple[int, int]], max_gap: float, min_overlap: float
+    footprints: dict[int, Polygon], adjacent: list[tuple[int, int]], max_gap: float, min_overlap: float,
+    same_line: float = 0.0,
 ) -> list[dict]:
     """Facing parallel edges of adjacent spaces: the two faces of a shared wall.
+
+    Edges within ``same_line`` of each other (touching, or overlapping by less) are a shared
+    wall too, whose thickness the footprints did not see: both rooms' edges went onto one of
+    its faces (a face shadowed from one room, its points given to that room). The fit measures
+    where its two faces are.
 
     Returns
     -------
@@ -200,11 +206,11 @@ def facing_pairs(
                     continue
                 gap = (f["coord"] - e["coord"]) * e["side"]  # > 0 when f lies in front of e
                 lo, hi = max(e["lo"], f["lo"]), min(e["hi"], f["hi"])
-                if 0.0 < gap <= max_gap and hi - lo >= min_overlap:
+                if (0.0 < gap <= max_gap or abs(gap) <= same_line) and hi - lo >= min_overlap:
                     a, b = (s, t) if e["side"] > 0 else (t, s)
                     pairs.append({
                         "a": a, "b": b, "axis": e["axis"], "centre": 0.5 * (e["coord"] + f["coord"]),
-                        "gap": gap, "lo": lo, "hi": hi,
+                        "gap": max(gap, 0.0), "lo": lo, "hi": hi,
                         "edge": {s: i, t: j},
                     })
     return pairs
@@ -424,7 +430,8 @@ def place_floorplan(
                                              pinned=f.pinned)
             report["spaces"][int(s)] = rep
         ids = set(placed)
-        pairs = facing_pairs(placed, [(a, b) for a, b in adjacent if a in ids and b in ids], max_wall_gap, min_overlap)
+        pairs = facing_pairs(placed, [(a, b) for a, b in adjacent if a in ids and b in ids], max_wall_gap, min_overlap,
+                             same_line=snap_tolerance)
         centred, moves = centreline_polygons(placed, pairs, exterior_thickness / 2.0, samples)
         for s, m in moves.items():
             report["spaces"][int(s)]["middle_lines"] = m
