@@ -644,3 +644,24 @@ def test_two_rooms_whose_edges_went_onto_one_face_still_share_the_wall():
     # edges farther into each other than a line's tolerance are two rooms overlapping, no wall
     deep = box(3.9, 0.0, 8.0, 3.0)
     assert facing_pairs({0: left, 1: deep}, [(0, 1)], max_gap=0.6, min_overlap=0.3, same_line=0.05) == []
+
+
+def test_a_doorway_bulge_at_a_corridors_end_moves_in_onto_the_end_wall_with_its_short_neighbour():
+    """A corridor's grid footprint (a fresh matrix building's, rounded) whose east end runs out
+    through its entrance door: a 1.25 m edge 0.34 m beyond the end wall's face between a 0.25 m
+    and a 0.73 m edge 0.25 m beyond it. The 0.25 m edge is too short to find the face; left
+    there while its neighbours and the long side below move onto their faces, it made the
+    moves cross: the end stayed out, and the end wall was fitted 0.32 m outside the building."""
+    from orthobim.footprints import snap_edges_to_faces
+
+    rng = np.random.default_rng(6)
+    walls = np.vstack([_wall_line(rng, 4.0, 3.24, 23.66, 3.24, 8000), _wall_line(rng, 4.0, 5.0, 23.66, 5.0, 8000),
+                       _wall_line(rng, 4.0, 3.24, 4.0, 5.0), _wall_line(rng, 23.66, 3.24, 23.66, 5.0)])
+    grid = Polygon([(8.656, 3.252), (3.906, 3.252), (3.906, 3.502), (3.656, 3.502), (3.656, 4.752), (3.906, 4.752),
+                    (3.906, 5.002), (10.656, 5.002), (10.656, 5.232), (11.906, 5.232), (11.906, 5.002),
+                    (12.406, 5.002), (12.406, 5.232), (23.906, 5.232), (23.906, 4.502), (23.998, 4.502),
+                    (23.998, 3.252), (23.906, 3.252), (23.906, 3.002), (8.656, 3.002)])
+    poly, _ = snap_edges_to_faces(grid, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6,
+                                  step_length=1.2, **FACES)
+    assert poly.bounds[2] == pytest.approx(23.66, abs=0.005)
+    assert poly.bounds == pytest.approx((4.0, 3.24, 23.66, 5.0), abs=0.01)
