@@ -330,9 +330,10 @@ def snap_edges_to_faces(
     the room's side of it (the nearest of equals), up to ``max_in`` inside, else onto the
     nearest one beyond it, up to ``max_out`` outside. A face seen through a doorway covers the
     door's width only.
-    A short edge (under ``step_length``) that found no face moves with the edge beyond its step
-    that did, on the same side, where that edge lay and lands less than ``step_depth`` from it:
-    a doorway's bulge lies before one straight face (moved alone, that edge would cross it).
+    Where the moves together break the polygon, a short edge (under ``step_length``) that found
+    no face first moves with the edge beyond its step that did, on the same side, where that
+    edge lay and lands less than ``step_depth`` from it: a doorway's bulge before one straight
+    face, which the moves crossed.
     Then a step between two edges on one side, less than ``step_depth`` deep, is taken out
     where the shorter of them is shorter than ``step_length`` or found no face: it moves onto
     the longer one's line. A short edge is too short to find a face of its own (the walls at
@@ -356,10 +357,13 @@ def snap_edges_to_faces(
         face = _face_of_edge(e, wall_xy, max_in, max_out, min_cover, bin_size, cover_step)
         if face is not None:
             coords[i], found[i] = face, True
-    if step_depth > 0:
-        # a short edge that found no face follows the edge beyond its step that did, on the same
-        # side, both before and after within step_depth of it: the grid's step (a doorway's
-        # bulge) lies before one straight face, and moved alone that edge would cross it
+    coords = _merge_steps(edges, coords, 3.0 * bin_size)
+    out = polygon_from_edge_coords(edges, coords)
+    if out is None and step_depth > 0:
+        # a short edge that found no face, left where it was, may be what the moves cross: the
+        # grid's step (a doorway's bulge) before one straight face. It follows the edge beyond
+        # its step that found that face, on the same side, both before and after within
+        # step_depth of it
         n = len(edges)
         for i, e in enumerate(edges):
             if found[i] or e["hi"] - e["lo"] >= step_length:
@@ -368,10 +372,9 @@ def snap_edges_to_faces(
                       if found[j] and edges[j]["axis"] == e["axis"] and edges[j]["side"] == e["side"]
                       and abs(edges[j]["coord"] - e["coord"]) < step_depth and abs(coords[j] - e["coord"]) < step_depth]
             if beside:
-                j = max(beside, key=lambda k: edges[k]["hi"] - edges[k]["lo"])
-                coords[i] = coords[j]
-    coords = _merge_steps(edges, coords, 3.0 * bin_size)
-    out = polygon_from_edge_coords(edges, coords)
+                coords[i] = coords[max(beside, key=lambda k: edges[k]["hi"] - edges[k]["lo"])]
+        coords = _merge_steps(edges, coords, 3.0 * bin_size)
+        out = polygon_from_edge_coords(edges, coords)
     if out is None:  # the moves together break the polygon: make them one at a time, smallest first
         current = [e["coord"] for e in edges]
         for i in sorted(range(len(edges)), key=lambda k: abs(coords[k] - edges[k]["coord"])):
