@@ -155,6 +155,7 @@ stages:
       - src/orthobim/__init__.py
       - src/orthobim/cluster.py
       - src/orthobim/errors.py
+      - src/orthobim/frame.py
       - src/orthobim/io.py
       - src/orthobim/parallel.py
       - src/orthobim/pipeline.py

@@ -92,6 +92,14 @@ class ParseSpaces(Settings):
         The free space is cut at passages narrower than twice this (doorways) into room cores.
     min_seed_area : float, m²
         Free-space cores smaller than this are not rooms.
+    partition_gap : float, metres
+        Collinear wall pieces this close are one wall where a post stands between them: a
+        glass partition's mullions, a scanner sees through the panes (0: no such walls).
+    post_size : float, metres
+        A post is a free-standing piece of wall no larger than this in plan
+    post_height : float, in [0, 1]
+        that reaches over this fraction of the storey's wall height (a mullion; furniture
+        called wall does not).
     adjacency_distance : float, metres
         Spaces whose points come this close are adjacent (Table 14 (8): 1 m).
     parallel : Parallel
@@ -120,6 +128,9 @@ class ParseSpaces(Settings):
     free_close: float = number(low=0, unit="m")
     door_radius: float = number(low=0, low_open=True, unit="m")
     min_seed_area: float = number(low=0, unit="m2")
+    partition_gap: float = number(low=0, unit="m")
+    post_size: float = number(low=0, low_open=True, unit="m")
+    post_height: float = number(low=0, high=1)
     adjacency_distance: float = number(low=0, low_open=True, unit="m")
     parallel: Parallel = group(Parallel, param="parallel")
 
@@ -321,6 +332,131 @@ def wall_cells(
         k = 2 * int(round(barrier_close / (2 * cell))) + 1
         wall = ndimage.binary_closing(np.pad(wall, k), np.ones((k, k), dtype=bool))[k:-k, k:-k]
     return wall
+
+
+def glass_posts(
+    local_xy: np.ndarray, z: np.ndarray, *, cell: float, min_points: int, post_size: float, post_height: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The posts of :func:`glazed_partitions` on a grid of ``cell`` metres from the origin.
+
+    ``local_xy`` are wall points in the Manhattan frame (non-negative), ``z`` their heights. A
+    cell holding ``min_points`` points is occupied; its 8-connected groups larger than
+    ``post_size`` in plan are walls. A post is a smaller group whose points reach over
+    ``post_height`` of the storey's wall height (furniture called wall does not), with no wall
+    within ``post_size`` across its line on either side (a door's jamb has the wall's other face
+    beside it; a mullion seen from both sides is two posts, side by side).
+
+    Returns
+    -------
+    posts : ndarray of bool, shape (2, nx, ny)
+        The posts' cells of lines along x (``posts[0]``) and along y (``posts[1]``).
+    occupied, walls : ndarray of bool, shape (nx, ny)
+    """
+    from scipy import ndimage
+
+    ij = np.floor(local_xy / cell).astype(np.int64)
+    shape = tuple(ij.max(axis=0) + 1)
+    count = np.zeros(shape, dtype=np.int64)
+    np.add.at(count, (ij[:, 0], ij[:, 1]), 1)
+    z_low = np.full(shape, np.inf)
+    z_high = np.full(shape, -np.inf)
+    np.minimum.at(z_low, (ij[:, 0], ij[:, 1]), z)
+    np.maximum.at(z_high, (ij[:, 0], ij[:, 1]), z)
+    occupied = count >= min_points
+    bottom, top = np.quantile(z, [0.02, 0.98])
+    parts, n_parts = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
+    ids = np.arange(1, n_parts + 1)
+    slices = ndimage.find_objects(parts)
+    size = np.array([max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) for sl in slices])
+    reach = (ndimage.maximum(z_high, parts, ids) - ndimage.minimum(z_low, parts, ids)) if n_parts else np.empty(0)
+    tall = np.flatnonzero((size * cell <= post_size) & (reach >= post_height * (top - bottom)))
+    walls = np.r_[False, size * cell > post_size][parts]
+    clear = int(np.ceil(post_size / cell))
+    integral = np.pad(walls.cumsum(axis=0).cumsum(axis=1), ((1, 0), (1, 0)))
+
+    def walls_in(i0, i1, j0, j1):
+        i0, i1 = np.clip([i0, i1], 0, shape[0])
+        j0, j1 = np.clip([j0, j1], 0, shape[1])
+        return integral[i1, j1] - integral[i0, j1] - integral[i1, j0] + integral[i0, j0]
+
+    posts = np.zeros((2,) + shape, dtype=bool)  # posts of lines along local x, along local y
+    for c in tall:
+        si, sj = slices[c]
+        own = parts[si, sj] == c + 1
+        if walls_in(si.start - 1, si.stop + 1, sj.start - clear, sj.stop + clear) == walls_in(
+                si.start - 1, si.stop + 1, sj.start, sj.stop):
+            posts[0, si, sj] |= own
+        if walls_in(si.start - clear, si.stop + clear, sj.start - 1, sj.stop + 1) == walls_in(
+                si.start, si.stop, sj.start - 1, sj.stop + 1):
+            posts[1, si, sj] |= own
+    return posts, occupied, walls
+
+
+def glazed_partitions(
+    wall_xyz: np.ndarray, angle: float, *, cell: float, min_points: int, max_gap: float, post_size: float,
+    post_height: float,
+) -> np.ndarray:
+    """Points along the panes of glass partitions, where the scan shows only their frames.
+
+    A scanner sees through glass: of a glazed partition it sees the mullions, posts of the
+    wall's full height standing every metre or so on one line from wall to wall, and between
+    them the rooms on both sides are one free space. On each line of a grid of ``cell`` metres
+    in the Manhattan frame (the walls turned by ``-angle`` radians onto x and y), the wall cells
+    (``min_points`` or more points) form pieces: walls and posts (:func:`glass_posts`), and lower
+    pieces between them (a rail, a chair) that are passed over. A run of posts from a wall to a
+    wall, each at most ``max_gap`` metres from the next, is a partition: its gaps are the panes.
+    A corridor's mouth between the collinear walls of the rooms across it has no post, nor has
+    a doorway (its lintel closes it anyway); a pipe or a floor lamp standing in a room has no
+    wall within ``max_gap`` on both sides and no row of posts to one.
+
+    Returns
+    -------
+    points : ndarray of shape (m, 2), metres
+        Points filling the panes' cells (16 a cell, in the scan's frame), to be taken as wall.
+    normals : ndarray of shape (m, 2)
+        Each point's pane's normal in plan (unit, in the scan's frame).
+    """
+    from orthobim.frame import rotate_xy
+
+    if len(wall_xyz) == 0 or max_gap <= 0:
+        return np.empty((0, 2)), np.empty((0, 2))
+    local = rotate_xy(wall_xyz[:, :2], -angle)
+    lo = local.min(axis=0)
+    posts, occupied, walls = glass_posts(local - lo, wall_xyz[:, 2], cell=cell, min_points=min_points,
+                                       post_size=post_size, post_height=post_height)
+    shape = occupied.shape
+    panes = np.zeros(shape, dtype=bool)
+    across_x = np.zeros(shape, dtype=bool)  # a pane of a line along y, facing x
+    for occ, post, wall, fill in ((occupied.T, posts[0].T, walls.T, panes.T), (occupied, posts[1], walls, across_x)):
+        # rows of the transposed grid are lines along local x, then rows of the grid along local y
+        for r in np.flatnonzero(post.any(axis=1)):
+            cols = np.flatnonzero(occ[r])
+            cut = np.flatnonzero(np.diff(cols) > 1)
+            first = np.r_[0, cut + 1]
+            starts, ends = cols[first], cols[np.r_[cut, len(cols) - 1]]
+            # the tall pieces, walls and posts; lower ones between (a rail, a chair) are passed over
+            tall = wall[r, starts] | post[r, starts]
+            is_wall, starts, ends = wall[r, starts][tall], starts[tall], ends[tall]
+            near = np.r_[False, (starts[1:] - ends[:-1] - 1) * cell <= max_gap]
+            opened = None  # the wall a run of posts started from
+            for k in range(len(starts)):
+                if not near[k]:
+                    opened = k if is_wall[k] else None
+                elif is_wall[k]:
+                    if opened is not None and k - opened >= 2:
+                        fill[r, ends[opened] + 1: starts[k]] = True
+                    opened = k
+    ii, jj = np.nonzero(panes | across_x)
+    if len(ii) == 0:
+        return np.empty((0, 2)), np.empty((0, 2))
+    sub = (np.arange(4) + 0.5) / 4
+    du, dv = (g.ravel() for g in np.meshgrid(sub, sub, indexing="ij"))
+    points = np.column_stack([
+        lo[0] + (ii[:, None] + du[None, :]).ravel() * cell, lo[1] + (jj[:, None] + dv[None, :]).ravel() * cell,
+    ])
+    facing_x = np.repeat(across_x[ii, jj], len(du))
+    normals = np.column_stack([facing_x, ~facing_x]).astype(float)
+    return rotate_xy(points, angle), rotate_xy(normals, angle)
 
 
 def spread_within_walls(
@@ -550,7 +686,9 @@ def combine_seeds(
     return np.vstack([ceiling_xy, free_xy[take]]), np.concatenate([ceiling_labels, new[take]]), len(own)
 
 
-def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+def parse_storey(
+    points: pd.DataFrame, *, settings: ParseSpaces,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
     """Algorithm 1 on one storey's points (columns x, y, z, class, and nz if known), or, where
     the ceiling covers less than ``full_cover`` of the storey, the free space between its walls.
 
@@ -564,11 +702,15 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
     d_second : ndarray of float, shape (n,)
         XY distance of a wall point to its second space's seeds (ceiling or free-space core),
         metres; inf beyond ``adjacency_distance`` and for every other point.
+    framed : ndarray of bool, shape (n,)
+        Points not called wall on the line of a glass partition's panes (:func:`glazed_partitions`):
+        its rails, which are wall.
     report : dict
         ``ceiling_cover`` (see :func:`ceiling_cover`), ``space_source`` (``"ceiling"``: Algorithm
         1; ``"ceiling+floor"``: ceiling clusters and free-space cores where no ceiling is;
         ``"floor"``: free-space cores alone; ``"storey"``: neither found a room, and the storey is
-        one space), ``n_ceiling_seeds`` and ``n_floor_seeds``.
+        one space), ``n_ceiling_seeds``, ``n_floor_seeds``, ``glazed_area`` (m² of panes in
+        plan) and ``frame_points`` (how many points ``framed`` took as wall).
     """
     p = settings
     ceiling_wall_distance, dbscan_eps, dbscan_min_samples = p.ceiling_wall_distance, p.dbscan_eps, p.dbscan_min_samples
@@ -594,11 +736,35 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
         tree = cKDTree(xyz[index])
         count = tree.query_ball_point(xyz[index], r=ceiling_wall_distance / 3.0, return_length=True, workers=-1)
         cutting[index[count < wall_min_neighbours]] = False
+    # glass partitions: where mullions stand in a row, the panes between them are wall too
+    panes = pane_normals = np.empty((0, 2))
+    if p.partition_gap > 0 and {"nx", "ny"} <= set(points.columns) and cutting.any():
+        from orthobim.frame import dominant_rotation
+
+        angle = dominant_rotation(points.loc[cutting, ["nx", "ny"]].to_numpy())
+        panes, pane_normals = glazed_partitions(
+            xyz[cutting], angle, cell=label_cell if label_cell > 0 else 0.1, min_points=barrier_min_points,
+            max_gap=p.partition_gap, post_size=p.post_size, post_height=p.post_height,
+        )
+    barrier = np.vstack([xyz[cutting, :2], panes])
+    # and what lies on a pane's line is its frame: the rails along the floor and the ceiling,
+    # which the classifier called floor and ceiling, and which no room's footprint may claim
+    framed = np.zeros(len(xyz), dtype=bool)
+    normals_xy = points[["nx", "ny"]].to_numpy() if {"nx", "ny"} <= set(points.columns) else None
+    if len(panes):
+        d_pane, at_pane = cKDTree(panes).query(xyz[:, :2], distance_upper_bound=(label_cell if label_cell > 0 else 0.1) / 4)
+        framed = ~is_wall & np.isfinite(d_pane)
+        is_wall, is_ceiling = is_wall | framed, is_ceiling & ~framed
+        # each side of the frame faces its own room, as a wall's faces do
+        normals_xy = normals_xy.copy()
+        normals_xy[framed] = pane_normals[at_pane[framed]]
     ceiling = xyz[is_ceiling]
     keep = ceiling_away_from_walls(ceiling, xyz[cutting], ceiling_wall_distance)
+    if len(panes):
+        keep &= ceiling_away_from_walls(ceiling[:, :2], panes, ceiling_wall_distance)
     core = ceiling[keep, :2]
     labels = cluster_ceiling(core, dbscan_eps, dbscan_min_samples, min_points)
-    labels = merge_split_ceilings(core, labels, xyz[cutting, :2], hole_gap, ceiling_wall_distance / 2)
+    labels = merge_split_ceilings(core, labels, barrier, hole_gap, ceiling_wall_distance / 2)
     clustered = labels >= 0
     core, labels = core[clustered], labels[clustered]
     n_ceiling = int(labels.max()) + 1 if len(labels) else 0
@@ -617,7 +783,7 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
     n_free = 0
     if source != "ceiling":
         free_seeds, free_labels, free_cells = free_space_seeds(
-            xyz[~is_wall, :2], xyz[cutting, :2], label_cell, barrier_min_points, barrier_close,
+            xyz[~is_wall, :2], barrier, label_cell, barrier_min_points, barrier_close,
             p.free_close, p.door_radius, p.min_seed_area,
         )
         core, labels, n_free = combine_seeds(core, labels, free_seeds, free_labels, label_cell)
@@ -630,6 +796,9 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
         "ceiling_cover": cover, "space_source": source,
         "n_ceiling_seeds": n_ceiling if source != "floor" else 0,
         "n_floor_seeds": int(n_free),
+        # the glass partitions' panes found, their area in plan (m²; 0: none)
+        "glazed_area": round(len(panes) / 16 * (label_cell if label_cell > 0 else 0.1) ** 2, 3),
+        "frame_points": int(framed.sum()),  # ... and the points on their lines, taken as wall
     }
     n_spaces = int(labels.max()) + 1 if len(labels) else 0
     if n_spaces == 0:
@@ -646,14 +815,14 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
         )
         report["space_source"] = "storey"
         n = len(points)
-        return np.zeros(n, dtype=np.int64), np.full(n, -1, dtype=np.int64), np.full(n, np.inf), report
+        return np.zeros(n, dtype=np.int64), np.full(n, -1, dtype=np.int64), np.full(n, np.inf), framed, report
     # a second space matters only to a wall point, and only as near as a shared wall's is
     second_for, second_within = is_wall, p.adjacency_distance
     first, second, d_first, d_second = nearest_spaces(xyz[:, :2], core, labels, n_spaces,
                                                       second_for=second_for, second_within=second_within)
     if label_cell > 0:
         cells, cell_labels, label_at = spread_within_walls(
-            core, labels, xyz[cutting, :2], label_cell, barrier_min_points, barrier_close,
+            core, labels, barrier, label_cell, barrier_min_points, barrier_close,
             # the faces' probes must not find the ground outside: labels stay near scanned points
             # (or, with no ceiling, in the free space between the walls)
             domain_xy=domain, domain_reach=face_probe,
@@ -676,10 +845,10 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
         if rest.any():
             first[rest] = nearest_spaces(xyz[rest, :2], cells, cell_labels, n_spaces,
                                          second_for=np.zeros(int(rest.sum()), dtype=bool))[0]
-        if face_probe > 0 and {"nx", "ny"} <= set(points.columns):
+        if face_probe > 0 and normals_xy is not None:
             walls = np.flatnonzero(is_wall)
             own, other, d_other = wall_face_sides(
-                xyz[walls, :2], points[["nx", "ny"]].to_numpy()[walls], label_at, label_cell, face_probe, face_depth
+                xyz[walls, :2], normals_xy[walls], label_at, label_cell, face_probe, face_depth
             )
             decided = own >= 0
             w = walls[decided]
@@ -695,7 +864,7 @@ def parse_storey(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[np.nda
             d_second[w] = np.where(seen, d_other[decided], d_swapped)
     second = np.where(second == first, -1, second)
     space2 = np.where(is_wall, second, -1)
-    return first, space2, d_second, report
+    return first, space2, d_second, framed, report
 
 
 def wall_face_sides(
@@ -806,7 +975,8 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
     -------
     points : DataFrame
         The input with ``space`` (globally unique ids, storey by storey) and ``space2`` (the
-        second space of a wall point between two spaces, else -1).
+        second space of a wall point between two spaces, else -1); a glass partition's rails,
+        which the classifier called floor or ceiling, have ``class`` wall.
     graph : networkx.Graph
         Nodes are space ids with storey, n_points, area (m²), floor and ceiling (z, metres;
         None where the space has no such points); edges join adjacent spaces with their
@@ -837,7 +1007,7 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
         partial(parse_storey, settings=settings), [out.iloc[index] for index in indices.values()],
         settings=settings.parallel, n_points=len(out), what="storeys",
     )
-    for (storey, index), (local, local2, d_second, report) in zip(indices.items(), parsed):
+    for (storey, index), (local, local2, d_second, framed, report) in zip(indices.items(), parsed):
         graph.graph["storeys"][str(storey)] = {**report, "n_spaces": int(local.max()) + 1}
         ids = next_id + local
         ids2 = np.where(local2 >= 0, next_id + local2, -1)
@@ -845,6 +1015,8 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
         ids2 = np.where(d_second <= adjacency_distance, ids2, -1)
         out.iloc[index, out.columns.get_loc("space")] = ids.astype(np.int32)
         out.iloc[index, out.columns.get_loc("space2")] = ids2.astype(np.int32)
+        if framed.any():  # a glass partition's rails
+            out.iloc[index[framed], out.columns.get_loc("class")] = PointClass.WALL
         n_local = int(local.max()) + 1
         _add_storey_to_graph(graph, out.iloc[index], storey, range(next_id, next_id + n_local), adjacency_distance)
         log.info(
