@@ -199,8 +199,8 @@ parse_spaces:
   free_close: 0.3             # gaps up to this wide in the scanned free space (a far floor's rings) are closed
   door_radius: 0.55           # free space is cut into room cores at passages narrower than twice this (doors are 0.8-1.0 m)
   min_seed_area: 1.0          # free-space cores smaller than this (m2) are not rooms
-  partition_gap: 1.6          # collinear wall pieces this close with a post between are one wall: a glass partition's panes (0: none)
-  post_size: 0.4              # a post (a mullion) stands free, no larger than this in plan
+  partition_gap: 1.6          # a glass partition: full-height posts (mullions) from a wall to a wall, each this near the next (0: none)
+  post_size: 0.4              # a post is no larger than this in plan, with no wall this near across its line
   post_height: 0.8            # reaching over this fraction of the storey's wall height (furniture called wall does not)
   adjacency_distance: 1.0     # Table 14 (8)
 

@@ -93,13 +93,14 @@ class ParseSpaces(Settings):
     min_seed_area : float, m²
         Free-space cores smaller than this are not rooms.
     partition_gap : float, metres
-        Collinear wall pieces this close are one wall where a post stands between them: a
-        glass partition's mullions, a scanner sees through the panes (0: no such walls).
+        A glass partition, of which a scanner sees the mullions, is a run of posts from a wall
+        to a wall, each at most this far from the next (:func:`glazed_partitions`; 0: none).
     post_size : float, metres
-        A post is a free-standing piece of wall no larger than this in plan
+        A post is a piece of wall no larger than this in plan, with no wall this near across
+        its line,
     post_height : float, in [0, 1]
-        that reaches over this fraction of the storey's wall height (a mullion; furniture
-        called wall does not).
+        reaching over this fraction of the storey's wall height (a mullion; furniture called
+        wall does not).
     adjacency_distance : float, metres
         Spaces whose points come this close are adjacent (Table 14 (8): 1 m).
     parallel : Parallel
@@ -336,7 +337,7 @@ def wall_cells(
 
 def glass_posts(
     local_xy: np.ndarray, z: np.ndarray, *, cell: float, min_points: int, post_size: float, post_height: float,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The posts of :func:`glazed_partitions` on a grid of ``cell`` metres from the origin.
 
     ``local_xy`` are wall points in the Manhattan frame (non-negative), ``z`` their heights. A
@@ -395,7 +396,7 @@ def glass_posts(
 def glazed_partitions(
     wall_xyz: np.ndarray, angle: float, *, cell: float, min_points: int, max_gap: float, post_size: float,
     post_height: float,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """Points along the panes of glass partitions, where the scan shows only their frames.
 
     A scanner sees through glass: of a glazed partition it sees the mullions, posts of the
