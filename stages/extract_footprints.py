@@ -41,6 +41,7 @@ def main(argv=None):
         points["storey"].to_numpy(),
         settings=settings,
         nz=points["nz"].to_numpy(),
+        frame=points["frame"].to_numpy() if "frame" in points else None,
     )
     log.info("%d footprints at a %.2f m grid", len(footprints), settings.grid_size)
     write_footprints(args.out, footprints, frame)

@@ -8,6 +8,7 @@ import pytest
 from sklearn.metrics import rand_score
 
 from conftest import sample_room, settings, wall_points
+from orthobim.footprints import ExtractFootprints, extract_footprints
 from orthobim.frame import rotate_xy
 from orthobim.schema import PointClass
 from orthobim.spaces import ParseSpaces, glazed_partitions, parse_spaces
@@ -135,6 +136,39 @@ def test_two_offices_behind_a_glass_partition_are_two_spaces(rng):
     west = seen.loc[inside & (pts["x"] < 2.5).to_numpy(), "space"].mode()[0]
     rail_x, rail_space = pts.loc[on_rail, "x"].to_numpy(), seen.loc[on_rail, "space"].to_numpy()
     assert ((rail_space == west) == (rail_x < 3.0)).mean() > 0.9
+    # the frame is inside the wall: the two rooms' footprints stop at it, no nearer than touching
+    # (the plan's snap tolerance), and the plan pairs them as one shared wall
+    fps = extract_footprints(pts[["x", "y"]].to_numpy(), pts["z"].to_numpy(), seen["class"].to_numpy(),
+                             seen["space"].to_numpy(), seen["storey"].to_numpy(),
+                             settings=settings(ExtractFootprints), frame=seen["frame"].to_numpy())
+    east = 1 - west
+    assert -0.05 < fps[east].polygon.bounds[0] - fps[west].polygon.bounds[2] < 0.3
     floor = (pts["gt_class"] == PointClass.FLOOR).to_numpy() & ~on_rail
     # the rest of the floor stays floor: at most the two grid cells (0.2 m of 6) the frame lies in
     assert (seen.loc[floor, "class"] == PointClass.FLOOR).mean() > 1.0 - 0.24 / 6
+
+
+def test_an_office_between_two_glass_partitions_keeps_its_place_between_their_frames(rng):
+    """With glass on both sides a room has no face across x: its partitions' frames hold it there."""
+    room = sample_room(rng, 0, 0, 9, 3.6, HEIGHT, 0)
+    room["gt_space"] = np.digitize(room["x"], [3.0, 6.0])
+    posts = [_post(rng, x, y) for x in (3.0, 6.0) for y in (0.05, 1.2, 2.4, 3.55)]
+    pts = pd.concat([room, *posts], ignore_index=True)
+    pts["class"] = pts["gt_class"]
+    pts["storey"] = np.int16(0)
+    wall = (pts["gt_class"] == PointClass.WALL).to_numpy()
+    on_x = wall & (np.isclose(pts["x"], 0.0, atol=0.06) | np.isclose(pts["x"], 9.0, atol=0.06)
+                   | np.isclose(pts["x"] % 3.0, 2.95) | np.isclose(pts["x"] % 3.0, 0.05))
+    pts["nx"] = np.where(on_x, 1.0, 0.0).astype(np.float32)
+    pts["ny"] = np.where(wall & ~on_x, 1.0, 0.0).astype(np.float32)
+    pts["nz"] = np.where(wall, 0.0, 1.0).astype(np.float32)
+    seen, graph = parse_spaces(pts, settings=settings(ParseSpaces, min_points=100))
+    assert graph.number_of_nodes() == 3
+    middle = seen.loc[(~wall & (np.abs(pts["x"] - 4.5) < 1.0)).to_numpy(), "space"].mode()[0]
+    fps = extract_footprints(pts[["x", "y"]].to_numpy(), pts["z"].to_numpy(), seen["class"].to_numpy(),
+                             seen["space"].to_numpy(), seen["storey"].to_numpy(),
+                             settings=settings(ExtractFootprints), nz=pts["nz"].to_numpy(),
+                             frame=seen["frame"].to_numpy())
+    x0, _, x1, _ = fps[middle].polygon.bounds
+    assert abs(x0 - 3.0) < 0.2 and abs(x1 - 6.0) < 0.2
+    assert fps[middle].pinned[0]  # placed as measured, not moved across by the optimiser

@@ -591,6 +591,7 @@ def extract_footprints(
     *,
     settings: ExtractFootprints,
     nz: np.ndarray | None = None,
+    frame: np.ndarray | None = None,
 ) -> dict[int, Footprint]:
     """The footprint of every space, from its ceiling, floor and wall points.
 
@@ -624,6 +625,10 @@ def extract_footprints(
             And along it: a face's cover is counted in steps of this, metres (``cover_step``).
     nz : ndarray of shape (n,), optional
         The points' normals' z, for ``face_verticality``; without it every wall point counts.
+    frame : ndarray of bool, shape (n,), optional
+        Points of a glass partition's frame (``frame`` of :func:`orthobim.spaces.parse_spaces`):
+        inside the wall, as a wall's core is, they bound no room and mark no face, but an edge
+        along them is pinned as one on a face is.
 
     Returns
     -------
@@ -643,7 +648,9 @@ def extract_footprints(
     notch_support, max_clip, max_extend, face_cover = p.notch_support, p.max_clip, p.max_extend, p.face_cover
     wall_band, face_verticality, face_bin, face_step = p.wall_band, p.face_verticality, p.face_bin, p.face_step
     structural = np.isin(cls, (PointClass.CEILING, PointClass.FLOOR, PointClass.WALL))
-    is_wall = cls == PointClass.WALL
+    if frame is not None:
+        structural &= ~frame
+    is_wall = (cls == PointClass.WALL) & structural
     out = {}
     for s in np.unique(space[space >= 0]):
         mine = (space == s) & structural
@@ -689,7 +696,9 @@ def extract_footprints(
         if clipped is not polygon:  # the cut follows the scan's rim cell by cell: its steps are no walls
             clipped = _flatten_steps(clipped, [], max_clip, min_width)
         polygon = clipped
-        pinned = (pinned_axes(polygon, local_xy[high], face_cover, bin_size=face_bin, cover_step=face_step)
+        # a glass partition's frame fixes the room's place as a face does, though it is none
+        on = high | ((space == s) & frame) if frame is not None else high
+        pinned = (pinned_axes(polygon, local_xy[on], face_cover, bin_size=face_bin, cover_step=face_step)
                   if max_clip > 0 or max_extend > 0 else [False, False])
         st = np.bincount(storey[mine].astype(np.int64) - storey[mine].min()).argmax() + storey[mine].min()
         out[int(s)] = Footprint(storey=int(st), polygon=polygon, n_points=int(mine.sum()),

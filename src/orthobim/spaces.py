@@ -704,8 +704,8 @@ def parse_storey(
         XY distance of a wall point to its second space's seeds (ceiling or free-space core),
         metres; inf beyond ``adjacency_distance`` and for every other point.
     framed : ndarray of bool, shape (n,)
-        Points not called wall on the line of a glass partition's panes (:func:`glazed_partitions`):
-        its rails, which are wall.
+        Points on the line of a glass partition's panes (:func:`glazed_partitions`): its frame,
+        mullions and rails, which are wall whatever they were called.
     report : dict
         ``ceiling_cover`` (see :func:`ceiling_cover`), ``space_source`` (``"ceiling"``: Algorithm
         1; ``"ceiling+floor"``: ceiling clusters and free-space cores where no ceiling is;
@@ -748,15 +748,16 @@ def parse_storey(
             max_gap=p.partition_gap, post_size=p.post_size, post_height=p.post_height,
         )
     barrier = np.vstack([xyz[cutting, :2], panes])
-    # and what lies on a pane's line is its frame: the rails along the floor and the ceiling,
-    # which the classifier called floor and ceiling, and which no room's footprint may claim
+    # and what lies on a pane's line is its frame: the mullions, and the rails along the floor
+    # and the ceiling, which the classifier called floor and ceiling; wall, and no room's ground
     framed = np.zeros(len(xyz), dtype=bool)
     normals_xy = points[["nx", "ny"]].to_numpy() if {"nx", "ny"} <= set(points.columns) else None
     if len(panes):
         d_pane, at_pane = cKDTree(panes).query(xyz[:, :2], distance_upper_bound=(label_cell if label_cell > 0 else 0.1) / 4)
-        framed = ~is_wall & np.isfinite(d_pane)
+        framed = np.isfinite(d_pane)
         is_wall, is_ceiling = is_wall | framed, is_ceiling & ~framed
-        # each side of the frame faces its own room, as a wall's faces do
+        # each side of the frame faces its own room, as a wall's faces do (a mullion's points
+        # lie mostly on its sides, which face along the partition)
         normals_xy = normals_xy.copy()
         normals_xy[framed] = pane_normals[at_pane[framed]]
     ceiling = xyz[is_ceiling]
@@ -799,7 +800,7 @@ def parse_storey(
         "n_floor_seeds": int(n_free),
         # the glass partitions' panes found, their area in plan (m²; 0: none)
         "glazed_area": round(len(panes) / 16 * (label_cell if label_cell > 0 else 0.1) ** 2, 3),
-        "frame_points": int(framed.sum()),  # ... and the points on their lines, taken as wall
+        "frame_points": int(framed.sum()),  # ... and the points of their frames, taken as wall
     }
     n_spaces = int(labels.max()) + 1 if len(labels) else 0
     if n_spaces == 0:
@@ -976,8 +977,8 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
     -------
     points : DataFrame
         The input with ``space`` (globally unique ids, storey by storey) and ``space2`` (the
-        second space of a wall point between two spaces, else -1); a glass partition's rails,
-        which the classifier called floor or ceiling, have ``class`` wall.
+        second space of a wall point between two spaces, else -1); ``frame`` is true on a glass
+        partition's frame (``framed`` of :func:`parse_storey`), which has ``class`` wall.
     graph : networkx.Graph
         Nodes are space ids with storey, n_points, area (m²), floor and ceiling (z, metres;
         None where the space has no such points); edges join adjacent spaces with their
@@ -991,6 +992,7 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
     out = points.copy()
     out["space"] = np.int32(-1)
     out["space2"] = np.int32(-1)
+    out["frame"] = False
     graph = nx.Graph(storeys={})
     next_id = 0
     storeys = sorted(int(s) for s in np.unique(out["storey"]) if s >= 0)
@@ -1016,8 +1018,9 @@ def parse_spaces(points: pd.DataFrame, *, settings: ParseSpaces) -> tuple[pd.Dat
         ids2 = np.where(d_second <= adjacency_distance, ids2, -1)
         out.iloc[index, out.columns.get_loc("space")] = ids.astype(np.int32)
         out.iloc[index, out.columns.get_loc("space2")] = ids2.astype(np.int32)
-        if framed.any():  # a glass partition's rails
+        if framed.any():  # a glass partition's frame
             out.iloc[index[framed], out.columns.get_loc("class")] = PointClass.WALL
+            out.iloc[index[framed], out.columns.get_loc("frame")] = True
         n_local = int(local.max()) + 1
         _add_storey_to_graph(graph, out.iloc[index], storey, range(next_id, next_id + n_local), adjacency_distance)
         log.info(
