@@ -85,6 +85,16 @@ def test_a_post_in_front_of_a_wall_does_not_run_through_the_room_to_the_next(rng
     assert len(_panes(_xyz(*room_walls, post, *desks))) == 0
 
 
+def test_a_corridor_walls_face_seen_in_pieces_is_no_row_of_posts_across_the_corridor(rng):
+    """A wall's face seen in short pieces: each is as small and as tall as a mullion, but its
+    neighbours across its line run on along the face, farther than a wall is deep."""
+    walls = [wall_points(rng, *w, 0.0, HEIGHT, 0) for w in [(0, -0.3, 4, -0.3), (0, 1.5, 4, 1.5)]]
+    pieces = [wall_points(rng, x0, 0.0, x1, 0.0, 0.0, HEIGHT, 0) for x0, x1 in
+              [(0.0, 0.45), (0.7, 0.85), (1.1, 1.4), (1.65, 1.8), (2.05, 4.0)]]
+    panes = _panes(_xyz(*walls, *pieces))
+    assert len(panes) == 0
+
+
 def test_short_posts_are_furniture_and_close_nothing(rng, room_walls):
     """Chair backs or shelving called wall stand in rows too, but do not reach the ceiling."""
     posts = [_post(rng, 3.0, y, z1=1.1) for y in (0.05, 1.2, 2.4, 3.55)]

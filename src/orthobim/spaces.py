@@ -345,7 +345,9 @@ def glass_posts(
     ``post_size`` in plan are walls. A post is a smaller group whose points reach over
     ``post_height`` of the storey's wall height (furniture called wall does not), with no wall
     within ``post_size`` across its line on either side (a door's jamb has the wall's other face
-    beside it; a mullion seen from both sides is two posts, side by side).
+    beside it), and the occupied cells beside it across its line, gaps of two cells bridged,
+    spanning no more than ``post_size``: a mullion seen from both sides is two posts side by
+    side, a wall's face seen in short pieces runs on.
 
     Returns
     -------
@@ -380,15 +382,33 @@ def glass_posts(
         j0, j1 = np.clip([j0, j1], 0, shape[1])
         return integral[i1, j1] - integral[i0, j1] - integral[i1, j0] + integral[i0, j0]
 
+    def within_depth(across: np.ndarray, start: int, stop: int) -> bool:
+        # the occupied cells beside the post across its line, gaps of up to two cells bridged,
+        # span no more than a wall's depth: a mullion's two faces do, a wall's face seen in pieces
+        # (the pieces of a line crossing the partition's) runs on
+        while True:
+            before = np.flatnonzero(across[max(start - 3, 0): start])
+            after = np.flatnonzero(across[stop: stop + 3])
+            if len(before) == 0 and len(after) == 0:
+                return True
+            if len(before):
+                start = max(start - 3, 0) + int(before[0])
+            if len(after):
+                stop += int(after[-1]) + 1
+            if (stop - start) * cell > post_size:
+                return False
+
     posts = np.zeros((2,) + shape, dtype=bool)  # posts of lines along local x, along local y
     for c in tall:
         si, sj = slices[c]
         own = parts[si, sj] == c + 1
         if walls_in(si.start - 1, si.stop + 1, sj.start - clear, sj.stop + clear) == walls_in(
-                si.start - 1, si.stop + 1, sj.start, sj.stop):
+                si.start - 1, si.stop + 1, sj.start, sj.stop) and within_depth(
+                occupied[si].any(axis=0), sj.start, sj.stop):
             posts[0, si, sj] |= own
         if walls_in(si.start - clear, si.stop + clear, sj.start - 1, sj.stop + 1) == walls_in(
-                si.start, si.stop, sj.start - 1, sj.stop + 1):
+                si.start, si.stop, sj.start - 1, sj.stop + 1) and within_depth(
+                occupied[:, sj].any(axis=1), si.start, si.stop):
             posts[1, si, sj] |= own
     return posts, occupied, walls
 
