@@ -759,12 +759,13 @@ def parse_storey(
         cutting[index[count < wall_min_neighbours]] = False
     # glass partitions: where mullions stand in a row, the panes between them are wall too
     panes = pane_normals = np.empty((0, 2))
+    pane_cell = label_cell if label_cell > 0 else 0.1
     if p.partition_gap > 0 and {"nx", "ny"} <= set(points.columns) and cutting.any():
         from orthobim.frame import dominant_rotation
 
         angle = dominant_rotation(points.loc[cutting, ["nx", "ny"]].to_numpy())
         panes, pane_normals = glazed_partitions(
-            xyz[cutting], angle, cell=label_cell if label_cell > 0 else 0.1, min_points=barrier_min_points,
+            xyz[cutting], angle, cell=pane_cell, min_points=barrier_min_points,
             max_gap=p.partition_gap, post_size=p.post_size, post_height=p.post_height,
         )
     barrier = np.vstack([xyz[cutting, :2], panes])
@@ -773,7 +774,7 @@ def parse_storey(
     framed = np.zeros(len(xyz), dtype=bool)
     normals_xy = points[["nx", "ny"]].to_numpy() if {"nx", "ny"} <= set(points.columns) else None
     if len(panes):
-        d_pane, at_pane = cKDTree(panes).query(xyz[:, :2], distance_upper_bound=(label_cell if label_cell > 0 else 0.1) / 4)
+        d_pane, at_pane = cKDTree(panes).query(xyz[:, :2], distance_upper_bound=pane_cell / 4)
         framed = np.isfinite(d_pane)
         is_wall, is_ceiling = is_wall | framed, is_ceiling & ~framed
         # each side of the frame faces its own room, as a wall's faces do (a mullion's points
@@ -819,7 +820,7 @@ def parse_storey(
         "n_ceiling_seeds": n_ceiling if source != "floor" else 0,
         "n_floor_seeds": int(n_free),
         # the glass partitions' panes found, their area in plan (m²; 0: none)
-        "glazed_area": round(len(panes) / 16 * (label_cell if label_cell > 0 else 0.1) ** 2, 3),
+        "glazed_area": round(len(panes) / 16 * pane_cell ** 2, 3),
         "frame_points": int(framed.sum()),  # ... and the points of their frames, taken as wall
     }
     n_spaces = int(labels.max()) + 1 if len(labels) else 0
