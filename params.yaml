@@ -294,6 +294,16 @@ detect_openings:
     max_points: 60000         # points drawn per panel at most
     dpi: 80                   # resolution (dots per inch)
 
+# Every point's final class from the model (orthobim.labelling): the classifier sees 0.25 m around
+# a point, the model sees the wall it lies on and the door whose leaf stands open.
+label_points:
+  face_band: 0.05             # a point inside a fitted wall or this near its face (m) ...
+  face_angle: 25              # ... facing across it within this (degrees) is wall (0: off)
+  leaf_band: 0.05             # an open door leaf's points lie this near its line through a hinge (m)
+  leaf_angle: 20              # facing across that line, on a vertical surface, within this (degrees)
+  min_leaf_span: 0.6          # spanning this fraction of the door's width and height (0: off)
+  leaf_open: 15               # opened at least this from closed and from flat on the wall (degrees)
+
 # The IFC writer. Openings are filled by an IfcDoor (sill at the wall's base) or IfcWindow, each a
 # thin box in the wall; every file is checked against ids/orthobim_model.ids (metrics/NAME/ids.json).
 export_ifc:

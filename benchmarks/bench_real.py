@@ -94,6 +94,8 @@ def summarise(work: Path, name: str) -> dict:
         if "per_class" in cls:  # ground truth of the four classes
             out["classification"].update(overall_accuracy=cls["overall_accuracy"],
                                          f1={k: v.get("f1") for k, v in cls["per_class"].items()})
+        if "before_model" in cls:  # the classes before label_points relabelled them from the model
+            out["classification"]["before_model"] = cls["before_model"]
         binary = cls.get("structure_vs_clutter")
         if binary:
             clutter = binary["per_class"]["clutter"]

@@ -299,6 +299,33 @@ stages:
     plots:
       - data/${key}/openings.png
 
+  # Every point's final class, from the model: points on a wall's face and on an open door's
+  # leaf are wall, whatever their neighbourhood looked like to the classifier.
+  label_points:
+    wdir: ../..
+    cmd: >-
+      PYTHONPATH=src python stages/label_points.py data/${key}/spaces.parquet data/${key}/model.json
+      data/${key}/labelled.parquet --metrics metrics/${key}/label_points.json
+    deps:
+      - stages/label_points.py
+      - src/orthobim/__init__.py
+      - src/orthobim/errors.py
+      - src/orthobim/frame.py
+      - src/orthobim/io.py
+      - src/orthobim/labelling.py
+      - src/orthobim/model.py
+      - src/orthobim/pipeline.py
+      - src/orthobim/schema.py
+      - src/orthobim/settings.py
+      - data/${key}/spaces.parquet
+      - data/${key}/model.json
+    params:
+      - label_points
+    outs:
+      - data/${key}/labelled.parquet
+      - metrics/${key}/label_points.json:
+          cache: false
+
   export_ifc:
     wdir: ../..
     cmd: >-
@@ -331,7 +358,7 @@ stages:
     wdir: ../..
     cmd: >-
       PYTHONPATH=src python stages/evaluate.py --name ${key}
-      data/${key}/spaces.parquet metrics/${key}/classification.json data/${key}/confusion.png
+      data/${key}/labelled.parquet metrics/${key}/classification.json data/${key}/confusion.png
       --spaces-json metrics/${key}/spaces.json
       --model data/${key}/model.json --raw data/raw/${key} --model-json metrics/${key}/model.json
       --headline metrics/${key}/headline.json --ingest-json metrics/${key}/ingest.json --storeys data/${key}/storeys.json
@@ -354,7 +381,7 @@ stages:
       - src/orthobim/plots.py
       - src/orthobim/schema.py
       - src/orthobim/settings.py
-      - data/${key}/spaces.parquet
+      - data/${key}/labelled.parquet
       - data/${key}/model.json
       - data/raw/${key}
       - metrics/${key}/ingest.json

@@ -60,6 +60,12 @@ def _score(value) -> str:
     return "undefined" if value is None else f"{value:.3f}"
 
 
+def _summary(metrics: dict) -> dict:
+    """The accuracy and each class's F1 of a classification's scores."""
+    accuracy = metrics.get("overall_accuracy", metrics.get("accuracy"))
+    return {"overall_accuracy": accuracy, "f1": {k: v.get("f1") for k, v in metrics["per_class"].items()}}
+
+
 def run_classification(args, context):
     points = read_points(args.classified, required=("x", "y", "z", "class"))
     result = {"dataset": context.name, "has_ground_truth": has_ground_truth(points), "trained_on": context.trained_on}
@@ -73,10 +79,14 @@ def run_classification(args, context):
         log.warning("%s: %s", context.name, result["warning"])
     gt, pred = points["gt_class"].to_numpy(), points["class"].to_numpy()
     binary = structure_clutter_metrics(gt, pred)
+    # the classes as the classifier and the space parsing left them, before the model (label_points)
+    before = points["class_before_model"].to_numpy() if "class_before_model" in points else None
     suffix = " (trained on)" if context.trained_on else ""
     if not knows_classes(points):
         # instance labels: clutter or not, and nothing about walls against ceilings
         result.update(scored="structure_vs_clutter", structure_vs_clutter=binary)
+        if before is not None:
+            result["before_model"] = _summary(structure_clutter_metrics(gt, before))
         write_metrics(args.classification_json, result)
         clutter = binary["per_class"]["clutter"]
         log.info(
@@ -89,6 +99,10 @@ def run_classification(args, context):
         return
     metrics = classification_metrics(gt, pred)
     result.update(scored="four_classes", **metrics, structure_vs_clutter=binary)
+    if before is not None:
+        result["before_model"] = _summary(classification_metrics(gt, before))
+        log.info("%s: overall accuracy %.3f before the model's labels", context.name,
+                 result["before_model"]["overall_accuracy"])
     write_metrics(args.classification_json, result)
     log.info(
         "%s: %d points scored, %d ignored (%d outliers): overall accuracy %.3f, macro F1 %.3f",

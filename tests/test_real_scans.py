@@ -29,6 +29,7 @@ from orthobim.fitting import FitModel, fit_model
 from orthobim.floorplan import PlaceFloorplan, place_floorplan
 from orthobim.footprints import ExtractFootprints, extract_footprints
 from orthobim.frame import manhattan_frame
+from orthobim.labelling import LabelPoints, label_points
 from orthobim.levels import SeparateLevels, separate_levels
 from orthobim.model import assemble_model
 from orthobim.openings import DetectOpenings, detect_openings
@@ -144,6 +145,36 @@ def test_s3dis_room_classification(s3dis):
     assert f1["ceiling"] >= 0.96 and f1["floor"] >= 0.91 and f1["wall"] >= 0.83 and f1["clutter"] >= 0.84
 
 
+@pytest.fixture(scope="module")
+def s3dis_openings(s3dis):
+    """The S3DIS room's model with its doors and windows (detect_openings)."""
+    points = s3dis["points"]
+    model, _ = detect_openings(s3dis["model"], points[["x", "y", "z"]].to_numpy(), points["class"].to_numpy(),
+                               points["storey"].to_numpy(), settings=settings(DetectOpenings))
+    return model
+
+
+def test_s3dis_room_labelled_from_its_model(s3dis, s3dis_openings):
+    """The classifier called strips of wall between the furniture clutter, and both doors' open
+    leaves (each standing at about 85 degrees into the room from its jamb): 0.887 overall. On the
+    fitted walls' faces and on the two leaves the model finds, they are wall (a door is wall among
+    the four classes): 0.925 today, where 0.90 is the target."""
+    points = s3dis["points"]
+    cls, source, report = label_points(s3dis_openings, points[["x", "y", "z"]].to_numpy(),
+                                       points[["nx", "ny", "nz"]].to_numpy(), points["class"].to_numpy(),
+                                       points["storey"].to_numpy(), settings=settings(LabelPoints))
+    gt = points["gt_class"].to_numpy()
+    before = classification_metrics(gt, points["class"].to_numpy())["overall_accuracy"]
+    after = classification_metrics(gt, cls)
+    assert after["overall_accuracy"] >= 0.915 and after["overall_accuracy"] >= before + 0.025
+    assert report["storeys"]["0"]["leaves"] == 2  # both doors stand open
+    f1 = {k: v["f1"] for k, v in after["per_class"].items()}
+    assert f1["wall"] >= 0.89 and f1["clutter"] >= 0.90
+    # what the model relabelled is nearly all right: the wall's faces and the leaves are wall in the labels
+    changed = source > 0
+    assert (gt[changed] == PointClass.WALL).mean() >= 0.9
+
+
 def test_s3dis_room_is_one_space_with_four_walls(s3dis):
     assert len(s3dis["footprints"]) == 1
     assert len(s3dis["walls"]) == 4
@@ -153,7 +184,7 @@ def test_s3dis_room_is_one_space_with_four_walls(s3dis):
     assert min(_footprints_on_the_scan(s3dis)) >= 0.95  # 0.977
 
 
-def test_s3dis_room_door_is_found_where_its_labels_are(s3dis):
+def test_s3dis_room_door_is_found_where_its_labels_are(s3dis_openings):
     """Its labelled door and window instances made the reference on the fitted walls (as bench_real scores them).
 
     Today both doors (one stands open, its leaf's hinged edge a line of points in the doorway:
@@ -169,9 +200,7 @@ def test_s3dis_room_door_is_found_where_its_labels_are(s3dis):
     from orthobim.evaluate.settings import Evaluate
     from orthobim.readers.labels import S3DIS_CLASSES
 
-    points = s3dis["points"]
-    model, _ = detect_openings(s3dis["model"], points[["x", "y", "z"]].to_numpy(), points["class"].to_numpy(),
-                               points["storey"].to_numpy(), settings=settings(DetectOpenings))
+    model = s3dis_openings
     vertex = PlyData.read(str(_scan("s3dis_room_labelled.ply")))["vertex"].data
     kinds = np.asarray(S3DIS_CLASSES)[vertex["class"]]  # "door" and "window" are the openings
     reference = openings_from_instances(model, np.column_stack([vertex["x"], vertex["y"], vertex["z"]]), kinds,

@@ -135,6 +135,10 @@ def test_two_offices_behind_a_glass_partition_are_two_spaces(rng):
     seen, graph = parse_spaces(pts, settings=settings(ParseSpaces, **s))
     blind, _ = parse_spaces(pts, settings=settings(ParseSpaces, partition_gap=0.0, **s))
     assert blind["space"].nunique() == 1  # without the mullions' evidence one ceiling, one space
+    # the paper's ceiling-only mode (label_cell 0) has no grid to lay panes on: Algorithm 1 as is
+    paper, paper_graph = parse_spaces(pts, settings=settings(ParseSpaces, label_cell=0.0, **s))
+    assert paper["space"].nunique() == 1 and paper_graph.graph["storeys"]["0"]["glazed_area"] == 0
+    assert not paper["frame"].any()
     assert graph.number_of_nodes() == 2 and graph.has_edge(0, 1)
     on_rail = np.isclose(pts["z"], 0.06) & (pts["gt_class"] == PointClass.FLOOR).to_numpy()
     inside = ~wall & ~on_rail

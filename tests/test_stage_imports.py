@@ -45,6 +45,7 @@ MAY_IMPORT: dict[str, dict[str, str]] = {
     "place_floorplan": {**POINTS},
     "fit_model": {"matplotlib": "draws plan.png", **POINTS},
     "detect_openings": {**POINTS},
+    "label_points": {**POINTS},
     "export_ifc": {"ifcopenshell": "writes and validates the IFC", "ifctester": "checks it against the IDS",
                    "matplotlib": "draws model_3d.png"},
     "evaluate": {"matplotlib": "draws confusion.png", **POINTS},

@@ -229,7 +229,8 @@ def test_a_sweep_reruns_only_what_its_parameter_affects(tmp_path):
         "extract_footprints": {f"extract_footprints@{d}" for d in DATASETS},
     }
     graph = _lock_graph(project)
-    chain = ["parse_spaces", "extract_footprints", "place_floorplan", "fit_model", "detect_openings", "evaluate"]
+    chain = ["parse_spaces", "extract_footprints", "place_floorplan", "fit_model", "detect_openings", "label_points",
+             "evaluate"]
     expected = {
         "depth": {"train_classifier"},
         "radius": {f"compute_features@{d}" for d in TRAINING} | {f"sample_training@{d}" for d in TRAINING}

@@ -294,6 +294,33 @@ stages:
     plots:
       - data/demo/openings.png
 
+  # Every point's final class, from the model: points on a wall's face and on an open door's
+  # leaf are wall, whatever their neighbourhood looked like to the classifier.
+  label_points:
+    wdir: ../..
+    cmd: >-
+      PYTHONPATH=src python stages/label_points.py data/demo/spaces.parquet data/demo/model.json
+      data/demo/labelled.parquet --metrics metrics/demo/label_points.json
+    deps:
+      - stages/label_points.py
+      - src/orthobim/__init__.py
+      - src/orthobim/errors.py
+      - src/orthobim/frame.py
+      - src/orthobim/io.py
+      - src/orthobim/labelling.py
+      - src/orthobim/model.py
+      - src/orthobim/pipeline.py
+      - src/orthobim/schema.py
+      - src/orthobim/settings.py
+      - data/demo/spaces.parquet
+      - data/demo/model.json
+    params:
+      - label_points
+    outs:
+      - data/demo/labelled.parquet
+      - metrics/demo/label_points.json:
+          cache: false
+
   export_ifc:
     wdir: ../..
     cmd: >-
@@ -326,7 +353,7 @@ stages:
     wdir: ../..
     cmd: >-
       PYTHONPATH=src python stages/evaluate.py --name demo
-      data/demo/spaces.parquet metrics/demo/classification.json data/demo/confusion.png
+      data/demo/labelled.parquet metrics/demo/classification.json data/demo/confusion.png
       --spaces-json metrics/demo/spaces.json
       --model data/demo/model.json --raw data/raw/demo --model-json metrics/demo/model.json
       --headline metrics/demo/headline.json --ingest-json metrics/demo/ingest.json --storeys data/demo/storeys.json
@@ -349,7 +376,7 @@ stages:
       - src/orthobim/plots.py
       - src/orthobim/schema.py
       - src/orthobim/settings.py
-      - data/demo/spaces.parquet
+      - data/demo/labelled.parquet
       - data/demo/model.json
       - data/raw/demo
       - metrics/demo/ingest.json

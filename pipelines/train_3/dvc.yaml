@@ -294,6 +294,33 @@ stages:
     plots:
       - data/train_3/openings.png
 
+  # Every point's final class, from the model: points on a wall's face and on an open door's
+  # leaf are wall, whatever their neighbourhood looked like to the classifier.
+  label_points:
+    wdir: ../..
+    cmd: >-
+      PYTHONPATH=src python stages/label_points.py data/train_3/spaces.parquet data/train_3/model.json
+      data/train_3/labelled.parquet --metrics metrics/train_3/label_points.json
+    deps:
+      - stages/label_points.py
+      - src/orthobim/__init__.py
+      - src/orthobim/errors.py
+      - src/orthobim/frame.py
+      - src/orthobim/io.py
+      - src/orthobim/labelling.py
+      - src/orthobim/model.py
+      - src/orthobim/pipeline.py
+      - src/orthobim/schema.py
+      - src/orthobim/settings.py
+      - data/train_3/spaces.parquet
+      - data/train_3/model.json
+    params:
+      - label_points
+    outs:
+      - data/train_3/labelled.parquet
+      - metrics/train_3/label_points.json:
+          cache: false
+
   export_ifc:
     wdir: ../..
     cmd: >-
@@ -326,7 +353,7 @@ stages:
     wdir: ../..
     cmd: >-
       PYTHONPATH=src python stages/evaluate.py --name train_3
-      data/train_3/spaces.parquet metrics/train_3/classification.json data/train_3/confusion.png
+      data/train_3/labelled.parquet metrics/train_3/classification.json data/train_3/confusion.png
       --spaces-json metrics/train_3/spaces.json
       --model data/train_3/model.json --raw data/raw/train_3 --model-json metrics/train_3/model.json
       --headline metrics/train_3/headline.json --ingest-json metrics/train_3/ingest.json --storeys data/train_3/storeys.json
@@ -349,7 +376,7 @@ stages:
       - src/orthobim/plots.py
       - src/orthobim/schema.py
       - src/orthobim/settings.py
-      - data/train_3/spaces.parquet
+      - data/train_3/labelled.parquet
       - data/train_3/model.json
       - data/raw/train_3
       - metrics/train_3/ingest.json

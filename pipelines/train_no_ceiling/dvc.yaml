@@ -294,6 +294,33 @@ stages:
     plots:
       - data/train_no_ceiling/openings.png
 
+  # Every point's final class, from the model: points on a wall's face and on an open door's
+  # leaf are wall, whatever their neighbourhood looked like to the classifier.
+  label_points:
+    wdir: ../..
+    cmd: >-
+      PYTHONPATH=src python stages/label_points.py data/train_no_ceiling/spaces.parquet data/train_no_ceiling/model.json
+      data/train_no_ceiling/labelled.parquet --metrics metrics/train_no_ceiling/label_points.json
+    deps:
+      - stages/label_points.py
+      - src/orthobim/__init__.py
+      - src/orthobim/errors.py
+      - src/orthobim/frame.py
+      - src/orthobim/io.py
+      - src/orthobim/labelling.py
+      - src/orthobim/model.py
+      - src/orthobim/pipeline.py
+      - src/orthobim/schema.py
+      - src/orthobim/settings.py
+      - data/train_no_ceiling/spaces.parquet
+      - data/train_no_ceiling/model.json
+    params:
+      - label_points
+    outs:
+      - data/train_no_ceiling/labelled.parquet
+      - metrics/train_no_ceiling/label_points.json:
+          cache: false
+
   export_ifc:
     wdir: ../..
     cmd: >-
@@ -326,7 +353,7 @@ stages:
     wdir: ../..
     cmd: >-
       PYTHONPATH=src python stages/evaluate.py --name train_no_ceiling
-      data/train_no_ceiling/spaces.parquet metrics/train_no_ceiling/classification.json data/train_no_ceiling/confusion.png
+      data/train_no_ceiling/labelled.parquet metrics/train_no_ceiling/classification.json data/train_no_ceiling/confusion.png
       --spaces-json metrics/train_no_ceiling/spaces.json
       --model data/train_no_ceiling/model.json --raw data/raw/train_no_ceiling --model-json metrics/train_no_ceiling/model.json
       --headline metrics/train_no_ceiling/headline.json --ingest-json metrics/train_no_ceiling/ingest.json --storeys data/train_no_ceiling/storeys.json
@@ -349,7 +376,7 @@ stages:
       - src/orthobim/plots.py
       - src/orthobim/schema.py
       - src/orthobim/settings.py
-      - data/train_no_ceiling/spaces.parquet
+      - data/train_no_ceiling/labelled.parquet
       - data/train_no_ceiling/model.json
       - data/raw/train_no_ceiling
       - metrics/train_no_ceiling/ingest.json

@@ -393,6 +393,14 @@ class Wall:
         return None if self.thickness_source is None else THICKNESS_SOURCES.get(self.thickness_source, False)
 
 
+def wall_axes(wall: Wall) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The wall's start, unit direction, left normal (world xy) and length (metres)."""
+    start, end = np.asarray(wall.start, dtype=np.float64), np.asarray(wall.end, dtype=np.float64)
+    length = float(np.hypot(*(end - start)))
+    d = (end - start) / length if length > 0 else np.array([1.0, 0.0])
+    return start, d, np.array([-d[1], d[0]]), length
+
+
 @dataclass(frozen=True)
 class Space:
     """A space: its interior ``polygon`` (between wall faces), from ``floor`` to ``ceiling`` (z, metres).

@@ -34,7 +34,7 @@ from scipy.ndimage import binary_dilation, convolve
 from shapely.geometry import Point, Polygon
 
 from orthobim.fitting import wall_face
-from orthobim.model import BuildingModel, Opening, Wall
+from orthobim.model import BuildingModel, Opening, Wall, wall_axes
 from orthobim.openings_plots import OpeningsPicture
 from orthobim.schema import PointClass
 from orthobim.settings import Settings, group, integer, names, number
@@ -162,14 +162,6 @@ class WallPoints:
     thickness: float
     rooms: tuple[int, int]
     threshold: np.ndarray | None = None
-
-
-def wall_axes(wall: Wall) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """The wall's start, unit direction, left normal (world xy) and length (metres)."""
-    start, end = np.asarray(wall.start, dtype=np.float64), np.asarray(wall.end, dtype=np.float64)
-    length = float(np.hypot(*(end - start)))
-    d = (end - start) / length if length > 0 else np.array([1.0, 0.0])
-    return start, d, np.array([-d[1], d[0]]), length
 
 
 def side_rooms(wall: Wall, spaces: Sequence) -> tuple[int, int]:

@@ -27,6 +27,7 @@ STAGES = {
     "place_floorplan": "orthobim.floorplan:PlaceFloorplan",
     "fit_model": "orthobim.fitting:FitModel",
     "detect_openings": "orthobim.openings:DetectOpenings",
+    "label_points": "orthobim.labelling:LabelPoints",
     "export_ifc": "orthobim.ifc:ExportIfc",
     "evaluate": "orthobim.evaluate.settings:Evaluate",
     "baseline": "orthobim.baseline:Baseline",

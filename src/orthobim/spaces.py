@@ -95,6 +95,7 @@ class ParseSpaces(Settings):
     partition_gap : float, metres
         A glass partition, of which a scanner sees the mullions, is a run of posts from a wall
         to a wall, each at most this far from the next (:func:`glazed_partitions`; 0: none).
+        Its panes are laid on the ``label_cell`` grid, so it needs ``label_cell``.
     post_size : float, metres
         A post is a piece of wall no larger than this in plan, with no wall this near across
         its line,
@@ -759,8 +760,8 @@ def parse_storey(
         cutting[index[count < wall_min_neighbours]] = False
     # glass partitions: where mullions stand in a row, the panes between them are wall too
     panes = pane_normals = np.empty((0, 2))
-    pane_cell = label_cell if label_cell > 0 else 0.1
-    if p.partition_gap > 0 and {"nx", "ny"} <= set(points.columns) and cutting.any():
+    pane_cell = label_cell  # the panes are laid on the grid the labels spread on
+    if p.partition_gap > 0 and pane_cell > 0 and {"nx", "ny"} <= set(points.columns) and cutting.any():
         from orthobim.frame import dominant_rotation
 
         angle = dominant_rotation(points.loc[cutting, ["nx", "ny"]].to_numpy())

@@ -1,0 +1,218 @@
+"""Every point's final class, from the model fitted to the points (the top-down half of the method).
+
+The classifier looks at a point's 0.25 m neighbourhood, and near furniture that is not enough:
+a strip of wall between two desks, the wall behind a chair's back or around a window's recess
+looks like the clutter beside it. Nor does the classifier know an open door's leaf, a vertical
+panel standing in the room, from a cupboard's side. The model knows both:
+
+- **On a wall's face.** A point inside a fitted wall's box, or within ``face_band`` of one of
+  its faces, whose normal is within ``face_angle`` of the wall's, lies on the wall: wall,
+  whatever the classifier called it. Furniture against the wall faces it with its back, which
+  the scanner does not see; its sides and tops face elsewhere.
+- **A door's open leaf.** A leaf turns on a hinge at one of its door's jambs, on the side of
+  either face: its points lie on one line through the hinge, no longer than the door is wide,
+  and face across that line. A line of such points from one hinge, spanning ``min_leaf_span``
+  of the door's width and of its height, opened more than ``leaf_open`` degrees from closed
+  and from flat against the wall (either is in the wall's box already), is the leaf: part of
+  the door, and a door is wall among the four classes (as the paper annotated S3DIS).
+
+Pure functions on arrays: :func:`label_points` for a model and its points, :func:`wall_face_points`
+and :func:`door_leaf_points` for one element.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from orthobim.model import BuildingModel, Opening, Wall, wall_axes
+from orthobim.schema import PointClass
+from orthobim.settings import Settings, number
+
+log = logging.getLogger("orthobim.label_points")
+
+#: What decided each point's final class (the ``label_source`` column's categories).
+SOURCES = ("classifier", "wall_face", "door_leaf")
+
+
+@dataclass(frozen=True)
+class LabelPoints(Settings):
+    """Settings of the ``label_points`` stage (params group ``label_points``).
+
+    Parameters
+    ----------
+    face_band : float, metres
+        A point this far outside a fitted wall's face, or inside the wall, may be the wall's
+        (the fit's residual and the scan's noise; 0: the wall's box alone).
+    face_angle : float, degrees
+        ... if its normal is within this of the wall's (0: the rule is off).
+    leaf_band : float, metres
+        A door leaf's points lie within this of its line.
+    leaf_angle : float, degrees
+        Their normals are within this of the leaf's, and within this of horizontal (a vertical panel).
+    min_leaf_span : float, in [0, 1]
+        The leaf's points span this fraction of the door's width and of its height (0: the rule is off).
+    leaf_open : float, degrees
+        A leaf opened less than this, or within this of flat against the wall, is not looked for.
+    """
+
+    GROUP = "label_points"
+    face_band: float = number(low=0, unit="m")
+    face_angle: float = number(low=0, high=90, unit="deg")
+    leaf_band: float = number(low=0, low_open=True, unit="m")
+    leaf_angle: float = number(low=0, high=90, unit="deg")
+    min_leaf_span: float = number(low=0, high=1)
+    leaf_open: float = number(low=0, high=90, low_open=True, unit="deg")
+
+
+class _Index:
+    """The points sorted by x, to take the ones in a box without looking at every point."""
+
+    def __init__(self, xy: np.ndarray):
+        self.order = np.argsort(xy[:, 0], kind="stable")
+        self.x = xy[self.order, 0]
+        self.y = xy[self.order, 1]
+
+    def box(self, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
+        lo, hi = np.searchsorted(self.x, x0, side="left"), np.searchsorted(self.x, x1, side="right")
+        inside = (self.y[lo:hi] >= y0) & (self.y[lo:hi] <= y1)
+        return self.order[lo:hi][inside]
+
+
+def _corners(points: list[np.ndarray], reach: float) -> tuple[float, float, float, float]:
+    xy = np.vstack(points)
+    return xy[:, 0].min() - reach, xy[:, 1].min() - reach, xy[:, 0].max() + reach, xy[:, 1].max() + reach
+
+
+def wall_face_points(wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndarray, *, band: float,
+                     angle: float) -> np.ndarray:
+    """Which of the points ``xy``, ``z`` (world) with ``normals`` lie on ``wall``: in its box grown by
+    ``band`` across, between its ends and from its base to its top, facing across it within ``angle`` degrees.
+
+    >>> wall = Wall(id="w", storey=0, start=(0.0, 0.0), end=(4.0, 0.0), thickness=0.2, height=3.0, base=0.0)
+    >>> xy = np.array([[1.0, 0.12], [1.0, 0.12], [1.0, 0.5], [5.0, 0.1]])
+    >>> n = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    >>> wall_face_points(wall, xy, np.full(4, 1.0), n, band=0.05, angle=25.0).tolist()
+    [True, False, False, False]
+    """
+    start, d, n, length = wall_axes(wall)
+    rel = xy - start
+    along, across = rel @ d, rel @ n
+    h = z - (wall.base if wall.base is not None else 0.0)
+    height = max([wall.height] + [f for f in (wall.face_heights or ()) if f is not None])
+    facing = np.abs(normals[:, :2] @ n) >= np.cos(np.radians(angle))
+    return ((along >= 0) & (along <= length) & (np.abs(across) <= wall.thickness / 2.0 + band)
+            & (h >= 0) & (h <= height) & facing)
+
+
+def door_leaf_points(door: Opening, wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndarray,
+                     settings: LabelPoints) -> list[np.ndarray]:
+    """The open leaves of ``door`` in ``wall`` among the points ``xy``, ``z`` (world): a mask per leaf found.
+
+    Each of the four hinges (either jamb, on the side of either face) is looked at: the points
+    in front of that face, within the door's width of the hinge, on a vertical surface facing
+    across the line from the hinge to them. The direction most of them lie in is the leaf's;
+    its points within ``leaf_band`` of that line are the leaf if they span ``min_leaf_span`` of
+    the door's width and height.
+    """
+    p = settings
+    start, d, n, _ = wall_axes(wall)
+    centre = start + d * door.position
+    h = z - (wall.base if wall.base is not None else 0.0)
+    width, band = door.width, p.leaf_band
+    sin = np.sin(np.radians(p.leaf_angle))
+    vertical = np.abs(normals[:, 2]) <= sin
+    tall = (h >= 0) & (h <= door.head + band)
+    bins = np.radians(np.arange(0.0, 181.0, 2.0))
+    leaves = []
+    for side in (-1, 1):
+        for jamb in (-1, 1):
+            hinge = centre + d * jamb * width / 2.0 + n * side * wall.thickness / 2.0
+            rel = xy - hinge
+            r = np.hypot(rel[:, 0], rel[:, 1])
+            radial = np.abs(np.einsum("ij,ij->i", normals[:, :2], rel)) / np.maximum(r, 1e-9)
+            near = (r >= band) & (r <= width + band) & ((rel @ n) * side > 0) & tall & vertical & (radial <= sin)
+            if near.sum() < 3:
+                continue
+            # the leaf's opening angle: 0 closed (across the doorway), 180 flat against the wall
+            closed = -jamb * d
+            phi = np.arctan2((rel[near] @ n) * side, rel[near] @ closed)
+            count, _ = np.histogram(phi, bins)
+            k = int(np.argmax(np.convolve(count, np.ones(3), mode="same")))
+            opened = (bins[k] + bins[k + 1]) / 2.0
+            if not np.radians(p.leaf_open) <= opened <= np.pi - np.radians(p.leaf_open):
+                continue
+            v = closed * np.cos(opened) + n * side * np.sin(opened)
+            off = np.abs(rel[:, 0] * v[1] - rel[:, 1] * v[0])
+            # the leaf: on its line, from the hinge to its free edge, facing across it
+            facing = np.abs(normals[:, 0] * v[1] - normals[:, 1] * v[0]) >= np.cos(np.radians(p.leaf_angle))
+            leaf = (off <= band) & (rel @ v >= 0) & (rel @ v <= width + band) & tall & vertical & facing
+            if leaf.sum() < 3:
+                continue
+            span_r = np.subtract(*np.quantile(rel[leaf] @ v, [0.95, 0.05]))
+            span_h = np.subtract(*np.quantile(h[leaf], [0.95, 0.05]))
+            if span_r >= p.min_leaf_span * width and span_h >= p.min_leaf_span * door.head:
+                leaves.append(leaf)
+    return leaves
+
+
+def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls: np.ndarray, storey: np.ndarray,
+                 *, settings: LabelPoints) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The final class of every point (world ``xyz``, unit ``normals``, the classes ``cls`` so far).
+
+    Returns
+    -------
+    cls : ndarray of int8
+        ``cls`` with the points on a wall's face and on an open door's leaf made wall.
+    source : ndarray of int8
+        What decided each class: an index into :data:`SOURCES`.
+    report : dict
+        Per storey: ``walls`` and ``doors`` looked at, ``leaves`` found, and per rule the points
+        it relabelled (``from``: how many it took from each class).
+    """
+    p = settings
+    out = np.asarray(cls).astype(np.int8, copy=True)
+    source = np.zeros(len(out), dtype=np.int8)
+    normals = np.nan_to_num(np.asarray(normals, dtype=np.float64))
+    walls: Mapping = {w.id: w for w in model.walls}
+    report: dict = {"storeys": {}}
+    for level in sorted({w.storey for w in model.walls}, key=str):
+        mine = np.flatnonzero(np.asarray(storey) == level)
+        index = _Index(xyz[mine, :2])
+        here = {"walls": 0, "doors": 0, "leaves": 0, "wall_face": {}, "door_leaf": {}}
+        on_face = np.zeros(len(out), dtype=bool)
+        if p.face_angle > 0:
+            for wall in (w for w in model.walls if w.storey == level):
+                here["walls"] += 1
+                take = mine[index.box(*_corners([np.asarray(wall.start), np.asarray(wall.end)],
+                                                wall.thickness / 2.0 + p.face_band))]
+                hit = wall_face_points(wall, xyz[take, :2], xyz[take, 2], normals[take], band=p.face_band,
+                                       angle=p.face_angle)
+                on_face[take[hit]] = True
+        on_leaf = np.zeros(len(out), dtype=bool)
+        if p.min_leaf_span > 0:
+            for door in (o for o in model.openings if o.kind == "door" and walls[o.wall].storey == level):
+                wall = walls[door.wall]
+                here["doors"] += 1
+                start, d, _, _ = wall_axes(wall)
+                centre = start + d * door.position
+                take = mine[index.box(*_corners([centre], door.width * 1.5 + wall.thickness + p.leaf_band))]
+                for leaf in door_leaf_points(door, wall, xyz[take, :2], xyz[take, 2], normals[take], p):
+                    on_leaf[take[leaf]] = True
+                    here["leaves"] += 1
+        on_leaf &= ~on_face
+        for rule, mask, code in (("wall_face", on_face, 1), ("door_leaf", on_leaf, 2)):
+            changed = mask & (out != PointClass.WALL)
+            was, count = np.unique(out[changed], return_counts=True)
+            here[rule] = {PointClass(int(c)).name.lower(): int(k) for c, k in zip(was, count)}
+            out[changed] = PointClass.WALL
+            source[changed] = code
+        log.info("storey %s: %d points on %d walls' faces and %d on %d door leaves (of %d doors) made wall",
+                 level, sum(here["wall_face"].values()), here["walls"], sum(here["door_leaf"].values()),
+                 here["leaves"], here["doors"])
+        report["storeys"][str(level)] = here
+    report["relabelled"] = int((source > 0).sum())
+    return out, source, report

@@ -1,0 +1,91 @@
+"""The model relabels the points: what lies on a fitted wall's face, and an open door's leaf, is wall."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import settings
+from orthobim.labelling import SOURCES, LabelPoints, label_points
+from orthobim.model import BuildingModel, Opening, Wall
+from orthobim.schema import PointClass
+
+WALL, CLUTTER, CEILING = int(PointClass.WALL), int(PointClass.CLUTTER), int(PointClass.CEILING)
+
+
+def _panel(rng, origin, direction, normal, length, z0, z1, n=400):
+    """``n`` points on a vertical panel from ``origin`` along ``direction``, facing ``normal``."""
+    t, z = rng.uniform(0, length, n), rng.uniform(z0, z1, n)
+    xy = np.asarray(origin) + t[:, None] * np.asarray(direction, dtype=float)
+    normals = np.tile([*normal, 0.0], (n, 1)).astype(float)
+    return np.column_stack([xy, z]), normals
+
+
+def _model(doors=()):
+    """A wall 0.2 m thick along y = 0, x 0..6, 3 m high; the room is on its left (y > 0)."""
+    wall = Wall(id="w0", storey=0, start=(0.0, 0.0), end=(6.0, 0.0), thickness=0.2, height=3.0, base=0.0)
+    openings = [Opening(wall="w0", kind="door", position=x, width=0.9, sill=0.0, head=2.1) for x in doors]
+    return BuildingModel(storeys=(), walls=(wall,), openings=tuple(openings))
+
+
+def _label(model, parts, classes, **overrides):
+    xyz = np.vstack([p[0] for p in parts])
+    normals = np.vstack([p[1] for p in parts])
+    cls = np.concatenate([np.full(len(p[0]), c, dtype=np.int8) for p, c in zip(parts, classes)])
+    return label_points(model, xyz, normals, cls, np.zeros(len(cls), dtype=np.int16),
+                        settings=settings(LabelPoints, **overrides))
+
+
+def _slices(parts):
+    ends = np.cumsum([0] + [len(p[0]) for p in parts])
+    return [slice(a, b) for a, b in zip(ends[:-1], ends[1:])]
+
+
+def test_a_strip_of_wall_between_desks_called_clutter_is_wall_but_furniture_before_it_is_not(rng):
+    strip = _panel(rng, (1.0, 0.11), (1, 0), (0, 1), 1.0, 0.8, 1.0)  # on the face, 1 cm out (the fit's residual)
+    cabinet = _panel(rng, (3.0, 0.6), (1, 0), (0, 1), 1.0, 0.0, 1.2)  # its front, 0.5 m before the face
+    side = _panel(rng, (3.0, 0.1), (0, 1), (1, 0), 0.5, 0.0, 1.2)  # its side, against the wall but facing along it
+    beyond = _panel(rng, (6.3, 0.1), (1, 0), (0, 1), 0.5, 0.5, 1.0)  # past the wall's end
+    parts = [strip, cabinet, side, beyond]
+    cls, source, report = _label(_model(), parts, [CLUTTER] * 4)
+    s = _slices(parts)
+    assert (cls[s[0]] == WALL).all() and (np.asarray(SOURCES)[source[s[0]]] == "wall_face").all()
+    assert (cls[s[1]] == CLUTTER).all() and (cls[s[2]] == CLUTTER).all() and (cls[s[3]] == CLUTTER).all()
+    assert report["storeys"]["0"]["wall_face"] == {"clutter": len(strip[0])}
+    assert report["relabelled"] == len(strip[0])
+    # with the rule off, nothing changes
+    off, source, _ = _label(_model(), parts, [CLUTTER] * 4, face_angle=0.0)
+    assert (off == CLUTTER).all() and not source.any()
+
+
+def test_a_ceiling_point_above_the_walls_top_is_not_the_walls(rng):
+    above = _panel(rng, (1.0, 0.1), (1, 0), (0, 1), 1.0, 3.05, 3.2)
+    cls, _, _ = _label(_model(), [above], [CEILING])
+    assert (cls == CEILING).all()
+
+
+@pytest.mark.parametrize("opened", [60.0, 90.0, 120.0])
+def test_an_open_door_leaf_hinged_at_its_jamb_is_the_doors(rng, opened):
+    """The door at x 2.55-3.45; its leaf turns on the east jamb, on the room's face (y = 0.1)."""
+    a = np.radians(opened)
+    direction = (-np.cos(a), np.sin(a))  # closed: along -x across the doorway; 90: into the room
+    normal = (direction[1], -direction[0])
+    leaf = _panel(rng, (3.45, 0.1), direction, normal, 0.85, 0.02, 2.05)
+    cls, source, report = _label(_model(doors=[3.0]), [leaf], [CLUTTER])
+    assert (cls == WALL).mean() > 0.95
+    assert report["storeys"]["0"]["leaves"] == 1 and (np.asarray(SOURCES)[source[cls == WALL]] == "door_leaf").all()
+
+
+def test_what_stands_near_a_door_but_is_no_leaf_stays_clutter(rng):
+    # a chair's back at the hinge: as wide as a leaf, but a third of its height
+    chair = _panel(rng, (3.45, 0.1), (0, 1), (1, 0), 0.85, 0.45, 1.0)
+    # a cupboard's side beside the door, 0.45 m from the hinge: no line from a hinge runs along it
+    cupboard = _panel(rng, (3.9, 0.1), (0, 1), (1, 0), 0.6, 0.0, 2.0)
+    parts = [chair, cupboard]
+    cls, _, report = _label(_model(doors=[3.0]), parts, [CLUTTER, CLUTTER])
+    assert (cls == CLUTTER).all() and report["storeys"]["0"]["leaves"] == 0
+    # and with no door in the wall, a leaf-like panel is no leaf
+    leaf = _panel(rng, (3.45, 0.1), (0, 1), (1, 0), 0.85, 0.02, 2.05)
+    cls, _, _ = _label(_model(), [leaf], [CLUTTER])
+    assert (cls == CLUTTER).all()
+
