@@ -303,6 +303,9 @@ label_points:
   leaf_angle: 20              # facing across that line, on a vertical surface, within this (degrees)
   min_leaf_span: 0.6          # spanning this fraction of the door's width and height (0: off)
   leaf_open: 15               # opened at least this from closed and from flat on the wall (degrees)
+  free_reach: 0.15            # a point called wall farther than this from every fitted wall (m) ...
+  tall_margin: 0.4            # ... whose plan cell's points stop this far below the walls' top (m) is furniture
+  column_cell: 0.25           # that plan cell (m; 0: off)
 
 # The IFC writer. Openings are filled by an IfcDoor (sill at the wall's base) or IfcWindow, each a
 # thin box in the wall; every file is checked against ids/orthobim_model.ids (metrics/NAME/ids.json).

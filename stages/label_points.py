@@ -1,4 +1,4 @@
-"""Stage label_points: every point's final class, from the model (points on a wall's face, an open door's leaf)."""
+"""Stage label_points: every point's final class, from the model (a wall's face, an open door's leaf, furniture standing free)."""
 
 from __future__ import annotations
 
@@ -33,6 +33,7 @@ def main(argv=None):
         points["class"].to_numpy(),
         points["storey"].to_numpy(),
         settings=settings,
+        frame=points["frame"].to_numpy() if "frame" in points else None,
     )
     points["class_before_model"] = points["class"].to_numpy()
     points["class"] = cls

@@ -89,3 +89,35 @@ def test_what_stands_near_a_door_but_is_no_leaf_stays_clutter(rng):
     cls, _, _ = _label(_model(), [leaf], [CLUTTER])
     assert (cls == CLUTTER).all()
 
+
+def test_wall_points_standing_free_and_short_of_the_walls_top_are_furniture(rng):
+    """With no ceiling seen the classifier calls furniture wall: a cupboard's front 1 m into the
+    room, 2 m high under walls 3 m high, is clutter; a column reaching the top is not, nor what
+    stands against the wall, nor a glass partition's frame."""
+    face = _panel(rng, (0.5, 0.1), (1, 0), (0, 1), 5.0, 0.0, 3.0, n=3000)  # the wall's own face, to 3 m
+    cupboard = _panel(rng, (1.0, 1.1), (1, 0), (0, 1), 1.0, 0.0, 2.0)
+    column = [np.vstack(p) for p in zip(*[_panel(rng, (4.0 + dx, 1.5 + dy), (0, 1), (1, 0), 0.3, 0.0, 3.0)
+                                          for dx, dy in ((0, 0), (0.3, 0))])]
+    against = _panel(rng, (2.5, 0.2), (1, 0), (0, 1), 1.0, 0.0, 1.5)  # 10 cm before the face
+    rail = _panel(rng, (5.0, 1.0), (0, 1), (1, 0), 1.0, 0.0, 0.1)
+    parts = [face, cupboard, column, against, rail]
+    frame = np.zeros(sum(len(p[0]) for p in parts), dtype=bool)
+    s = _slices(parts)
+    frame[s[4]] = True
+    xyz, normals = np.vstack([p[0] for p in parts]), np.vstack([p[1] for p in parts])
+    cls = np.full(len(xyz), WALL, dtype=np.int8)
+    out, source, report = label_points(_model(), xyz, normals, cls, np.zeros(len(cls), dtype=np.int16),
+                                       settings=settings(LabelPoints), frame=frame)
+    assert (out[s[1]] == CLUTTER).all() and (np.asarray(SOURCES)[source[s[1]]] == "free_standing").all()
+    for kept in (s[0], s[2], s[3], s[4]):
+        assert (out[kept] == WALL).all()
+    assert report["storeys"]["0"]["free_standing"] == {"wall": len(cupboard[0])}
+    assert report["storeys"]["0"]["walls_top"] == pytest.approx(3.0)
+    # without the frame, the rail would be taken for furniture too
+    out, _, _ = label_points(_model(), xyz, normals, cls, np.zeros(len(cls), dtype=np.int16),
+                             settings=settings(LabelPoints))
+    assert (out[s[4]] == CLUTTER).all()
+    # and with the rule off nothing is
+    out, _, _ = label_points(_model(), xyz, normals, cls, np.zeros(len(cls), dtype=np.int16),
+                             settings=settings(LabelPoints, column_cell=0.0), frame=frame)
+    assert (out == WALL).all()

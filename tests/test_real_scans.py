@@ -29,7 +29,7 @@ from orthobim.fitting import FitModel, fit_model
 from orthobim.floorplan import PlaceFloorplan, place_floorplan
 from orthobim.footprints import ExtractFootprints, extract_footprints
 from orthobim.frame import manhattan_frame
-from orthobim.labelling import LabelPoints, label_points
+from orthobim.labelling import SOURCES, LabelPoints, label_points
 from orthobim.levels import SeparateLevels, separate_levels
 from orthobim.model import assemble_model
 from orthobim.openings import DetectOpenings, detect_openings
@@ -156,23 +156,29 @@ def s3dis_openings(s3dis):
 
 def test_s3dis_room_labelled_from_its_model(s3dis, s3dis_openings):
     """The classifier called strips of wall between the furniture clutter, and both doors' open
-    leaves (each standing at about 85 degrees into the room from its jamb): 0.887 overall. On the
-    fitted walls' faces and on the two leaves the model finds, they are wall (a door is wall among
-    the four classes): 0.925 today, where 0.90 is the target."""
+    leaves (each standing at about 85 degrees into the room from its jamb), and the sides of the
+    bookcases wall: 0.887 overall. On the fitted walls' faces and on the two leaves the model
+    finds, they are wall (a door is wall among the four classes); what stands free of the walls
+    and short of their top is clutter: 0.931 today (wall F1 0.926, clutter 0.917), where 0.90 is
+    the target."""
     points = s3dis["points"]
     cls, source, report = label_points(s3dis_openings, points[["x", "y", "z"]].to_numpy(),
                                        points[["nx", "ny", "nz"]].to_numpy(), points["class"].to_numpy(),
-                                       points["storey"].to_numpy(), settings=settings(LabelPoints))
+                                       points["storey"].to_numpy(), settings=settings(LabelPoints),
+                                       frame=points["frame"].to_numpy())
     gt = points["gt_class"].to_numpy()
     before = classification_metrics(gt, points["class"].to_numpy())["overall_accuracy"]
     after = classification_metrics(gt, cls)
-    assert after["overall_accuracy"] >= 0.915 and after["overall_accuracy"] >= before + 0.025
-    assert report["storeys"]["0"]["leaves"] == 2  # both doors stand open
+    assert after["overall_accuracy"] >= 0.92 and after["overall_accuracy"] >= before + 0.03
+    here = report["storeys"]["0"]
+    assert here["leaves"] == 2  # both doors stand open
     f1 = {k: v["f1"] for k, v in after["per_class"].items()}
-    assert f1["wall"] >= 0.89 and f1["clutter"] >= 0.90
-    # what the model relabelled is nearly all right: the wall's faces and the leaves are wall in the labels
-    changed = source > 0
-    assert (gt[changed] == PointClass.WALL).mean() >= 0.9
+    assert f1["wall"] >= 0.91 and f1["clutter"] >= 0.90
+    # what the model relabelled is nearly all right in the labels
+    names = np.asarray(SOURCES)[source]
+    made_wall, made_clutter = np.isin(names, ["wall_face", "door_leaf"]), names == "free_standing"
+    assert (gt[made_wall] == PointClass.WALL).mean() >= 0.9  # 0.936
+    assert 200 <= made_clutter.sum() <= 500 and (gt[made_clutter] == PointClass.CLUTTER).mean() >= 0.8
 
 
 def test_s3dis_room_is_one_space_with_four_walls(s3dis):

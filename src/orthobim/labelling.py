@@ -15,6 +15,12 @@ panel standing in the room, from a cupboard's side. The model knows both:
   of the door's width and of its height, opened more than ``leaf_open`` degrees from closed
   and from flat against the wall (either is in the wall's box already), is the leaf: part of
   the door, and a door is wall among the four classes (as the paper annotated S3DIS).
+- **Standing free.** A point the classifier called wall, farther than ``free_reach`` from
+  every fitted wall, where nothing in its ``column_cell`` column of the plan reaches within
+  ``tall_margin`` of the storey's walls' top, is furniture: a cupboard's side, a shelf's end, a
+  screen between desks. Columns, beams and mullions reach the top and stay wall, as do the
+  partition frames ``parse_spaces`` found (``frame``). Where no ceiling is seen, the classifier
+  calls much of the furniture wall: this is the model's answer to it.
 
 Pure functions on arrays: :func:`label_points` for a model and its points, :func:`wall_face_points`
 and :func:`door_leaf_points` for one element.
@@ -35,7 +41,7 @@ from orthobim.settings import Settings, number
 log = logging.getLogger("orthobim.label_points")
 
 #: What decided each point's final class (the ``label_source`` column's categories).
-SOURCES = ("classifier", "wall_face", "door_leaf")
+SOURCES = ("classifier", "wall_face", "door_leaf", "free_standing")
 
 
 @dataclass(frozen=True)
@@ -57,6 +63,13 @@ class LabelPoints(Settings):
         The leaf's points span this fraction of the door's width and of its height (0: the rule is off).
     leaf_open : float, degrees
         A leaf opened less than this, or within this of flat against the wall, is not looked for.
+    free_reach : float, metres
+        A wall point farther than this from every fitted wall (across it, or beyond its ends) stands free,
+    tall_margin : float, metres
+        and is furniture where its column's points stop more than this below the walls' top
+        (the median top of the storey's fitted walls),
+    column_cell : float, metres
+        its column being the plan's cell of this size it lies in (0: the rule is off).
     """
 
     GROUP = "label_points"
@@ -66,6 +79,9 @@ class LabelPoints(Settings):
     leaf_angle: float = number(low=0, high=90, unit="deg")
     min_leaf_span: float = number(low=0, high=1)
     leaf_open: float = number(low=0, high=90, low_open=True, unit="deg")
+    free_reach: float = number(low=0, unit="m")
+    tall_margin: float = number(low=0, unit="m")
+    column_cell: float = number(low=0, unit="m")
 
 
 class _Index:
@@ -159,19 +175,40 @@ def door_leaf_points(door: Opening, wall: Wall, xy: np.ndarray, z: np.ndarray, n
     return leaves
 
 
+def free_standing_points(xyz: np.ndarray, cls: np.ndarray, near_wall: np.ndarray, top: float, *, cell: float,
+                         margin: float) -> np.ndarray:
+    """Which points of one storey the classifier called wall (``cls``) but stand free of the walls
+    (not ``near_wall``), in a plan cell of ``cell`` metres whose points (the ceiling's aside) all
+    stop more than ``margin`` below ``top`` (z, metres).
+
+    >>> xyz = np.array([[0.1, 0.1, 1.0], [0.1, 0.1, 1.8], [2.1, 0.1, 1.0], [2.1, 0.1, 2.9], [4.1, 0.1, 1.0]])
+    >>> cls = np.array([2, 2, 2, 2, 2])
+    >>> free_standing_points(xyz, cls, np.array([0, 0, 0, 0, 1], bool), 3.0, cell=0.25, margin=0.4).tolist()
+    [True, True, False, False, False]
+    """
+    ij = np.floor(xyz[:, :2] / cell).astype(np.int64)
+    _, column = np.unique(ij, axis=0, return_inverse=True)
+    column = column.ravel()
+    reach = np.full(column.max() + 1 if len(column) else 0, -np.inf)
+    np.maximum.at(reach, column, np.where(cls != PointClass.CEILING, xyz[:, 2], -np.inf))
+    return (cls == PointClass.WALL) & ~near_wall & (reach[column] < top - margin)
+
+
 def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls: np.ndarray, storey: np.ndarray,
-                 *, settings: LabelPoints) -> tuple[np.ndarray, np.ndarray, dict]:
-    """The final class of every point (world ``xyz``, unit ``normals``, the classes ``cls`` so far).
+                 *, settings: LabelPoints, frame: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The final class of every point (world ``xyz``, unit ``normals``, the classes ``cls`` so far);
+    ``frame`` marks the glass partitions' frames (``parse_spaces``), which stay wall.
 
     Returns
     -------
     cls : ndarray of int8
-        ``cls`` with the points on a wall's face and on an open door's leaf made wall.
+        ``cls`` with the points on a wall's face and on an open door's leaf made wall, and the
+        wall points standing free made clutter.
     source : ndarray of int8
         What decided each class: an index into :data:`SOURCES`.
     report : dict
-        Per storey: ``walls`` and ``doors`` looked at, ``leaves`` found, and per rule the points
-        it relabelled (``from``: how many it took from each class).
+        Per storey: ``walls`` and ``doors`` looked at, ``leaves`` found, ``walls_top`` (z), and
+        per rule the points it relabelled, by the class it took them from.
     """
     p = settings
     out = np.asarray(cls).astype(np.int8, copy=True)
@@ -182,16 +219,33 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
     for level in sorted({w.storey for w in model.walls}, key=str):
         mine = np.flatnonzero(np.asarray(storey) == level)
         index = _Index(xyz[mine, :2])
-        here = {"walls": 0, "doors": 0, "leaves": 0, "wall_face": {}, "door_leaf": {}}
+        here = {"walls": 0, "doors": 0, "leaves": 0, "walls_top": None, "wall_face": {}, "door_leaf": {},
+                "free_standing": {}}
         on_face = np.zeros(len(out), dtype=bool)
-        if p.face_angle > 0:
-            for wall in (w for w in model.walls if w.storey == level):
-                here["walls"] += 1
-                take = mine[index.box(*_corners([np.asarray(wall.start), np.asarray(wall.end)],
-                                                wall.thickness / 2.0 + p.face_band))]
+        near_wall = np.zeros(len(out), dtype=bool)
+        tops = []
+        for wall in (w for w in model.walls if w.storey == level):
+            here["walls"] += 1
+            start, d, n, length = wall_axes(wall)
+            take = mine[index.box(*_corners([np.asarray(wall.start), np.asarray(wall.end)],
+                                            wall.thickness / 2.0 + max(p.face_band, p.free_reach)))]
+            if p.face_angle > 0:
                 hit = wall_face_points(wall, xyz[take, :2], xyz[take, 2], normals[take], band=p.face_band,
                                        angle=p.face_angle)
                 on_face[take[hit]] = True
+            rel = xyz[take, :2] - start
+            along, across = rel @ d, rel @ n
+            near_wall[take[(along >= -p.free_reach) & (along <= length + p.free_reach)
+                           & (np.abs(across) <= wall.thickness / 2.0 + p.free_reach)]] = True
+            tops.append((wall.base or 0.0) + max([wall.height] + [f for f in (wall.face_heights or ()) if f is not None]))
+        free = np.zeros(len(out), dtype=bool)
+        if p.column_cell > 0 and tops and len(mine):
+            here["walls_top"] = round(float(np.median(tops)), 3)
+            hit = free_standing_points(xyz[mine], out[mine], near_wall[mine], float(np.median(tops)),
+                                       cell=p.column_cell, margin=p.tall_margin)
+            free[mine[hit]] = True
+            if frame is not None:
+                free &= ~np.asarray(frame, dtype=bool)
         on_leaf = np.zeros(len(out), dtype=bool)
         if p.min_leaf_span > 0:
             for door in (o for o in model.openings if o.kind == "door" and walls[o.wall].storey == level):
@@ -204,15 +258,18 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
                     on_leaf[take[leaf]] = True
                     here["leaves"] += 1
         on_leaf &= ~on_face
-        for rule, mask, code in (("wall_face", on_face, 1), ("door_leaf", on_leaf, 2)):
-            changed = mask & (out != PointClass.WALL)
+        free &= ~on_face & ~on_leaf
+        for rule, mask, to, code in (("wall_face", on_face, PointClass.WALL, 1),
+                                     ("door_leaf", on_leaf, PointClass.WALL, 2),
+                                     ("free_standing", free, PointClass.CLUTTER, 3)):
+            changed = mask & (out != to)
             was, count = np.unique(out[changed], return_counts=True)
             here[rule] = {PointClass(int(c)).name.lower(): int(k) for c, k in zip(was, count)}
-            out[changed] = PointClass.WALL
+            out[changed] = to
             source[changed] = code
-        log.info("storey %s: %d points on %d walls' faces and %d on %d door leaves (of %d doors) made wall",
-                 level, sum(here["wall_face"].values()), here["walls"], sum(here["door_leaf"].values()),
-                 here["leaves"], here["doors"])
+        log.info("storey %s: %d points on %d walls' faces and %d on %d door leaves (of %d doors) made wall, "
+                 "%d standing free of them clutter", level, sum(here["wall_face"].values()), here["walls"],
+                 sum(here["door_leaf"].values()), here["leaves"], here["doors"], sum(here["free_standing"].values()))
         report["storeys"][str(level)] = here
     report["relabelled"] = int((source > 0).sum())
     return out, source, report
