@@ -253,11 +253,34 @@ def test_navvis_room_structure_against_clutter(navvis):
     assert clutter["precision"] >= 0.78 and clutter["recall"] >= 0.75 and clutter["f1"] >= 0.77
 
 
-def test_navvis_room_is_one_room_with_four_walls(model):
+@pytest.fixture(scope="module")
+def navvis_fitted(model):
+    return _run(_scan("navvis_office_room.pcd"), "navvis", model, fit=True)
+
+
+def test_navvis_room_labelled_from_its_model(navvis_fitted):
+    """With no ceiling seen around it, the tree calls much of the furniture wall; against the four
+    fitted walls, what stands free of them and short of their top is clutter. Today: accuracy 0.78
+    before the model and 0.86 after, clutter F1 0.79 and 0.87 (recall 0.89), in this run and in
+    bench_real's."""
+    points = navvis_fitted["points"]
+    cls, source, report = label_points(navvis_fitted["model"], points[["x", "y", "z"]].to_numpy(),
+                                       points[["nx", "ny", "nz"]].to_numpy(), points["class"].to_numpy(),
+                                       points["storey"].to_numpy(), settings=settings(LabelPoints),
+                                       frame=points["frame"].to_numpy())
+    gt = points["gt_class"].to_numpy()
+    before = structure_clutter_metrics(gt, points["class"].to_numpy())
+    after = structure_clutter_metrics(gt, cls)
+    assert after["accuracy"] >= 0.84 and after["accuracy"] >= before["accuracy"] + 0.05
+    clutter = after["per_class"]["clutter"]
+    assert clutter["f1"] >= 0.85 and clutter["precision"] >= 0.83 and clutter["recall"] >= 0.86
+
+
+def test_navvis_room_is_one_room_with_four_walls(navvis_fitted):
     """No floor, no ceiling, its walls seen in pieces behind the furniture: alone on its storey, the
     room is the box its walls' pieces span, 24.6 m² today for a room of about 6.4 x 3.8 m (before,
     4.8 m² around its furniture, and since noise removal kept the walls, no footprint at all)."""
-    run = _run(_scan("navvis_office_room.pcd"), "navvis", model, fit=True)
+    run = navvis_fitted
     assert len(run["footprints"]) == 1 and len(run["walls"]) == 4
     (fp,) = run["footprints"].values()
     x0, y0, x1, y1 = fp.polygon.bounds
