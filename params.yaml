@@ -245,6 +245,7 @@ fit_model:
   exterior_per_wall: true     # false: every exterior wall takes the building's median even where its own evidence differs
   assumed_exterior_thickness: 0.30  # no evidence anywhere in the building: a typical outer wall (null: the smallest shared wall, the paper's rule)
   max_thickness: 0.6          # the thickest wall looked for in reveals and façades
+  min_exterior_thickness: 0.1 # an outer face nearer than this is a noisy scan's tail beyond the face or a board's edge (timber-framed outer walls are about 0.15)
   min_reveal_points: 150      # reveal points a line of exterior wall needs to be measured (fewer: a short piece whose points beyond are not reveals)
   reveal_cluster: 10          # the outer face is first the deepest reveal point with this many others within `noise` before it
   reveal_span: 0.08           # then the end of the reveals' last reveal_span before it (2 x their mean - its start: the range noise does not push it out)

@@ -289,6 +289,46 @@ def test_ceiling_rings_called_wall_do_not_stop_a_footprint_short():
     assert vertical.bounds[2] == pytest.approx(11.5, abs=0.01)
 
 
+def test_a_one_sided_wall_too_thin_to_be_one_keeps_its_seen_face_with_the_plans_thickness():
+    """An exterior thickness below min_thickness gives way to the plan's: the interior face stays
+    where the points put it, and the centre-line moves out by half the thickness it ends with
+    (it was placed for the thin one, and the face landed 0.13 m inside the room)."""
+    from orthobim.fitting import fit_line
+
+    rng = np.random.default_rng(3)
+    face = rng.normal(1.0, 0.005, 800)  # the room is on the + side: its face at u = 1.0
+    coord, thickness, report = fit_line([{1: face}], 0.9, [0.3], [0.04], "least_squares", 1e-4, 1e-4, 50,
+                                        min_face_points=30, min_thickness=0.05, face_window=0.05, noise=0.02)
+    assert thickness == [0.3] and report[0]["how"] == "plan"
+    assert coord + thickness[0] / 2 == pytest.approx(1.0, abs=0.002)
+    # a thickness it can take is taken, the face kept likewise
+    coord, thickness, report = fit_line([{1: face}], 0.9, [0.3], [0.25], "least_squares", 1e-4, 1e-4, 50,
+                                        min_face_points=30, min_thickness=0.05, face_window=0.05, noise=0.02)
+    assert thickness == [0.25] and report[0]["how"] == "exterior"
+    assert coord + 0.125 == pytest.approx(1.0, abs=0.002)
+
+
+def test_range_noise_beyond_a_face_is_no_outer_face():
+    """A noisy scan's returns beyond an exterior wall's face (12 mm range noise) cluster a few
+    centimetres out, like a thin wall's reveals: no outer wall is that thin, so it takes the assumption."""
+    df = _scene()
+    rng = np.random.default_rng(11)
+    n = 4000  # room 0's outer wall (face y = 0), its returns' tail beyond the face
+    tail = pd.DataFrame({"x": rng.uniform(0.5, 3.4, n), "y": -np.abs(rng.normal(0.0, 0.012, n)) - 0.035,
+                         "z": rng.uniform(0.1, 2.7, n), "gt_class": np.int8(PointClass.WALL), "gt_space": np.int32(0)})
+    tail["class"], tail["space"], tail["storey"] = tail["gt_class"], tail["gt_space"], np.int16(0)
+    scene = pd.concat([df, tail], ignore_index=True)
+    _, walls, _, _, report = _build(scene, Frame(0.0, (0.0, 0.0, 0.0)))
+    outer = [w for w in walls if w["spaces"] == [-1, 0] and abs(w["start"][1] - w["end"][1]) < 1e-9][0]
+    assumed = settings(FitModel).assumed_exterior_thickness
+    assert outer["thickness_source"] == "assumed" and outer["thickness"] == pytest.approx(assumed)
+    assert report["storeys"][0]["walls_with_thin_evidence"] >= 1
+    # the rule off, the tail was taken for the wall's outside: under 5 cm, the building's median for
+    # every exterior wall, each then too thin to be a wall (min_thickness) and left at the plan's
+    _, walls, _, _, report = _build(scene, Frame(0.0, (0.0, 0.0, 0.0)), min_exterior_thickness=0.0)
+    assert report["storeys"][0]["walls_with_thin_evidence"] == 0 and "assumed" not in report["thickness_sources"]
+
+
 def test_the_outer_face_is_where_the_reveals_end_not_a_quantile_of_them():
     """A jamb 0.35 m deep, seen ever more obliquely toward the outer face, and two stray returns beyond."""
     from orthobim.fitting import outer_face

@@ -57,6 +57,10 @@ class FitModel(Settings):
         rule (source ``smallest_shared``).
     max_thickness : float, metres
         The thickest wall looked for in reveals and façades.
+    min_exterior_thickness : float, metres
+        An outer face nearer the interior face than this is not one: the tail of a noisy scan's
+        returns beyond the face, or a board's edge. Such evidence is dropped (the fit report
+        counts it as ``thin_evidence``), and the chain goes on.
     min_reveal_points : int, points
         Reveal points needed to measure an exterior wall.
     exterior_per_wall : bool
@@ -107,6 +111,7 @@ class FitModel(Settings):
     exterior_thickness: float | None = number(low=0, low_open=True, unit="m", nullable=True)
     assumed_exterior_thickness: float | None = number(low=0, low_open=True, unit="m", nullable=True)
     max_thickness: float = number(low=0, low_open=True, unit="m")
+    min_exterior_thickness: float = number(low=0, unit="m")
     min_reveal_points: int = integer(low=1, unit="points")
     exterior_per_wall: bool = flag()
     reveal_cluster: int = integer(low=1, unit="points")
@@ -377,6 +382,11 @@ def fit_line(
     """
     faces_by_wall = [{k: v for k, v in f.items() if len(v) >= min_face_points} for f in faces_by_wall]
     medians = [{k: face_position(v, window=face_window) for k, v in faces.items()} for faces in faces_by_wall]
+    # an exterior thickness below min_thickness gives way to the plan's before the line is placed,
+    # not after: a wall seen from one side keeps its face where it was seen, whatever its thickness
+    too_thin = [t_ext < min_thickness for t_ext in exterior_thickness]
+    exterior_thickness = [max(t0 if t0 >= min_thickness else t_ext, min_thickness) if thin else t_ext
+                          for t_ext, t0, thin in zip(exterior_thickness, thickness0, too_thin)]
     centres, weights = [], []
     for faces, med in zip(faces_by_wall, medians):
         if -1 in med and 1 in med and med[1] > med[-1]:
@@ -392,14 +402,14 @@ def fit_line(
         ]
         coord = float(np.average([c for c, _ in one_sided], weights=[w for _, w in one_sided])) if one_sided else coord0
     thickness, how = [], []
-    for med, t0, t_ext in zip(medians, thickness0, exterior_thickness):
+    for med, t0, t_ext, thin in zip(medians, thickness0, exterior_thickness, too_thin):
         if -1 in med and 1 in med and med[1] > med[-1]:
             thickness.append(med[1] - med[-1])
             how.append("shared")
         elif med:
             _, f = next(iter(med.items()))
             thickness.append(2.0 * abs(coord - f) if centres else t_ext)
-            how.append("collinear" if centres else "exterior")
+            how.append("collinear" if centres else "plan" if thin else "exterior")
         else:
             thickness.append(t0)
             how.append("plan")
@@ -565,20 +575,24 @@ def prepare_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, sett
             g["along"].append(s[beyond][keep])
             g["z"].append(z[beyond][keep])
 
-    evidence = {}
+    evidence, thin = {}, 0
     for g in groups.values():
         reveals = np.concatenate(g["reveals"])
         t = outer_face(reveals, p.min_reveal_points, p.reveal_cluster, window=p.noise, span=p.reveal_span)
         found = {"thickness": t, "source": "reveals", "n_points": int(len(reveals))} if t is not None else None
+        if found is not None and t < p.min_exterior_thickness:
+            thin, found = thin + len(g["walls"]), None
         if found is None:
             depth = np.concatenate(g["depth"])
             t = facade_depth(depth, np.concatenate(g["along"]), np.concatenate(g["z"]),
                              min_points=p.min_face_points, window=p.noise, extent=p.facade_extent)
             found = {"thickness": t, "source": "facade", "n_points": int(len(depth))} if t is not None else None
+            if found is not None and t < p.min_exterior_thickness:
+                thin, found = thin + len(g["walls"]), None
         if found is not None:
             for i in g["walls"]:
                 evidence[i] = dict(found)
-    return {"faces": faces, "evidence": evidence}
+    return {"faces": faces, "evidence": evidence, "thin_evidence": thin}
 
 
 def measured_median(prepared: list[dict]) -> float | None:
@@ -689,7 +703,8 @@ def fit_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, settings
                             faces=r["faces"])
     sources = [e["source"] for e in evidence.values()]
     return {"lines": lines, "walls": walls, "building_median": building_median,
-            "n_reveal_walls": sources.count("reveals"), "n_facade_walls": sources.count("facade")}
+            "n_reveal_walls": sources.count("reveals"), "n_facade_walls": sources.count("facade"),
+            "thin_evidence": prepared.get("thin_evidence", 0)}
 
 
 def _wall_box(a: np.ndarray, b: np.ndarray, thickness: float):
@@ -842,6 +857,8 @@ def fit_model(
             "thickness_sources": dict(sorted(counts.items())),
             "walls_with_reveals": fit["n_reveal_walls"],
             "walls_with_facade": fit["n_facade_walls"],
+            # walls whose reveals or façade put the outer face nearer than min_exterior_thickness
+            "walls_with_thin_evidence": fit["thin_evidence"],
             "mean_residual": float(np.nanmean([x["residual"] for x in w if x.get("residual") is not None])) if w else None,
             "unsupported_walls": sum(1 for x in w if not x.get("n_points")),
         }
