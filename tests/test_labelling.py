@@ -7,7 +7,7 @@ import pytest
 
 from conftest import settings
 from orthobim.labelling import SOURCES, LabelPoints, label_points
-from orthobim.model import BuildingModel, Opening, Wall
+from orthobim.model import BuildingModel, Opening, Space, Wall
 from orthobim.schema import PointClass
 
 WALL, CLUTTER, CEILING = int(PointClass.WALL), int(PointClass.CLUTTER), int(PointClass.CEILING)
@@ -21,11 +21,12 @@ def _panel(rng, origin, direction, normal, length, z0, z1, n=400):
     return np.column_stack([xy, z]), normals
 
 
-def _model(doors=()):
+def _model(doors=(), room=((0.0, 0.1), (6.0, 0.1), (6.0, 4.0), (0.0, 4.0))):
     """A wall 0.2 m thick along y = 0, x 0..6, 3 m high; the room is on its left (y > 0)."""
     wall = Wall(id="w0", storey=0, start=(0.0, 0.0), end=(6.0, 0.0), thickness=0.2, height=3.0, base=0.0)
     openings = [Opening(wall="w0", kind="door", position=x, width=0.9, sill=0.0, head=2.1) for x in doors]
-    return BuildingModel(storeys=(), walls=(wall,), openings=tuple(openings))
+    spaces = (Space(id=0, storey=0, polygon=room, floor=0.0, ceiling=3.0),) if room else ()
+    return BuildingModel(storeys=(), walls=(wall,), spaces=spaces, openings=tuple(openings))
 
 
 def _label(model, parts, classes, **overrides):
@@ -42,20 +43,24 @@ def _slices(parts):
 
 
 def test_a_strip_of_wall_between_desks_called_clutter_is_wall_but_furniture_before_it_is_not(rng):
+    face = _panel(rng, (0.0, 0.1), (1, 0), (0, 1), 6.0, 1.0, 3.0, n=4000)  # the face above the desks
     strip = _panel(rng, (1.0, 0.11), (1, 0), (0, 1), 1.0, 0.8, 1.0)  # on the face, 1 cm out (the fit's residual)
     cabinet = _panel(rng, (3.0, 0.6), (1, 0), (0, 1), 1.0, 0.0, 1.2)  # its front, 0.5 m before the face
     side = _panel(rng, (3.0, 0.1), (0, 1), (1, 0), 0.5, 0.0, 1.2)  # its side, against the wall but facing along it
     beyond = _panel(rng, (6.3, 0.1), (1, 0), (0, 1), 0.5, 0.5, 1.0)  # past the wall's end
-    parts = [strip, cabinet, side, beyond]
-    cls, source, report = _label(_model(), parts, [CLUTTER] * 4)
+    # a cabinet's front 8 cm behind the face: inside the wall's box, as where a wall was fitted too thick
+    board = _panel(rng, (4.0, 0.02), (1, 0), (0, 1), 1.0, 0.0, 2.0)
+    parts = [face, strip, cabinet, side, beyond, board]
+    cls, source, report = _label(_model(), parts, [WALL] + [CLUTTER] * 5)
     s = _slices(parts)
-    assert (cls[s[0]] == WALL).all() and (np.asarray(SOURCES)[source[s[0]]] == "wall_face").all()
-    assert (cls[s[1]] == CLUTTER).all() and (cls[s[2]] == CLUTTER).all() and (cls[s[3]] == CLUTTER).all()
+    assert (cls[s[1]] == WALL).all() and (np.asarray(SOURCES)[source[s[1]]] == "wall_face").all()
+    for kept in s[2:]:
+        assert (cls[kept] == CLUTTER).all()
     assert report["storeys"]["0"]["wall_face"] == {"clutter": len(strip[0])}
     assert report["relabelled"] == len(strip[0])
     # with the rule off, nothing changes
-    off, source, _ = _label(_model(), parts, [CLUTTER] * 4, face_angle=0.0)
-    assert (off == CLUTTER).all() and not source.any()
+    off, source, _ = _label(_model(), parts, [WALL] + [CLUTTER] * 5, face_angle=0.0)
+    assert (off[s[0]] == WALL).all() and (off[s[1].start:] == CLUTTER).all() and not source.any()
 
 
 def test_a_ceiling_point_above_the_walls_top_is_not_the_walls(rng):
@@ -117,6 +122,10 @@ def test_wall_points_standing_free_and_short_of_the_walls_top_are_furniture(rng)
     out, _, _ = label_points(_model(), xyz, normals, cls, np.zeros(len(cls), dtype=np.int16),
                              settings=settings(LabelPoints))
     assert (out[s[4]] == CLUTTER).all()
+    # outside every room of the model it is a wall the model missed, not furniture
+    out, _, _ = label_points(_model(room=((2.5, 0.1), (6.0, 0.1), (6.0, 4.0), (2.5, 4.0))), xyz, normals, cls,
+                             np.zeros(len(cls), dtype=np.int16), settings=settings(LabelPoints), frame=frame)
+    assert (out[s[1]] == WALL).all()
     # and with the rule off nothing is
     out, _, _ = label_points(_model(), xyz, normals, cls, np.zeros(len(cls), dtype=np.int16),
                              settings=settings(LabelPoints, column_cell=0.0), frame=frame)

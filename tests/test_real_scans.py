@@ -159,8 +159,8 @@ def test_s3dis_room_labelled_from_its_model(s3dis, s3dis_openings):
     leaves (each standing at about 85 degrees into the room from its jamb), and the sides of the
     bookcases wall: 0.887 overall. On the fitted walls' faces and on the two leaves the model
     finds, they are wall (a door is wall among the four classes); what stands free of the walls
-    and short of their top is clutter: 0.931 today (wall F1 0.926, clutter 0.917), where 0.90 is
-    the target."""
+    and short of their top, inside the room, is clutter: 0.932 today (wall F1 0.927, clutter
+    0.918), where 0.90 is the target."""
     points = s3dis["points"]
     cls, source, report = label_points(s3dis_openings, points[["x", "y", "z"]].to_numpy(),
                                        points[["nx", "ny", "nz"]].to_numpy(), points["class"].to_numpy(),
@@ -177,7 +177,7 @@ def test_s3dis_room_labelled_from_its_model(s3dis, s3dis_openings):
     # what the model relabelled is nearly all right in the labels
     names = np.asarray(SOURCES)[source]
     made_wall, made_clutter = np.isin(names, ["wall_face", "door_leaf"]), names == "free_standing"
-    assert (gt[made_wall] == PointClass.WALL).mean() >= 0.9  # 0.936
+    assert (gt[made_wall] == PointClass.WALL).mean() >= 0.9  # 0.962
     assert 200 <= made_clutter.sum() <= 500 and (gt[made_clutter] == PointClass.CLUTTER).mean() >= 0.8
 
 
@@ -261,8 +261,7 @@ def navvis_fitted(model):
 def test_navvis_room_labelled_from_its_model(navvis_fitted):
     """With no ceiling seen around it, the tree calls much of the furniture wall; against the four
     fitted walls, what stands free of them and short of their top is clutter. Today: accuracy 0.78
-    before the model and 0.86 after, clutter F1 0.79 and 0.87 (recall 0.89), in this run and in
-    bench_real's."""
+    before the model and 0.86 after, clutter F1 0.79 and 0.87 (recall 0.89)."""
     points = navvis_fitted["points"]
     cls, source, report = label_points(navvis_fitted["model"], points[["x", "y", "z"]].to_numpy(),
                                        points[["nx", "ny", "nz"]].to_numpy(), points["class"].to_numpy(),

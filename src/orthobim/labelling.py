@@ -5,10 +5,11 @@ a strip of wall between two desks, the wall behind a chair's back or around a wi
 looks like the clutter beside it. Nor does the classifier know an open door's leaf, a vertical
 panel standing in the room, from a cupboard's side. The model knows both:
 
-- **On a wall's face.** A point inside a fitted wall's box, or within ``face_band`` of one of
-  its faces, whose normal is within ``face_angle`` of the wall's, lies on the wall: wall,
-  whatever the classifier called it. Furniture against the wall faces it with its back, which
-  the scanner does not see; its sides and tops face elsewhere.
+- **On a wall's face.** A point within ``face_band`` of a fitted wall's face, whose normal is
+  within ``face_angle`` of the wall's, lies on the wall: wall, whatever the classifier called
+  it. Furniture against the wall faces it with its back, which the scanner does not see; its
+  sides and tops face elsewhere. Deeper inside the wall's box is not looked at: where a wall
+  was fitted too thick, the fronts of the furniture against it are there.
 - **A door's open leaf.** A leaf turns on a hinge at one of its door's jambs, on the side of
   either face: its points lie on one line through the hinge, no longer than the door is wide,
   and face across that line. A line of such points from one hinge, spanning ``min_leaf_span``
@@ -16,9 +17,10 @@ panel standing in the room, from a cupboard's side. The model knows both:
   and from flat against the wall (either is in the wall's box already), is the leaf: part of
   the door, and a door is wall among the four classes (as the paper annotated S3DIS).
 - **Standing free.** A point the classifier called wall, farther than ``free_reach`` from
-  every fitted wall, where nothing in its ``column_cell`` column of the plan reaches within
-  ``tall_margin`` of the storey's walls' top, is furniture: a cupboard's side, a shelf's end, a
-  screen between desks. Columns, beams and mullions reach the top and stay wall, as do the
+  every fitted wall and inside one of the model's rooms, where nothing in its ``column_cell``
+  column of the plan reaches within ``tall_margin`` of the storey's walls' top, is furniture: a
+  cupboard's side, a shelf's end, a screen between desks. Outside every room it is a wall the
+  model missed (a corridor's end wall with its entrance door), and stays wall. Columns, beams and mullions reach the top and stay wall, as do the
   partition frames ``parse_spaces`` found (``frame``). Where no ceiling is seen, the classifier
   calls much of the furniture wall: this is the model's answer to it.
 
@@ -33,6 +35,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 
 from orthobim.model import BuildingModel, Opening, Wall, wall_axes
 from orthobim.schema import PointClass
@@ -51,8 +54,8 @@ class LabelPoints(Settings):
     Parameters
     ----------
     face_band : float, metres
-        A point this far outside a fitted wall's face, or inside the wall, may be the wall's
-        (the fit's residual and the scan's noise; 0: the wall's box alone).
+        A point this near a fitted wall's face, either side of it, may be the wall's (the fit's
+        residual and the scan's noise).
     face_angle : float, degrees
         ... if its normal is within this of the wall's (0: the rule is off).
     leaf_band : float, metres
@@ -64,7 +67,8 @@ class LabelPoints(Settings):
     leaf_open : float, degrees
         A leaf opened less than this, or within this of flat against the wall, is not looked for.
     free_reach : float, metres
-        A wall point farther than this from every fitted wall (across it, or beyond its ends) stands free,
+        A wall point farther than this from every fitted wall (across it, or beyond its ends), and
+        this far inside a room of the model, stands free,
     tall_margin : float, metres
         and is furniture where its column's points stop more than this below the walls' top
         (the median top of the storey's fitted walls),
@@ -103,25 +107,42 @@ def _corners(points: list[np.ndarray], reach: float) -> tuple[float, float, floa
     return xy[:, 0].min() - reach, xy[:, 1].min() - reach, xy[:, 0].max() + reach, xy[:, 1].max() + reach
 
 
+def _reach(cells: np.ndarray, height: np.ndarray) -> np.ndarray:
+    """Per point, the greatest ``height`` among the points in its cell (rows of ``cells``, integer keys).
+
+    >>> _reach(np.array([[0, 0], [0, 0], [1, 0]]), np.array([1.0, 2.5, 0.5])).tolist()
+    [2.5, 2.5, 0.5]
+    """
+    if not len(cells):
+        return np.empty(0)
+    _, column = np.unique(cells, axis=0, return_inverse=True)
+    column = column.ravel()
+    top = np.full(column.max() + 1, -np.inf)
+    np.maximum.at(top, column, height)
+    return top[column]
+
+
 def wall_face_points(wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndarray, *, band: float,
                      angle: float) -> np.ndarray:
-    """Which of the points ``xy``, ``z`` (world) with ``normals`` lie on ``wall``: in its box grown by
-    ``band`` across, between its ends and from its base to its top, facing across it within ``angle`` degrees.
+    """Which of the points ``xy``, ``z`` (world) with ``normals`` lie on a face of ``wall``: within
+    ``band`` of either face (its centre-line +- half its thickness), between its ends and from its
+    base to its top, facing across it within ``angle`` degrees. Not deeper inside: where a wall
+    was fitted too thick (false reveals, furniture on both sides), the fronts of the furniture
+    against it lie inside its box.
 
     >>> wall = Wall(id="w", storey=0, start=(0.0, 0.0), end=(4.0, 0.0), thickness=0.2, height=3.0, base=0.0)
-    >>> xy = np.array([[1.0, 0.12], [1.0, 0.12], [1.0, 0.5], [5.0, 0.1]])
-    >>> n = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
-    >>> wall_face_points(wall, xy, np.full(4, 1.0), n, band=0.05, angle=25.0).tolist()
-    [True, False, False, False]
+    >>> xy = np.array([[1.0, 0.12], [1.0, 0.12], [1.0, 0.5], [5.0, 0.1], [1.0, 0.0]])
+    >>> n = np.array([[0, 1, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0], [0, 1, 0]], dtype=float)
+    >>> wall_face_points(wall, xy, np.full(5, 1.0), n, band=0.05, angle=25.0).tolist()
+    [True, False, False, False, False]
     """
     start, d, n, length = wall_axes(wall)
     rel = xy - start
-    along, across = rel @ d, rel @ n
+    along, off = rel @ d, np.abs(np.abs(rel @ n) - wall.thickness / 2.0)
     h = z - (wall.base if wall.base is not None else 0.0)
     height = max([wall.height] + [f for f in (wall.face_heights or ()) if f is not None])
     facing = np.abs(normals[:, :2] @ n) >= np.cos(np.radians(angle))
-    return ((along >= 0) & (along <= length) & (np.abs(across) <= wall.thickness / 2.0 + band)
-            & (h >= 0) & (h <= height) & facing)
+    return (along >= 0) & (along <= length) & (off <= band) & (h >= 0) & (h <= height) & facing
 
 
 def door_leaf_points(door: Opening, wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndarray,
@@ -175,23 +196,22 @@ def door_leaf_points(door: Opening, wall: Wall, xy: np.ndarray, z: np.ndarray, n
     return leaves
 
 
-def free_standing_points(xyz: np.ndarray, cls: np.ndarray, near_wall: np.ndarray, top: float, *, cell: float,
-                         margin: float) -> np.ndarray:
-    """Which points of one storey the classifier called wall (``cls``) but stand free of the walls
-    (not ``near_wall``), in a plan cell of ``cell`` metres whose points (the ceiling's aside) all
-    stop more than ``margin`` below ``top`` (z, metres).
+def free_standing_points(xyz: np.ndarray, cls: np.ndarray, near_wall: np.ndarray, in_room: np.ndarray,
+                         top: float, *, cell: float, margin: float) -> np.ndarray:
+    """Which points of one storey the classifier called wall (``cls``) but stand free in a room:
+    not ``near_wall``, ``in_room``, in a plan cell of ``cell`` metres whose points (the ceiling's
+    aside) all stop more than ``margin`` below ``top`` (z, metres). Wall points outside every room
+    are a wall the model missed, not furniture.
 
-    >>> xyz = np.array([[0.1, 0.1, 1.0], [0.1, 0.1, 1.8], [2.1, 0.1, 1.0], [2.1, 0.1, 2.9], [4.1, 0.1, 1.0]])
-    >>> cls = np.array([2, 2, 2, 2, 2])
-    >>> free_standing_points(xyz, cls, np.array([0, 0, 0, 0, 1], bool), 3.0, cell=0.25, margin=0.4).tolist()
-    [True, True, False, False, False]
+    >>> xyz = np.array([[0.1, 0.1, 1.0], [0.1, 0.1, 1.8], [2.1, 0.1, 1.0], [2.1, 0.1, 2.9], [4.1, 0.1, 1.0],
+    ...                 [6.1, 0.1, 1.0]])
+    >>> cls, room = np.full(6, 2), np.array([1, 1, 1, 1, 1, 0], bool)
+    >>> near = np.array([0, 0, 0, 0, 1, 0], bool)
+    >>> free_standing_points(xyz, cls, near, room, 3.0, cell=0.25, margin=0.4).tolist()
+    [True, True, False, False, False, False]
     """
-    ij = np.floor(xyz[:, :2] / cell).astype(np.int64)
-    _, column = np.unique(ij, axis=0, return_inverse=True)
-    column = column.ravel()
-    reach = np.full(column.max() + 1 if len(column) else 0, -np.inf)
-    np.maximum.at(reach, column, np.where(cls != PointClass.CEILING, xyz[:, 2], -np.inf))
-    return (cls == PointClass.WALL) & ~near_wall & (reach[column] < top - margin)
+    reach = _reach(np.floor(xyz[:, :2] / cell).astype(np.int64), np.where(cls != PointClass.CEILING, xyz[:, 2], -np.inf))
+    return (cls == PointClass.WALL) & ~near_wall & in_room & (reach < top - margin)
 
 
 def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls: np.ndarray, storey: np.ndarray,
@@ -241,7 +261,10 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
         free = np.zeros(len(out), dtype=bool)
         if p.column_cell > 0 and tops and len(mine):
             here["walls_top"] = round(float(np.median(tops)), 3)
-            hit = free_standing_points(xyz[mine], out[mine], near_wall[mine], float(np.median(tops)),
+            rooms = shapely.union_all([shapely.Polygon(sp.polygon).buffer(-p.free_reach) for sp in model.spaces
+                                       if sp.storey == level and len(sp.polygon) >= 3])
+            in_room = shapely.contains_xy(rooms, xyz[mine, 0], xyz[mine, 1])
+            hit = free_standing_points(xyz[mine], out[mine], near_wall[mine], in_room, float(np.median(tops)),
                                        cell=p.column_cell, margin=p.tall_margin)
             free[mine[hit]] = True
             if frame is not None:

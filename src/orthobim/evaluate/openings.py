@@ -159,7 +159,7 @@ def openings_from_instances(model: BuildingModel, xyz: np.ndarray, kinds: np.nda
 
     A scan labelled per object (S3DIS: class ``door`` or ``window``, and an instance id) says
     where its openings are but not in which wall: each instance goes to the model's wall its
-    points lie nearest (median distance from the centre-line, in plan; at most
+    points lie nearest (median distance from its box, in plan; at most
     ``max_distance``, the instance's points at least half along the wall), its width the span of
     its points along that wall and its sill and head their heights above the wall's base, each
     between the ``trim`` and ``1 - trim`` quantiles (a frame's stray points). A door's sill is 0.
@@ -195,7 +195,8 @@ def openings_from_instances(model: BuildingModel, xyz: np.ndarray, kinds: np.nda
                 along, across = _in_frame(pts[:, :2], start, ((end - start) / length)[None])
                 if np.mean((along >= 0) & (along <= length)) < 0.5:
                     continue
-                distance = float(np.median(np.abs(across)))
+                # from the wall's faces, not its centre-line: the assignment must not hang on the thickness fitted
+                distance = float(np.median(np.maximum(np.abs(across) - w.thickness / 2.0, 0.0)))
                 if distance <= max_distance and (best is None or distance < best[0]):
                     best = (distance, w, along)
             if best is None:
