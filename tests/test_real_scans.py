@@ -196,8 +196,8 @@ def test_s3dis_room_door_is_found_where_its_labels_are(s3dis_openings):
     Today both doors (one stands open, its leaf's hinged edge a line of points in the doorway:
     it was read as a low window joined to the shadow beside it) and both windows (their glass
     was scanned as a surface 13 cm behind the wall's face and outnumbers it: the wall was fitted
-    to the glass, with no gap, until the face had to reach the floor), and two false windows
-    (holes high in the wall where S3DIS's clutter was taken out); a change that loses a door or
+    to the glass, with no gap, until the face had to reach the floor), and one false window
+    (a hole high in a wall where S3DIS's clutter was taken out); a change that loses a door or
     a window, calls it something else or adds false openings fails here.
     """
     from plyfile import PlyData
@@ -217,7 +217,7 @@ def test_s3dis_room_door_is_found_where_its_labels_are(s3dis_openings):
     assert (door["n_matched"], door["n_result"]) == (2, 2)  # the doors at y 0.7-1.6 and 4.7-5.7 m, no false door
     assert door["width"] <= 0.08 and door["head"] <= 0.10  # 7.2 and 6.5 cm today (the labels hold the casing)
     window = scores["window"]
-    assert window["n_matched"] == 2 and window["n_result"] - window["n_matched"] <= 2
+    assert window["n_matched"] == 2 and window["n_result"] - window["n_matched"] <= 1
     # 3.7 cm today; the sill 9.7 and the head 19.5 cm off (the recess runs up to the ceiling)
     assert window["width"] <= 0.05 and window["sill"] <= 0.12
     # the windows' wall stands at its face, the piers and the wall under the sills at x = 0.33
