@@ -130,3 +130,12 @@ def test_wall_points_standing_free_and_short_of_the_walls_top_are_furniture(rng)
     out, _, _ = label_points(_model(), xyz, normals, cls, np.zeros(len(cls), dtype=np.int16),
                              settings=settings(LabelPoints, column_cell=0.0), frame=frame)
     assert (out == WALL).all()
+
+
+def test_the_examples_in_the_docstrings_hold():
+    import doctest
+
+    import orthobim.labelling
+
+    result = doctest.testmod(orthobim.labelling)
+    assert result.attempted >= 4 and result.failed == 0

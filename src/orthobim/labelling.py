@@ -122,6 +122,11 @@ def _reach(cells: np.ndarray, height: np.ndarray) -> np.ndarray:
     return top[column]
 
 
+def _height(wall: Wall) -> float:
+    """How high the wall reaches above its base: its height, or a face's where one was seen higher."""
+    return max([wall.height] + [f for f in (wall.face_heights or ()) if f is not None])
+
+
 def wall_face_points(wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndarray, *, band: float,
                      angle: float) -> np.ndarray:
     """Which of the points ``xy``, ``z`` (world) with ``normals`` lie on a face of ``wall``: within
@@ -140,7 +145,7 @@ def wall_face_points(wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndar
     rel = xy - start
     along, off = rel @ d, np.abs(np.abs(rel @ n) - wall.thickness / 2.0)
     h = z - (wall.base if wall.base is not None else 0.0)
-    height = max([wall.height] + [f for f in (wall.face_heights or ()) if f is not None])
+    height = _height(wall)
     facing = np.abs(normals[:, :2] @ n) >= np.cos(np.radians(angle))
     return (along >= 0) & (along <= length) & (off <= band) & (h >= 0) & (h <= height) & facing
 
@@ -257,7 +262,7 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             along, across = rel @ d, rel @ n
             near_wall[take[(along >= -p.free_reach) & (along <= length + p.free_reach)
                            & (np.abs(across) <= wall.thickness / 2.0 + p.free_reach)]] = True
-            tops.append((wall.base or 0.0) + max([wall.height] + [f for f in (wall.face_heights or ()) if f is not None]))
+            tops.append((wall.base or 0.0) + _height(wall))
         free = np.zeros(len(out), dtype=bool)
         if p.column_cell > 0 and tops and len(mine):
             here["walls_top"] = round(float(np.median(tops)), 3)
