@@ -60,7 +60,7 @@ class FitModel(Settings):
     min_exterior_thickness : float, metres
         An outer face nearer the interior face than this is not one: the tail of a noisy scan's
         returns beyond the face, or a board's edge. Such evidence is dropped (the fit report
-        counts it as ``thin_evidence``), and the chain goes on.
+        counts those walls per storey, ``walls_with_thin_evidence``), and the chain goes on.
     min_reveal_points : int, points
         Reveal points needed to measure an exterior wall.
     exterior_per_wall : bool
