@@ -261,6 +261,7 @@ fit_model:
   slab_thickness: 0.25        # slabs are seen from one side only
   min_wall_length: 0.1        # shorter walls are slivers between two lines the fit merged
   min_thickness: 0.05         # a thinner fitted wall is two faces that are one; the plan's thickness is kept
+  ceiling_below_walls: 0.1    # a space's ceiling points this far below its walls' top are cabinet tops and window heads, no ceiling: the walls' top is
 
 # Doors and windows in the fitted walls (orthobim.openings): gaps empty on every face a wall shows
 # a room (never its outside), bounded by the points inside the wall (jambs, head, sill).

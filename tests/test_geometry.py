@@ -180,6 +180,31 @@ def test_a_doorway_does_not_push_the_footprint_out():
     assert len(rectilinear_edges(poly)) == 4
 
 
+def test_a_corridor_narrowed_by_tripods_blind_cones_keeps_its_length():
+    """A 12 x 1.8 m corridor's floor, unseen within 0.87 m of stations at x = 3 and 9 on its axis:
+    0.03 m of floor either side, which an opening to min_width cut, leaving the middle third."""
+    g = np.mgrid[0:12:0.05, 0:1.8:0.05].reshape(2, -1).T + 0.025
+    seen = (np.hypot(g[:, 0] - 3, g[:, 1] - 0.9) > 0.87) & (np.hypot(g[:, 0] - 9, g[:, 1] - 0.9) > 0.87)
+    walls = np.vstack([np.column_stack([np.arange(0, 12, 0.02), np.full(600, y)]) for y in (0.0, 1.8)])
+    poly = grid_footprint(np.vstack([g[seen], walls]), 0.25, min_cell_points=3, close_gap=0.25, min_width=1.2)
+    assert poly.bounds == pytest.approx((0.0, 0.0, 12.0, 1.8), abs=0.06)
+
+
+def test_a_window_bulge_with_its_wall_above_cropped_away_joins_the_face_beside_it():
+    """A cropped scan: the 2 m window at x 1-3 in the wall at y = 0 shows no face above its
+    sill, the wall either side does; the footprint bulged 0.4 m into the reveal there."""
+    from orthobim.footprints import snap_edges_to_faces
+
+    rng = np.random.default_rng(11)
+    walls = np.vstack([_wall_line(rng, 0, 0, 1, 0, 500), _wall_line(rng, 3, 0, 3.6, 0, 300),
+                       _wall_line(rng, 0, 5, 3.6, 5), _wall_line(rng, 0, 0, 0, 5), _wall_line(rng, 3.6, 0, 3.6, 5)])
+    bulge = Polygon([(0.1, 0.15), (1.0, 0.15), (1.0, -0.4), (3.0, -0.4), (3.0, 0.15), (3.5, 0.15), (3.5, 4.9), (0.1, 4.9)])
+    poly, _ = snap_edges_to_faces(bulge, walls, max_in=0.6, max_out=2.5, min_cover=0.3, step_depth=0.6,
+                                  step_length=1.2, **FACES)
+    assert poly.bounds == pytest.approx((0.0, 0.0, 3.6, 5.0), abs=0.005)
+    assert len(rectilinear_edges(poly)) == 4
+
+
 def test_a_wall_whose_two_faces_coincide_keeps_the_plans_thickness():
     from orthobim.fitting import fit_line
 
@@ -273,10 +298,15 @@ def test_a_wall_seen_through_a_door_is_not_a_face():
 
 
 def test_ceiling_rings_called_wall_do_not_stop_a_footprint_short():
-    """Far from the scanner a ring of ceiling points (x = 9.2) was called wall; its normal is vertical."""
+    """Far from the scanner a ring of ceiling points (x = 9.2) was called wall; its normal is vertical.
+
+    Beyond x = 9.3 neither ceiling nor floor was seen, and desks hid the side walls up to x = 10.2:
+    the walls do not close the far end's outline, and the grid's footprint stops at 9.3.
+    """
     rng = np.random.default_rng(6)
     room = sample_room(rng, 0, 0, 11.5, 3, 2.8, 0)
     room = room[~(room["gt_class"].isin([PointClass.CEILING, PointClass.FLOOR]) & (room["x"] > 9.3))]
+    room = room[~((room["x"] > 9.3) & (room["x"] < 10.2) & (room["gt_class"] == PointClass.WALL))]
     ring = pd.DataFrame({"x": rng.normal(9.2, 0.01, 600), "y": rng.uniform(0, 3, 600), "z": 2.8,
                          "gt_class": np.int8(PointClass.WALL), "gt_space": np.int32(0)})
     df = pd.concat([room, ring], ignore_index=True)
@@ -508,7 +538,7 @@ def test_a_cropped_ceiling_is_not_made_of_floor_points_called_ceiling():
     floor = np.c_[rng.normal(0.0, 0.003, 2000), np.full(2000, PointClass.FLOOR)]
     # the room's ceiling was cropped away; 40 floor points were called ceiling, and its walls reach 2.7 m
     wrong = np.c_[rng.normal(0.0, 0.003, 40), np.full(40, PointClass.CEILING)]
-    walls = np.c_[rng.uniform(0.05, 2.7, 500), np.full(500, PointClass.WALL)]
+    walls = np.c_[rng.uniform(0.05, 2.7, 3000), np.full(3000, PointClass.WALL)]
     rows = np.r_[floor, wrong, walls]
     points = pd.DataFrame({"z": rows[:, 0], "class": rows[:, 1].astype(np.int8), "space": np.zeros(len(rows), int)})
     naive = space_elevations(points)[0]
@@ -517,6 +547,31 @@ def test_a_cropped_ceiling_is_not_made_of_floor_points_called_ceiling():
     assert room["ceiling_source"] == "walls"
     assert room["ceiling"] == pytest.approx(2.7, abs=0.01)
     assert room["floor"] == pytest.approx(0.0, abs=0.01)
+
+
+def test_cabinet_tops_called_ceiling_below_the_walls_top_are_no_ceiling():
+    """A room scanned without its ceiling: walls seen up to 3.1 m, and the tops of two cabinets
+    (1.9 m) and a window's head (2.3 m) called ceiling, as in the robustness matrix's scans."""
+    import pandas as pd
+
+    from orthobim.fitting import space_elevations
+    from orthobim.schema import PointClass
+
+    rng = np.random.default_rng(12)
+    z = np.r_[rng.normal(0.0, 0.003, 2000), rng.normal(1.9, 0.003, 60), rng.normal(2.3, 0.003, 20),
+              rng.uniform(0.0, 3.1, 3000)]
+    cls = np.r_[np.full(2000, PointClass.FLOOR), np.full(80, PointClass.CEILING), np.full(3000, PointClass.WALL)]
+    points = pd.DataFrame({"z": z, "class": cls.astype(np.int8), "space": np.zeros(len(z), int)})
+    taken = space_elevations(points, mid=1.5)[0]
+    assert taken["ceiling"] == pytest.approx(1.9, abs=0.01) and taken["ceiling_source"] == "ceiling"
+    room = space_elevations(points, mid=1.5, ceiling_below_walls=0.1)[0]
+    assert room["ceiling_source"] == "walls" and room["n_ceiling"] == 0
+    assert room["ceiling"] == pytest.approx(3.1, abs=0.01)
+    # a ceiling that was scanned lies at the walls' top, and stays
+    seen = pd.concat([points, pd.DataFrame({"z": rng.normal(3.1, 0.003, 3000), "class": np.int8(PointClass.CEILING),
+                                            "space": 0})], ignore_index=True)
+    room = space_elevations(seen, mid=1.5, ceiling_below_walls=0.1)[0]
+    assert room["ceiling_source"] == "ceiling" and room["ceiling"] == pytest.approx(3.1, abs=0.005)
 
 
 def _l_space_without_notch_walls(rng, corner):

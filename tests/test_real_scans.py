@@ -324,9 +324,14 @@ def test_floor_scans_parse_into_a_plausible_number_of_spaces(request, scan, spac
 # levels step could not find) take the tree of every training building, it parses into 5 spaces,
 # and the least scanned footprint is 0.816: lowered again, to 0.81, and said so in the note of
 # that change; the NavVis room's clutter recall rose 0.666 to 0.763 with it.
+# Since a footprint's holes are filled before the opening where that keeps what the opening alone
+# kept (a tripod's blind cone cut corridors in pieces), registration_1's north-west room is its
+# whole floor between its walls, 55 m2, where it was a 30 m2 box inside them: 0.782 of it lies on
+# scanned cells, the rest the gaps between the mobile scanner's streaks across that floor, inside
+# its walls (seen on three sides). Lowered from 0.81 to 0.77 for that, and said so in issue 11's note.
 # Before these pins, sample1's hall and registration_1's corridor claimed their bounding boxes,
 # about half of it ground nobody scanned.
-@pytest.mark.parametrize("scan, least", [("sample1", 0.92), ("sample2", 0.97), ("registration_1", 0.81)])
+@pytest.mark.parametrize("scan, least", [("sample1", 0.92), ("sample2", 0.97), ("registration_1", 0.77)])
 def test_floor_scan_footprints_lie_on_the_scanned_area(request, scan, least):
     fractions = _footprints_on_the_scan(request.getfixturevalue(scan))
     assert min(fractions) >= least, [round(f, 3) for f in fractions]

@@ -102,6 +102,27 @@ def test_free_space_is_cut_at_a_doorway_but_not_at_a_wide_opening(gap, n_rooms):
         assert sorted(zip(left, right)) == [(False, True), (True, False)]
 
 
+def test_a_tripods_blind_cone_does_not_cut_a_room_in_two():
+    """Floor [0,6]x[0,2.4] in 0.2 m walls, open at x = 6, unseen within 0.87 m of the station at
+    (3, 1.2) (a 1.5 m tripod's cone below -60 degrees): 0.33 m of floor either side, narrower
+    than a door."""
+    g = np.mgrid[0:6:0.05, 0:2.4:0.05].reshape(2, -1).T + 0.025
+    floor = g[np.hypot(g[:, 0] - 3.0, g[:, 1] - 1.2) > 0.87]
+    w = np.vstack([np.mgrid[-0.2:6:0.05, -0.2:0:0.05].reshape(2, -1).T,
+                   np.mgrid[-0.2:6:0.05, 2.4:2.6:0.05].reshape(2, -1).T,
+                   np.mgrid[-0.2:0:0.05, 0:2.4:0.05].reshape(2, -1).T])
+    p = settings(ParseSpaces)
+    seeds, labels, free = free_space_seeds(floor, w, p.label_cell, p.barrier_min_points, p.barrier_close,
+                                           p.free_close, p.door_radius, p.min_seed_area)
+    assert len(np.unique(labels)) == 1
+    assert len(free) * p.label_cell**2 == pytest.approx(6.0 * 2.4, rel=0.03)  # the cone's ground included
+    # a station by the wall leaves its cone open to the wall: ground no scan saw stays out
+    by_wall = g[np.hypot(g[:, 0] - 3.0, g[:, 1] - 0.5) > 0.87]
+    _, _, free = free_space_seeds(by_wall, w, p.label_cell, p.barrier_min_points, p.barrier_close,
+                                  p.free_close, p.door_radius, p.min_seed_area)
+    assert len(free) * p.label_cell**2 < 6.0 * 2.4 - 1.0
+
+
 @pytest.mark.parametrize("kind", ["lintels", "open"])
 def test_a_storey_without_ceiling_takes_its_rooms_from_the_free_space(rooms, kind):
     out, graph = _parse(_without_ceiling(rooms[kind]))

@@ -100,6 +100,10 @@ class FitModel(Settings):
         Shorter walls are slivers between two lines the fit merged.
     min_thickness : float, metres
         A thinner fitted wall is two faces that are one; the plan's thickness is kept.
+    ceiling_below_walls : float, metres
+        A space's ceiling points whose median lies more than this below the top of its walls
+        are no ceiling (cabinet tops and window heads called ceiling, in a scan without one):
+        the walls' top is its ceiling (see :func:`space_elevations`).
     """
 
     GROUP = "fit_model"
@@ -127,6 +131,7 @@ class FitModel(Settings):
     slab_thickness: float = number(low=0, low_open=True, unit="m")
     min_wall_length: float = number(low=0, unit="m")
     min_thickness: float = number(low=0, unit="m")
+    ceiling_below_walls: float = number(low=0, low_open=True, unit="m")
 
 
 def _huber(r: np.ndarray, delta: float) -> np.ndarray:
@@ -468,7 +473,20 @@ def _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter, del
     return float(res.x[0]), t
 
 
-def space_elevations(points: pd.DataFrame, mid: float | None = None) -> dict[int, dict]:
+def walls_top(z: np.ndarray) -> float:
+    """How high a room's wall points reach: their 98th percentile, and the 2 % above it
+    extrapolated from the 2 % below (the top of points spread evenly up a wall, as their
+    maximum would be without the stray returns above the ceiling and through its seams).
+
+    >>> round(walls_top(np.linspace(0.0, 3.0, 1001)), 3)
+    3.0
+    """
+    q96, q98 = np.quantile(z, [0.96, 0.98])
+    return float(2.0 * q98 - q96)
+
+
+def space_elevations(points: pd.DataFrame, mid: float | None = None,
+                     ceiling_below_walls: float | None = None) -> dict[int, dict]:
     """Each space's floor and ceiling elevation: the median z of its floor and ceiling points.
 
     With ``mid`` (the storey's mid-height), only floor points below it and ceiling points above
@@ -476,8 +494,12 @@ def space_elevations(points: pd.DataFrame, mid: float | None = None) -> dict[int
     would otherwise make a ceiling at floor level.
 
     A space with no ceiling points (a scan without the ceiling, a cropped export) takes the top
-    of its own walls as its ceiling (``ceiling_source`` "walls"), as separate_levels takes a
-    storey's highest point; with no wall points either, None (the storey's ceiling).
+    of its own walls (:func:`walls_top`) as its ceiling (``ceiling_source`` "walls"), as
+    separate_levels takes a storey's highest point; with no wall points either, None (the
+    storey's ceiling). So does a space whose ceiling points lie more than
+    ``ceiling_below_walls`` below its walls' top (None: never), for a ceiling lies above its
+    walls: those points are the tops of cabinets and the heads of windows the classifier called
+    ceiling, in a room whose ceiling was not scanned.
     """
     labelled = points[(points["space"] >= 0) & points["class"].isin((PointClass.FLOOR, PointClass.CEILING))]
     if mid is not None:
@@ -485,14 +507,18 @@ def space_elevations(points: pd.DataFrame, mid: float | None = None) -> dict[int
         labelled = labelled[(above & (labelled["class"] == PointClass.CEILING)) | (~above & (labelled["class"] == PointClass.FLOOR))]
     stats = labelled.groupby(["space", "class"])["z"].agg(["median", "size"])
     walls = points[(points["space"] >= 0) & (points["class"] == PointClass.WALL)]
-    wall_top = walls.groupby("space")["z"].max()
+    wall_top = walls.groupby("space")["z"].agg(lambda z: walls_top(z.to_numpy()))
     out = {}
     for s in np.unique(points["space"].to_numpy()):
         if s < 0:
             continue
         floor = stats.loc[(s, PointClass.FLOOR)] if (s, PointClass.FLOOR) in stats.index else None
         ceiling = stats.loc[(s, PointClass.CEILING)] if (s, PointClass.CEILING) in stats.index else None
-        top = float(wall_top.loc[s]) if ceiling is None and s in wall_top.index else None
+        top = float(wall_top.loc[s]) if s in wall_top.index else None
+        if (ceiling is not None and top is not None and ceiling_below_walls is not None
+                and ceiling["median"] < top - ceiling_below_walls):
+            ceiling = None
+        top = top if ceiling is None else None
         out[int(s)] = {
             "floor": float(floor["median"]) if floor is not None else None,
             "ceiling": float(ceiling["median"]) if ceiling is not None else top,
@@ -838,7 +864,7 @@ def fit_model(
         info = table.get(plan.storey, {})
         floor = float(info.get("floor", np.nanmedian(local_xyz[sel, 2]) + z0)) - z0
         ceiling = float(info.get("ceiling", np.nanmax(local_xyz[sel, 2]) + z0)) - z0
-        elevations = space_elevations(pts, 0.5 * (floor + ceiling))
+        elevations = space_elevations(pts, 0.5 * (floor + ceiling), settings.ceiling_below_walls)
         w, s, sl = assemble_storey(plan, fit, elevations, floor, ceiling, settings.min_wall_length)
         for slab in sl:
             if slab["kind"] == "floor":

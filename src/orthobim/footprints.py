@@ -107,7 +107,13 @@ def grid_footprint(
         morphological opening: the floor and jambs of a doorway, 0.9 m wide and half a wall
         deep, would otherwise push the room's edge into the wall. Rooms and corridors are
         wider, and an opening keeps a rectilinear shape wider than its element unchanged.
-        A grid too coarse for the element (wider than twice ``min_width``) skips it.
+        A grid too coarse for the element (wider than twice ``min_width``) skips it. The
+        room is what the opening keeps of the cells with their holes filled, where it overlaps
+        what the opening keeps of the cells alone: the blind cone under a tripod station
+        leaves a corridor two strips narrower than this beside it, which the opening alone
+        takes away, cutting the corridor in pieces; filled, the corridor is whole. (Filled
+        alone, the furniture of a room seen only by its walls, a few holes among its parts
+        filled, would be a room of its own.)
     fill_first : bool
         Fill the holes before the opening, not after: for a space seen only by its walls (a
         scan cropped to a band below the ceiling), whose cells are a thin ring the opening
@@ -147,7 +153,9 @@ def grid_footprint(
         if fill_first:
             padded = ndimage.binary_fill_holes(padded)
         if k_open > 1:
-            padded = ndimage.binary_opening(padded, np.ones((k_open, k_open), dtype=bool))
+            square = np.ones((k_open, k_open), dtype=bool)
+            kept = ndimage.binary_opening(padded, square)
+            padded = _touching(ndimage.binary_opening(ndimage.binary_fill_holes(padded), square), kept)
         occupied = padded[pad:-pad, pad:-pad]
     occupied = ndimage.binary_fill_holes(occupied)
     labels, n = ndimage.label(occupied)
@@ -167,6 +175,18 @@ def grid_footprint(
     if shape_poly.geom_type != "Polygon":  # cells touching only at a corner
         shape_poly = max(shape_poly.geoms, key=lambda g: g.area)
     return Polygon(shapely.simplify(shape_poly, 1e-9).exterior)
+
+
+def _touching(grown: np.ndarray, kept: np.ndarray) -> np.ndarray:
+    """The connected parts of ``grown`` that overlap ``kept`` (4-connected), as one mask.
+
+    >>> grown = np.array([[1, 1, 0, 1]], bool)
+    >>> _touching(grown, np.array([[0, 1, 0, 0]], bool)).astype(int).tolist()
+    [[1, 1, 0, 0]]
+    """
+    parts, _ = ndimage.label(grown)
+    overlapping = np.unique(parts[kept & grown])
+    return np.isin(parts, overlapping[overlapping > 0])
 
 
 def _close(occupied: np.ndarray, close_gap: float, grid_size: float) -> np.ndarray:
@@ -336,9 +356,10 @@ def snap_edges_to_faces(
     face, which the moves crossed.
     Then a step between two edges on one side, less than ``step_depth`` deep, is taken out
     where the shorter of them is shorter than ``step_length`` or found no face: it moves onto
-    the longer one's line. A short edge is too short to find a face of its own (the walls at
-    its ends run across it) and to be a room's side: a corner cell the grid missed; an edge
-    with no face behind it is the bulge of an opening, a window up to the ceiling, say.
+    the longer one's line, or, where only one of them found a face, onto that one's. A short
+    edge is too short to find a face of its own (the walls at its ends run across it) and to be
+    a room's side: a corner cell the grid missed; an edge with no face behind it is the bulge
+    of an opening, a window up to the ceiling (or above a scan's cropped top), say.
 
     Returns
     -------
@@ -421,7 +442,8 @@ def _merge_steps(edges: list[dict], coords: list[float], tol: float) -> list[flo
 def _flatten_steps(polygon: Polygon, faces: list[dict], depth: float, length: float) -> Polygon:
     """Take out the steps less than ``depth`` deep whose shorter edge is shorter than ``length``
     or lies on none of ``faces`` (edges that found their wall's face): it moves onto the longer
-    one's line.
+    one's line. Where only one of the two lies on a face, the other moves onto it, however long:
+    a window's bulge whose wall above was cropped away shows no face, the wall beside it does.
 
     One step at a time, the shallowest first, and the edges are read again from the polygon
     after each: a staircase of cells the grid missed along a thinly scanned wall becomes, step
@@ -443,9 +465,13 @@ def _flatten_steps(polygon: Polygon, faces: list[dict], depth: float, length: fl
             gap = abs(e["coord"] - f["coord"])
             if e["axis"] != f["axis"] or e["side"] != f["side"] or not 0 < gap < depth:
                 continue
-            short, long_ = (j, i) if size[i] >= size[j] else (i, j)
-            if size[short] < length or not found[short]:
-                steps.append((gap, size[short], short, long_))
+            if found[i] != found[j]:  # the edge with no face behind it joins the one with, however long
+                short, long_ = (j, i) if found[i] else (i, j)
+            else:
+                short, long_ = (j, i) if size[i] >= size[j] else (i, j)
+                if size[short] >= length and found[short]:
+                    continue
+            steps.append((gap, size[short], short, long_))
         for _, _, short, long_ in sorted(steps):
             coords = [e["coord"] for e in edges]
             coords[short] = coords[long_]

@@ -619,7 +619,8 @@ def free_space_seeds(
 
     The free space is what was scanned inside (the XY occupancy of the floor, furniture and
     any ceiling points on a grid of ``cell`` metres, gaps up to ``free_close`` closed), and
-    where the floor was cropped away the area the walls enclose, less the wall cells (as in
+    where the floor was cropped away the area the walls enclose, and what the scan missed wholly
+    inside the free space (the blind cone under a tripod station), less the wall cells (as in
     :func:`spread_within_walls`). Rooms meet at doorways, passages narrower than a room: cells
     farther than ``door_radius`` from any non-free cell (a Euclidean distance transform, so
     more than half a door's width) form one connected core per room, and a passage no wider
@@ -655,6 +656,10 @@ def free_space_seeds(
         occupied = ndimage.binary_closing(occupied, np.ones((k, k), dtype=bool))
     enclosed = ndimage.binary_fill_holes(wall) & ~wall
     free = (occupied | enclosed) & ~wall
+    # ground the scan missed amid free space is free as well: the blind cone under each tripod
+    # station, a desk's shadow (their holes would cut a room's core in two); what touches a
+    # wall or the scan's edge stays out
+    free = ndimage.binary_fill_holes(free) & ~wall
     depth = ndimage.distance_transform_edt(free) * cell
     cores, n = ndimage.label(depth > door_radius)
     ii, jj = np.nonzero(free)
