@@ -306,7 +306,7 @@ label_points:
   min_leaf_span: 0.6          # spanning this fraction of the door's width and height (0: off)
   leaf_open: 15               # opened at least this from closed and from flat on the wall (degrees)
   free_reach: 0.15            # a point called wall farther than this from every fitted wall (m) ...
-  tall_margin: 0.4            # ... whose plan cell's points stop this far below the walls' top (m) is furniture
+  tall_margin: 0.3            # ... whose plan cell's points stop this far below its room's ceiling (m) is furniture
   column_cell: 0.25           # that plan cell (m; 0: off)
 
 # The IFC writer. Openings are filled by an IfcDoor (sill at the wall's base) or IfcWindow, each a

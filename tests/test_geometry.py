@@ -541,9 +541,11 @@ def test_a_cropped_ceiling_is_not_made_of_floor_points_called_ceiling():
     walls = np.c_[rng.uniform(0.05, 2.7, 3000), np.full(3000, PointClass.WALL)]
     rows = np.r_[floor, wrong, walls]
     points = pd.DataFrame({"z": rows[:, 0], "class": rows[:, 1].astype(np.int8), "space": np.zeros(len(rows), int)})
-    naive = space_elevations(points)[0]
-    assert naive["ceiling"] == pytest.approx(0.0, abs=0.01)  # what the fit did before it knew the storey
-    room = space_elevations(points, mid=1.4)[0]
+    # what the fit did before it knew the storey, and before it checked the ceiling against the walls
+    naive = space_elevations(points, ceiling_below_walls=5.0, bin_size=0.02)[0]
+    assert naive["ceiling"] == pytest.approx(0.0, abs=0.01)
+    assert space_elevations(points, ceiling_below_walls=0.1, bin_size=0.02)[0]["ceiling"] == pytest.approx(2.7, abs=0.01)
+    room = space_elevations(points, mid=1.4, ceiling_below_walls=0.1, bin_size=0.02)[0]
     assert room["ceiling_source"] == "walls"
     assert room["ceiling"] == pytest.approx(2.7, abs=0.01)
     assert room["floor"] == pytest.approx(0.0, abs=0.01)
@@ -562,16 +564,34 @@ def test_cabinet_tops_called_ceiling_below_the_walls_top_are_no_ceiling():
               rng.uniform(0.0, 3.1, 3000)]
     cls = np.r_[np.full(2000, PointClass.FLOOR), np.full(80, PointClass.CEILING), np.full(3000, PointClass.WALL)]
     points = pd.DataFrame({"z": z, "class": cls.astype(np.int8), "space": np.zeros(len(z), int)})
-    taken = space_elevations(points, mid=1.5)[0]
+    taken = space_elevations(points, mid=1.5, ceiling_below_walls=1.5, bin_size=0.02)[0]  # anything goes
     assert taken["ceiling"] == pytest.approx(1.9, abs=0.01) and taken["ceiling_source"] == "ceiling"
-    room = space_elevations(points, mid=1.5, ceiling_below_walls=0.1)[0]
+    room = space_elevations(points, mid=1.5, ceiling_below_walls=0.1, bin_size=0.02)[0]
     assert room["ceiling_source"] == "walls" and room["n_ceiling"] == 0
     assert room["ceiling"] == pytest.approx(3.1, abs=0.01)
     # a ceiling that was scanned lies at the walls' top, and stays
     seen = pd.concat([points, pd.DataFrame({"z": rng.normal(3.1, 0.003, 3000), "class": np.int8(PointClass.CEILING),
                                             "space": 0})], ignore_index=True)
-    room = space_elevations(seen, mid=1.5, ceiling_below_walls=0.1)[0]
+    room = space_elevations(seen, mid=1.5, ceiling_below_walls=0.1, bin_size=0.02)[0]
     assert room["ceiling_source"] == "ceiling" and room["ceiling"] == pytest.approx(3.1, abs=0.005)
+
+
+def test_a_higher_neighbours_wall_points_do_not_raise_a_rooms_walls_top():
+    """A corridor under a 2.5 m ceiling (40 points of it seen) beside offices at 3.0 m: 15 % of
+    the wall points given the corridor are the offices' faces, up to 3.0 m, with a dense line
+    where their ceiling meets them. The corridor's walls stop at 2.5 m, and so its ceiling stays."""
+    import pandas as pd
+
+    from orthobim.fitting import space_elevations
+    from orthobim.schema import PointClass
+
+    rng = np.random.default_rng(13)
+    z = np.r_[rng.normal(0.0, 0.003, 2000), rng.normal(2.5, 0.003, 40), rng.uniform(0.0, 2.5, 3000),
+              rng.uniform(0.0, 3.0, 540), rng.normal(3.0, 0.003, 30)]
+    cls = np.r_[np.full(2000, PointClass.FLOOR), np.full(40, PointClass.CEILING), np.full(3570, PointClass.WALL)]
+    points = pd.DataFrame({"z": z, "class": cls.astype(np.int8), "space": np.zeros(len(z), int)})
+    room = space_elevations(points, mid=1.25, ceiling_below_walls=0.1, bin_size=0.02)[0]
+    assert room["ceiling_source"] == "ceiling" and room["ceiling"] == pytest.approx(2.5, abs=0.005)
 
 
 def _l_space_without_notch_walls(rng, corner):

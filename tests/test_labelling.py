@@ -117,7 +117,7 @@ def test_wall_points_standing_free_and_short_of_the_walls_top_are_furniture(rng)
     for kept in (s[0], s[2], s[3], s[4]):
         assert (out[kept] == WALL).all()
     assert report["storeys"]["0"]["free_standing"] == {"wall": len(cupboard[0])}
-    assert report["storeys"]["0"]["walls_top"] == pytest.approx(3.0)
+    assert report["storeys"]["0"]["ceilings"] == {"0": 3.0}
     # without the frame, the rail would be taken for furniture too
     out, _, _ = label_points(_model(), xyz, normals, cls, np.zeros(len(cls), dtype=np.int16),
                              settings=settings(LabelPoints))
@@ -130,6 +130,24 @@ def test_wall_points_standing_free_and_short_of_the_walls_top_are_furniture(rng)
     out, _, _ = label_points(_model(), xyz, normals, cls, np.zeros(len(cls), dtype=np.int16),
                              settings=settings(LabelPoints, column_cell=0.0), frame=frame)
     assert (out == WALL).all()
+
+
+def test_what_stands_free_is_measured_against_its_own_rooms_ceiling(rng):
+    """Two rooms under one storey: ceilings at 2.6 m (x < 3) and 3.2 m (x > 3), as the simulator's
+    and real rooms differ. A column reaching the low room's ceiling is a column; a 2.9 m cabinet
+    in the high room is furniture, though it reaches above the other room's ceiling."""
+    low, high = ((0.0, 0.1), (3.0, 0.1), (3.0, 4.0), (0.0, 4.0)), ((3.0, 0.1), (6.0, 0.1), (6.0, 4.0), (3.0, 4.0))
+    wall = Wall(id="w0", storey=0, start=(0.0, 0.0), end=(6.0, 0.0), thickness=0.2, height=3.2, base=0.0)
+    model = BuildingModel(storeys=(), walls=(wall,), spaces=(Space(id=0, storey=0, polygon=low, floor=0.0, ceiling=2.6),
+                                                             Space(id=1, storey=0, polygon=high, floor=0.0, ceiling=3.2)))
+    column = [np.vstack(p) for p in zip(*[_panel(rng, (1.5 + dx, 2.0), (0, 1), (1, 0), 0.3, 0.0, 2.6)
+                                          for dx in (0.0, 0.3)])]
+    cabinet = _panel(rng, (4.0, 1.5), (1, 0), (0, 1), 1.0, 0.0, 2.9)
+    cls, source, report = _label(model, [column, cabinet], [WALL, WALL])
+    s = _slices([column, cabinet])
+    assert (cls[s[0]] == WALL).all()
+    assert (cls[s[1]] == CLUTTER).all() and (np.asarray(SOURCES)[source[s[1]]] == "free_standing").all()
+    assert report["storeys"]["0"]["ceilings"] == {"0": 2.6, "1": 3.2}
 
 
 def test_the_examples_in_the_docstrings_hold():

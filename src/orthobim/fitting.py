@@ -473,20 +473,43 @@ def _nelder_mead_line(faces_by_wall, coord, thickness, xtol, ftol, max_iter, del
     return float(res.x[0]), t
 
 
-def walls_top(z: np.ndarray) -> float:
-    """How high a room's wall points reach: their 98th percentile, and the 2 % above it
-    extrapolated from the 2 % below (the top of points spread evenly up a wall, as their
-    maximum would be without the stray returns above the ceiling and through its seams).
+def walls_top(z: np.ndarray, bin_size: float, min_run: float) -> float:
+    """How high a room's own walls reach, from the heights ``z`` of its wall points.
 
-    >>> round(walls_top(np.linspace(0.0, 3.0, 1001)), 3)
+    From their median height up, in slices ``bin_size`` high, a slice is the walls' where it
+    holds at least half as many points as the median slice; the top is where the last run of
+    such slices at least ``min_run`` high ends. Above it lie stray returns, and the points of a
+    higher room's face of a shared wall that were given this room (thinner than its own walls),
+    with a dense line where that room's ceiling meets its wall: a run too short to be a wall.
+
+    >>> round(walls_top(np.linspace(0.0, 3.0, 3001), 0.02, 0.1), 3)
+    3.0
+    >>> z = np.r_[np.linspace(0.0, 3.0, 3001), np.linspace(3.0, 3.5, 60), np.full(20, 3.4)]
+    >>> round(walls_top(z, 0.02, 0.1), 2)  # a neighbour's face above, and its ceiling's corner
     3.0
     """
-    q96, q98 = np.quantile(z, [0.96, 0.98])
-    return float(2.0 * q98 - q96)
+    lo = float(np.median(z))
+    n = int(np.ceil((float(np.max(z)) - lo) / bin_size))
+    if n < 2:
+        return float(np.max(z))
+    counts, edges = np.histogram(z, bins=n, range=(lo, lo + n * bin_size))
+    full = float(np.median(counts))
+    dense = np.r_[False, counts >= 0.5 * full, False]
+    starts = np.flatnonzero(~dense[:-1] & dense[1:])
+    ends = np.flatnonzero(dense[:-1] & ~dense[1:])
+    long = (ends - starts) * bin_size >= min_run - 1e-9
+    end = int(ends[long][-1] if long.any() else ends[-1])  # the slice after the run
+    # the wall ends inside the slice that holds less than a full one's, as far up as its share
+    last = counts[end - 1] / full
+    if last < 1.0:
+        top = edges[end - 1] + bin_size * last
+    else:
+        top = edges[end] + (bin_size * counts[end] / full if end < n else 0.0)
+    return float(min(top, np.max(z)))
 
 
-def space_elevations(points: pd.DataFrame, mid: float | None = None,
-                     ceiling_below_walls: float | None = None) -> dict[int, dict]:
+def space_elevations(points: pd.DataFrame, mid: float | None = None, *, ceiling_below_walls: float,
+                     bin_size: float) -> dict[int, dict]:
     """Each space's floor and ceiling elevation: the median z of its floor and ceiling points.
 
     With ``mid`` (the storey's mid-height), only floor points below it and ceiling points above
@@ -494,10 +517,11 @@ def space_elevations(points: pd.DataFrame, mid: float | None = None,
     would otherwise make a ceiling at floor level.
 
     A space with no ceiling points (a scan without the ceiling, a cropped export) takes the top
-    of its own walls (:func:`walls_top`) as its ceiling (``ceiling_source`` "walls"), as
+    of its own walls (:func:`walls_top`, in slices ``bin_size`` high, a run of them
+    ``ceiling_below_walls`` high) as its ceiling (``ceiling_source`` "walls"), as
     separate_levels takes a storey's highest point; with no wall points either, None (the
     storey's ceiling). So does a space whose ceiling points lie more than
-    ``ceiling_below_walls`` below its walls' top (None: never), for a ceiling lies above its
+    ``ceiling_below_walls`` below its walls' top, for a ceiling lies above its
     walls: those points are the tops of cabinets and the heads of windows the classifier called
     ceiling, in a room whose ceiling was not scanned.
     """
@@ -507,7 +531,7 @@ def space_elevations(points: pd.DataFrame, mid: float | None = None,
         labelled = labelled[(above & (labelled["class"] == PointClass.CEILING)) | (~above & (labelled["class"] == PointClass.FLOOR))]
     stats = labelled.groupby(["space", "class"])["z"].agg(["median", "size"])
     walls = points[(points["space"] >= 0) & (points["class"] == PointClass.WALL)]
-    wall_top = walls.groupby("space")["z"].agg(lambda z: walls_top(z.to_numpy()))
+    wall_top = walls.groupby("space")["z"].agg(lambda z: walls_top(z.to_numpy(), bin_size, ceiling_below_walls))
     out = {}
     for s in np.unique(points["space"].to_numpy()):
         if s < 0:
@@ -515,8 +539,7 @@ def space_elevations(points: pd.DataFrame, mid: float | None = None,
         floor = stats.loc[(s, PointClass.FLOOR)] if (s, PointClass.FLOOR) in stats.index else None
         ceiling = stats.loc[(s, PointClass.CEILING)] if (s, PointClass.CEILING) in stats.index else None
         top = float(wall_top.loc[s]) if s in wall_top.index else None
-        if (ceiling is not None and top is not None and ceiling_below_walls is not None
-                and ceiling["median"] < top - ceiling_below_walls):
+        if ceiling is not None and top is not None and ceiling["median"] < top - ceiling_below_walls:
             ceiling = None
         top = top if ceiling is None else None
         out[int(s)] = {
@@ -864,7 +887,8 @@ def fit_model(
         info = table.get(plan.storey, {})
         floor = float(info.get("floor", np.nanmedian(local_xyz[sel, 2]) + z0)) - z0
         ceiling = float(info.get("ceiling", np.nanmax(local_xyz[sel, 2]) + z0)) - z0
-        elevations = space_elevations(pts, 0.5 * (floor + ceiling), settings.ceiling_below_walls)
+        elevations = space_elevations(pts, 0.5 * (floor + ceiling), ceiling_below_walls=settings.ceiling_below_walls,
+                                      bin_size=settings.noise)
         w, s, sl = assemble_storey(plan, fit, elevations, floor, ceiling, settings.min_wall_length)
         for slab in sl:
             if slab["kind"] == "floor":

@@ -18,11 +18,13 @@ panel standing in the room, from a cupboard's side. The model knows both:
   the door, and a door is wall among the four classes (as the paper annotated S3DIS).
 - **Standing free.** A point the classifier called wall, farther than ``free_reach`` from
   every fitted wall and inside one of the model's rooms, where nothing in its ``column_cell``
-  column of the plan reaches within ``tall_margin`` of the storey's walls' top, is furniture: a
+  column of the plan reaches within ``tall_margin`` of that room's ceiling, is furniture: a
   cupboard's side, a shelf's end, a screen between desks. Outside every room it is a wall the
   model missed (a corridor's end wall with its entrance door), and stays wall. Columns, beams and mullions reach the top and stay wall, as do the
   partition frames ``parse_spaces`` found (``frame``). Where no ceiling is seen, the classifier
-  calls much of the furniture wall: this is the model's answer to it.
+  calls much of the furniture wall: this is the model's answer to it. (Each room's own ceiling,
+  not one for the storey: rooms differ by half a metre, and in a scan cropped below the ceiling
+  the room's top is the crop's, which a tall cabinet stops 0.1-0.5 m short of.)
 
 Pure functions on arrays: :func:`label_points` for a model and its points, :func:`wall_face_points`
 and :func:`door_leaf_points` for one element.
@@ -70,8 +72,8 @@ class LabelPoints(Settings):
         A wall point farther than this from every fitted wall (across it, or beyond its ends), and
         this far inside a room of the model, stands free,
     tall_margin : float, metres
-        and is furniture where its column's points stop more than this below the walls' top
-        (the median top of the storey's fitted walls),
+        and is furniture where its column's points stop more than this below its room's
+        ceiling (the model's, which is the top of the room's walls where no ceiling was seen),
     column_cell : float, metres
         its column being the plan's cell of this size it lies in (0: the rule is off).
     """
@@ -201,22 +203,24 @@ def door_leaf_points(door: Opening, wall: Wall, xy: np.ndarray, z: np.ndarray, n
     return leaves
 
 
-def free_standing_points(xyz: np.ndarray, cls: np.ndarray, near_wall: np.ndarray, in_room: np.ndarray,
-                         top: float, *, cell: float, margin: float) -> np.ndarray:
+def free_standing_points(xyz: np.ndarray, cls: np.ndarray, near_wall: np.ndarray, top: np.ndarray, *,
+                         cell: float, margin: float) -> np.ndarray:
     """Which points of one storey the classifier called wall (``cls``) but stand free in a room:
-    not ``near_wall``, ``in_room``, in a plan cell of ``cell`` metres whose points (the ceiling's
-    aside) all stop more than ``margin`` below ``top`` (z, metres). Wall points outside every room
-    are a wall the model missed, not furniture.
+    not ``near_wall``, in a room whose ceiling is ``top`` (z, metres, per point; NaN outside every
+    room), in a plan cell of ``cell`` metres whose points (the ceiling's aside) all stop more than
+    ``margin`` below it. Wall points outside every room are a wall the model missed, not furniture.
 
     >>> xyz = np.array([[0.1, 0.1, 1.0], [0.1, 0.1, 1.8], [2.1, 0.1, 1.0], [2.1, 0.1, 2.9], [4.1, 0.1, 1.0],
     ...                 [6.1, 0.1, 1.0]])
-    >>> cls, room = np.full(6, 2), np.array([1, 1, 1, 1, 1, 0], bool)
+    >>> cls, top = np.full(6, 2), np.array([3.0, 3.0, 3.0, 3.0, 3.0, np.nan])
     >>> near = np.array([0, 0, 0, 0, 1, 0], bool)
-    >>> free_standing_points(xyz, cls, near, room, 3.0, cell=0.25, margin=0.4).tolist()
+    >>> free_standing_points(xyz, cls, near, top, cell=0.25, margin=0.4).tolist()
     [True, True, False, False, False, False]
     """
     reach = _reach(np.floor(xyz[:, :2] / cell).astype(np.int64), np.where(cls != PointClass.CEILING, xyz[:, 2], -np.inf))
-    return (cls == PointClass.WALL) & ~near_wall & in_room & (reach < top - margin)
+    with np.errstate(invalid="ignore"):
+        short = reach < top - margin  # NaN (no room): False
+    return (cls == PointClass.WALL) & ~near_wall & short
 
 
 def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls: np.ndarray, storey: np.ndarray,
@@ -232,7 +236,8 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
     source : ndarray of int8
         What decided each class: an index into :data:`SOURCES`.
     report : dict
-        Per storey: ``walls`` and ``doors`` looked at, ``leaves`` found, ``walls_top`` (z), and
+        Per storey: ``walls`` and ``doors`` looked at, ``leaves`` found, ``ceilings`` (each
+        room's, z, as the free-standing rule took them), and
         per rule the points it relabelled, by the class it took them from.
     """
     p = settings
@@ -244,11 +249,10 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
     for level in sorted({w.storey for w in model.walls}, key=str):
         mine = np.flatnonzero(np.asarray(storey) == level)
         index = _Index(xyz[mine, :2])
-        here = {"walls": 0, "doors": 0, "leaves": 0, "walls_top": None, "wall_face": {}, "door_leaf": {},
+        here = {"walls": 0, "doors": 0, "leaves": 0, "ceilings": {}, "wall_face": {}, "door_leaf": {},
                 "free_standing": {}}
         on_face = np.zeros(len(out), dtype=bool)
         near_wall = np.zeros(len(out), dtype=bool)
-        tops = []
         for wall in (w for w in model.walls if w.storey == level):
             here["walls"] += 1
             start, d, n, length = wall_axes(wall)
@@ -262,14 +266,15 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             along, across = rel @ d, rel @ n
             near_wall[take[(along >= -p.free_reach) & (along <= length + p.free_reach)
                            & (np.abs(across) <= wall.thickness / 2.0 + p.free_reach)]] = True
-            tops.append((wall.base or 0.0) + _height(wall))
         free = np.zeros(len(out), dtype=bool)
-        if p.column_cell > 0 and tops and len(mine):
-            here["walls_top"] = round(float(np.median(tops)), 3)
-            rooms = shapely.union_all([shapely.Polygon(sp.polygon).buffer(-p.free_reach) for sp in model.spaces
-                                       if sp.storey == level and len(sp.polygon) >= 3])
-            in_room = shapely.contains_xy(rooms, xyz[mine, 0], xyz[mine, 1])
-            hit = free_standing_points(xyz[mine], out[mine], near_wall[mine], in_room, float(np.median(tops)),
+        rooms = [sp for sp in model.spaces if sp.storey == level and len(sp.polygon) >= 3 and sp.ceiling is not None]
+        if p.column_cell > 0 and rooms and len(mine):
+            top = np.full(len(mine), np.nan)
+            for sp in rooms:
+                inside = shapely.contains_xy(shapely.Polygon(sp.polygon).buffer(-p.free_reach), xyz[mine, 0], xyz[mine, 1])
+                top[inside] = np.fmax(top[inside], sp.ceiling)
+                here["ceilings"][str(sp.id)] = round(float(sp.ceiling), 3)
+            hit = free_standing_points(xyz[mine], out[mine], near_wall[mine], top,
                                        cell=p.column_cell, margin=p.tall_margin)
             free[mine[hit]] = True
             if frame is not None:
