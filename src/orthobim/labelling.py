@@ -124,11 +124,6 @@ def _reach(cells: np.ndarray, height: np.ndarray) -> np.ndarray:
     return top[column]
 
 
-def _height(wall: Wall) -> float:
-    """How high the wall reaches above its base: its height, or a face's where one was seen higher."""
-    return max([wall.height] + [f for f in (wall.face_heights or ()) if f is not None])
-
-
 def wall_face_points(wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndarray, *, band: float,
                      angle: float) -> np.ndarray:
     """Which of the points ``xy``, ``z`` (world) with ``normals`` lie on a face of ``wall``: within
@@ -147,7 +142,7 @@ def wall_face_points(wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndar
     rel = xy - start
     along, off = rel @ d, np.abs(np.abs(rel @ n) - wall.thickness / 2.0)
     h = z - (wall.base if wall.base is not None else 0.0)
-    height = _height(wall)
+    height = wall.reach
     facing = np.abs(normals[:, :2] @ n) >= np.cos(np.radians(angle))
     return (along >= 0) & (along <= length) & (off <= band) & (h >= 0) & (h <= height) & facing
 

@@ -351,6 +351,15 @@ class Wall:
     KEYS = ("id", "spaces", "exterior", "thickness", "thickness_source", "storey", "start", "end", "length",
             "height", "base", "face_heights", "n_points", "residual", "line", "start_line", "end_line")
 
+    @property
+    def reach(self) -> float:
+        """How high the wall reaches above its base: its height, or a face's where one was seen higher.
+
+        >>> Wall(id="w", storey=0, start=(0, 0), end=(1, 0), thickness=0.2, height=2.6, face_heights=(2.6, 3.1)).reach
+        3.1
+        """
+        return max([self.height] + [f for f in (self.face_heights or ()) if f is not None])
+
     @classmethod
     def from_dict(cls, data, check: _Check, index: int) -> "Wall":
         where = _label("wall", data.get("id") if isinstance(data, Mapping) else None, index)

@@ -194,9 +194,7 @@ def select_wall_points(wall: Wall, xy: np.ndarray, z: np.ndarray, rooms: tuple[i
                        face_band: float) -> WallPoints:
     """The points of ``xy``, ``z`` (world) within the wall's box grown by ``face_band`` (``margin`` outside and above)."""
     along, across, h, length = _in_wall(wall, xy, z)
-    height = wall.height
-    if wall.face_heights:
-        height = max([height] + [f for f in wall.face_heights if f is not None])
+    height = wall.reach
     reach = [wall.thickness / 2.0 + (margin if r < 0 else face_band) for r in rooms]
     # above its fitted top too: a wall fitted short (no ceiling seen) still shows its lintels
     sel = ((along >= 0) & (along <= length) & (h >= 0) & (h <= height + margin)
