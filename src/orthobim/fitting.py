@@ -626,21 +626,25 @@ def prepare_plan(plan: Plan, local_xy: np.ndarray, points: pd.DataFrame, *, sett
 
     evidence, thin = {}, 0
     for g in groups.values():
-        reveals = np.concatenate(g["reveals"])
-        t = outer_face(reveals, p.min_reveal_points, p.reveal_cluster, window=p.noise, span=p.reveal_span)
-        found = {"thickness": t, "source": "reveals", "n_points": int(len(reveals))} if t is not None else None
-        if found is not None and t < p.min_exterior_thickness:
-            thin, found = thin + len(g["walls"]), None
-        if found is None:
-            depth = np.concatenate(g["depth"])
-            t = facade_depth(depth, np.concatenate(g["along"]), np.concatenate(g["z"]),
-                             min_points=p.min_face_points, window=p.noise, extent=p.facade_extent)
-            found = {"thickness": t, "source": "facade", "n_points": int(len(depth))} if t is not None else None
-            if found is not None and t < p.min_exterior_thickness:
-                thin, found = thin + len(g["walls"]), None
-        if found is not None:
+        reveals, depth = np.concatenate(g["reveals"]), np.concatenate(g["depth"])
+        # the reveals first, else the façade; each measured only if the one before gave nothing usable
+        measures = (
+            ("reveals", len(reveals), lambda: outer_face(reveals, p.min_reveal_points, p.reveal_cluster,
+                                                         window=p.noise, span=p.reveal_span)),
+            ("facade", len(depth), lambda: facade_depth(depth, np.concatenate(g["along"]), np.concatenate(g["z"]),
+                                                        min_points=p.min_face_points, window=p.noise,
+                                                        extent=p.facade_extent)),
+        )
+        for source, n_points, measure in measures:
+            t = measure()
+            if t is None:
+                continue
+            if t < p.min_exterior_thickness:  # a noisy scan's tail beyond the face, or a board's edge
+                thin += len(g["walls"])
+                continue
             for i in g["walls"]:
-                evidence[i] = dict(found)
+                evidence[i] = {"thickness": t, "source": source, "n_points": int(n_points)}
+            break
     return {"faces": faces, "evidence": evidence, "thin_evidence": thin}
 
 
