@@ -155,7 +155,11 @@ def grid_footprint(
         if k_open > 1:
             square = np.ones((k_open, k_open), dtype=bool)
             kept = ndimage.binary_opening(padded, square)
-            padded = _touching(ndimage.binary_opening(ndimage.binary_fill_holes(padded), square), kept)
+            # filled first, the cells' holes are filled already: what the opening keeps is the room
+            if not fill_first:
+                padded = _touching(ndimage.binary_opening(ndimage.binary_fill_holes(padded), square), kept)
+            else:
+                padded = kept
         occupied = padded[pad:-pad, pad:-pad]
     occupied = ndimage.binary_fill_holes(occupied)
     labels, n = ndimage.label(occupied)
