@@ -150,6 +150,47 @@ def test_what_stands_free_is_measured_against_its_own_rooms_ceiling(rng):
     assert report["storeys"]["0"]["ceilings"] == {"0": 2.6, "1": 3.2}
 
 
+def _fitted(residual):
+    """A wall along y = 0 fitted to points 5 mm about its faces, a second along x = 6 (a corner), the room north."""
+    south = Wall(id="w0", storey=0, start=(0.0, 0.0), end=(6.0, 0.0), thickness=0.2, height=3.0, base=0.0,
+                 residual=residual)
+    east = Wall(id="w1", storey=0, start=(6.1, -0.1), end=(6.1, 4.0), thickness=0.2, height=3.0, base=0.0,
+                residual=residual)
+    room = Space(id=0, storey=0, polygon=((0.0, 0.1), (6.0, 0.1), (6.0, 4.0), (0.0, 4.0)), floor=0.0, ceiling=3.0)
+    return BuildingModel(storeys=(), walls=(south, east), spaces=(room,))
+
+
+def test_near_a_face_fitted_tight_a_leaning_normal_is_the_walls_and_what_stands_out_is_furniture(rng):
+    """The wall's points lie within 5 mm of its face. Where a desk touches it, their normals lean
+    45 degrees: still the wall's. A cupboard's side against it, 4-15 cm out and 1.2 m high, called
+    wall, is furniture; a pilaster as far out but up to the ceiling is the building's, and so is
+    the other wall's face at the corner, and what lies outside the building."""
+    face = _panel(rng, (0.0, 0.1), (1, 0), (0, 1), 6.0, 0.0, 3.0, n=4000)
+    face[0][:, 1] += rng.normal(0.0, 0.005, len(face[0]))
+    leaning = _panel(rng, (1.0, 0.1), (1, 0), (0.7071, 0.7071), 1.0, 0.7, 0.8)
+    side = _panel(rng, (3.0, 0.14), (0, 1), (1, 0), 0.11, 0.0, 1.2)
+    pilaster = _panel(rng, (4.5, 0.14), (0, 1), (1, 0), 0.11, 0.0, 3.0)
+    corner = _panel(rng, (6.0, 0.15), (0, 1), (1, 0), 0.1, 0.0, 1.2)  # the east wall's face, 5-15 cm from the south's
+    outside = _panel(rng, (2.0, -0.2), (0, 1), (1, 0), 0.1, 0.0, 1.2)  # beyond the exterior face: no room there
+    parts = [face, leaning, side, pilaster, corner, outside]
+    classes = [WALL, CLUTTER, WALL, WALL, WALL, WALL]
+    cls, source, report = _label(_fitted(0.005), parts, classes)
+    s = _slices(parts)
+    names = np.asarray(SOURCES)[source]
+    assert (cls[s[1]] == WALL).all() and (names[s[1]] == "wall_face").all()
+    assert (cls[s[2]] == CLUTTER).mean() > 0.95 and (names[s[2]][cls[s[2]] == CLUTTER] == "in_front").all()
+    for kept in (s[0], s[3], s[4], s[5]):
+        assert (cls[kept] == WALL).all()
+    assert report["storeys"]["0"]["in_front"] == {"wall": int((cls[s[2]] == CLUTTER).sum())}
+    # a wall fitted loosely (5 cm of residual) says nothing of what stands 4-15 cm out
+    cls, _, _ = _label(_fitted(0.05), parts, classes)
+    assert (cls[s[2]] == WALL).all()
+    # nor one with no points of its own, nor with the rules off
+    for model, overrides in ((_fitted(None), {}), (_fitted(0.005), {"face_lean": 0.0, "proud_fit": 0.0})):
+        cls, source, _ = _label(model, parts, classes, **overrides)
+        assert (cls[s[1]] == CLUTTER).all() and (cls[s[2]] == WALL).all()
+
+
 def test_the_examples_in_the_docstrings_hold():
     import doctest
 

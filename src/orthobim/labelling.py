@@ -9,7 +9,15 @@ panel standing in the room, from a cupboard's side. The model knows both:
   within ``face_angle`` of the wall's, lies on the wall: wall, whatever the classifier called
   it. Furniture against the wall faces it with its back, which the scanner does not see; its
   sides and tops face elsewhere. Deeper inside the wall's box is not looked at: where a wall
-  was fitted too thick, the fronts of the furniture against it are there.
+  was fitted too thick, the fronts of the furniture against it are there. Nearer still, within
+  ``face_fit`` times the wall's fit residual of its face (the scatter of the wall's own points
+  about it), a point facing across it within ``face_lean`` is the wall's too: where furniture
+  touches the wall, a point's neighbourhood takes in both, and its normal leans half-way.
+- **Standing out of a face.** A point the classifier called wall, in front of a fitted wall's face
+  that faces a room, by more than ``proud_fit`` times the wall's fit residual and no more than
+  ``free_reach``, is furniture against the wall: a cupboard's side, a shelf's end, a radiator.
+  The wall's own points scatter about its face by its residual: a face fitted to them is where
+  they are. (A point nearer another wall's face, as at a corner, is that wall's.)
 - **A door's open leaf.** A leaf turns on a hinge at one of its door's jambs, on the side of
   either face: its points lie on one line through the hinge, no longer than the door is wide,
   and face across that line. A line of such points from one hinge, spanning ``min_leaf_span``
@@ -46,7 +54,7 @@ from orthobim.settings import Settings, number
 log = logging.getLogger("orthobim.label_points")
 
 #: What decided each point's final class (the ``label_source`` column's categories).
-SOURCES = ("classifier", "wall_face", "door_leaf", "free_standing")
+SOURCES = ("classifier", "wall_face", "door_leaf", "free_standing", "in_front")
 
 
 @dataclass(frozen=True)
@@ -60,6 +68,13 @@ class LabelPoints(Settings):
         residual and the scan's noise).
     face_angle : float, degrees
         ... if its normal is within this of the wall's (0: the rule is off).
+    face_fit : float
+        A point within this many of the wall's fit residuals (RMS) of its face ...
+    face_lean : float, degrees
+        ... is the wall's if its normal is within this of the wall's (0: the rule is off).
+    proud_fit : float
+        A point called wall standing out of a wall's face into a room by more than this many of
+        the wall's fit residuals (and no more than ``free_reach``) is furniture (0: the rule is off).
     leaf_band : float, metres
         A door leaf's points lie within this of its line.
     leaf_angle : float, degrees
@@ -81,6 +96,9 @@ class LabelPoints(Settings):
     GROUP = "label_points"
     face_band: float = number(low=0, unit="m")
     face_angle: float = number(low=0, high=90, unit="deg")
+    face_fit: float = number(low=0)
+    face_lean: float = number(low=0, high=90, unit="deg")
+    proud_fit: float = number(low=0)
     leaf_band: float = number(low=0, low_open=True, unit="m")
     leaf_angle: float = number(low=0, high=90, unit="deg")
     min_leaf_span: float = number(low=0, high=1)
@@ -227,7 +245,7 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
     -------
     cls : ndarray of int8
         ``cls`` with the points on a wall's face and on an open door's leaf made wall, and the
-        wall points standing free made clutter.
+        wall points standing free or out of a wall's face made clutter.
     source : ndarray of int8
         What decided each class: an index into :data:`SOURCES`.
     report : dict
@@ -245,9 +263,13 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
         mine = np.flatnonzero(np.asarray(storey) == level)
         index = _Index(xyz[mine, :2])
         here = {"walls": 0, "doors": 0, "leaves": 0, "ceilings": {}, "wall_face": {}, "door_leaf": {},
-                "free_standing": {}}
+                "free_standing": {}, "in_front": {}}
         on_face = np.zeros(len(out), dtype=bool)
         near_wall = np.zeros(len(out), dtype=bool)
+        nearest = np.full(len(out), np.inf)  # how far from the nearest face, in the span of its wall
+        proud = np.zeros(len(out), dtype=bool)  # ... and standing out of it into a room
+        rooms_here = shapely.union_all([shapely.Polygon(sp.polygon) for sp in model.spaces
+                                        if sp.storey == level and len(sp.polygon) >= 3])
         for wall in (w for w in model.walls if w.storey == level):
             here["walls"] += 1
             start, d, n, length = wall_axes(wall)
@@ -261,6 +283,22 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             along, across = rel @ d, rel @ n
             near_wall[take[(along >= -p.free_reach) & (along <= length + p.free_reach)
                            & (np.abs(across) <= wall.thickness / 2.0 + p.free_reach)]] = True
+            off, fit = np.abs(across) - wall.thickness / 2.0, wall.residual
+            h = xyz[take, 2] - (wall.base if wall.base is not None else 0.0)
+            span = (along >= 0) & (along <= length) & (h >= 0) & (h <= wall.reach)
+            if fit and p.face_fit > 0 and p.face_lean > 0:
+                leaning = np.abs(normals[take, :2] @ n) >= np.cos(np.radians(p.face_lean))
+                on_face[take[span & (np.abs(off) <= p.face_fit * fit) & leaning]] = True
+            closer = span & (np.abs(off) < nearest[take])
+            nearest[take[closer]] = np.abs(off[closer])
+            out_of = np.zeros(len(take), dtype=bool)
+            if fit and p.proud_fit > 0:
+                probe = start + d * length * np.array([0.25, 0.5, 0.75])[:, None]
+                for side in (-1, 1):
+                    room = shapely.contains_xy(rooms_here, *(probe + side * n * (wall.thickness / 2.0 + p.face_band)).T)
+                    if room.any():
+                        out_of |= (np.sign(across) == side) & (off > p.proud_fit * fit) & (off <= p.free_reach)
+            proud[take[closer]] = out_of[closer]
         free = np.zeros(len(out), dtype=bool)
         rooms = [sp for sp in model.spaces if sp.storey == level and len(sp.polygon) >= 3 and sp.ceiling is not None]
         if p.column_cell > 0 and rooms and len(mine):
@@ -287,17 +325,33 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
                     here["leaves"] += 1
         on_leaf &= ~on_face
         free &= ~on_face & ~on_leaf
+        if proud.any():
+            # what stands in front of a face up to its room's ceiling is the building's: a pilaster,
+            # a beam, a window's trim; furniture stops short of it
+            ahead = np.flatnonzero(proud & (out != PointClass.CEILING))
+            ceiling = np.full(len(ahead), np.nan)
+            for sp in rooms:
+                inside = shapely.contains_xy(shapely.Polygon(sp.polygon), xyz[ahead, 0], xyz[ahead, 1])
+                ceiling[inside] = np.fmax(ceiling[inside], sp.ceiling)
+            reach = _reach(np.floor(xyz[ahead, :2] / p.column_cell).astype(np.int64), xyz[ahead, 2])
+            with np.errstate(invalid="ignore"):
+                proud[ahead[~(reach < ceiling - p.tall_margin)]] = False
+        proud &= (out == PointClass.WALL) & ~on_face & ~on_leaf & ~free
+        if frame is not None:
+            proud &= ~np.asarray(frame, dtype=bool)
         for rule, mask, to, code in (("wall_face", on_face, PointClass.WALL, 1),
                                      ("door_leaf", on_leaf, PointClass.WALL, 2),
-                                     ("free_standing", free, PointClass.CLUTTER, 3)):
+                                     ("free_standing", free, PointClass.CLUTTER, 3),
+                                     ("in_front", proud, PointClass.CLUTTER, 4)):
             changed = mask & (out != to)
             was, count = np.unique(out[changed], return_counts=True)
             here[rule] = {PointClass(int(c)).name.lower(): int(k) for c, k in zip(was, count)}
             out[changed] = to
             source[changed] = code
         log.info("storey %s: %d points on %d walls' faces and %d on %d door leaves (of %d doors) made wall, "
-                 "%d standing free of them clutter", level, sum(here["wall_face"].values()), here["walls"],
-                 sum(here["door_leaf"].values()), here["leaves"], here["doors"], sum(here["free_standing"].values()))
+                 "%d standing free of them and %d out of their faces clutter", level, sum(here["wall_face"].values()),
+                 here["walls"], sum(here["door_leaf"].values()), here["leaves"], here["doors"],
+                 sum(here["free_standing"].values()), sum(here["in_front"].values()))
         report["storeys"][str(level)] = here
     report["relabelled"] = int((source > 0).sum())
     return out, source, report
