@@ -304,6 +304,7 @@ label_points:
   face_fit: 2.0               # a point within this many of the wall's fit residuals (RMS) of its face ...
   face_lean: 60               # ... facing across it within this (degrees) is wall too (0: off)
   proud_fit: 4.0              # a point called wall out of a wall's face into a room by more than this many residuals, up to free_reach, is furniture (0: off)
+  reveals: true               # a point inside a wall's box in one of its doors' or windows' openings (face_band out) is wall
   leaf_band: 0.05             # an open door leaf's points lie this near its line through a hinge (m)
   leaf_angle: 20              # facing across that line, on a vertical surface, within this (degrees)
   min_leaf_span: 0.6          # spanning this fraction of the door's width and height (0: off)

@@ -191,10 +191,36 @@ def test_near_a_face_fitted_tight_a_leaning_normal_is_the_walls_and_what_stands_
         assert (cls[s[1]] == CLUTTER).all() and (cls[s[2]] == WALL).all()
 
 
+def test_a_reveal_called_clutter_is_its_openings_but_the_doorways_floor_and_a_chair_before_it_are_not(rng):
+    """A window at x 1.5-2.5 (sill 0.9, head 2.1) and a door at x 4-5 in the wall along y = 0."""
+    window = Opening(wall="w0", kind="window", position=2.0, width=1.0, sill=0.9, head=2.1)
+    door = Opening(wall="w0", kind="door", position=4.5, width=1.0, sill=0.0, head=2.1)
+    model = _model()
+    model = BuildingModel(storeys=(), walls=model.walls, spaces=model.spaces, openings=(window, door))
+    reveal = _panel(rng, (1.5, -0.1), (0, 1), (1, 0), 0.2, 0.9, 2.1)  # the window's west jamb, across the wall
+    sill = [np.column_stack([rng.uniform(1.5, 2.5, 200), rng.uniform(-0.1, 0.1, 200), np.full(200, 0.9)]),
+            np.tile([0.0, 0.0, 1.0], (200, 1))]
+    doorway = [np.column_stack([rng.uniform(4.0, 5.0, 200), rng.uniform(-0.1, 0.1, 200), np.zeros(200)]),
+               np.tile([0.0, 0.0, 1.0], (200, 1))]
+    chair = _panel(rng, (4.5, 0.3), (1, 0), (0, 1), 0.5, 0.4, 0.9)  # 20 cm before the door, in the room
+    below = _panel(rng, (1.5, -0.1), (0, 1), (1, 0), 0.2, 0.2, 0.7)  # under the sill: no opening there
+    parts = [reveal, sill, doorway, chair, below]
+    classes = [CLUTTER, CLUTTER, int(PointClass.FLOOR), CLUTTER, CLUTTER]
+    cls, source, report = _label(model, parts, classes)
+    s = _slices(parts)
+    names = np.asarray(SOURCES)[source]
+    for made in (s[0], s[1]):
+        assert (cls[made] == WALL).all() and (names[made] == "in_opening").all()
+    assert (cls[s[2]] == int(PointClass.FLOOR)).all() and (cls[s[3]] == CLUTTER).all() and (cls[s[4]] == CLUTTER).all()
+    assert report["storeys"]["0"]["in_opening"] == {"clutter": len(reveal[0]) + len(sill[0])}
+    cls, _, _ = _label(model, parts, classes, reveals=False)
+    assert (cls[s[0]] == CLUTTER).all()
+
+
 def test_the_examples_in_the_docstrings_hold():
     import doctest
 
     import orthobim.labelling
 
     result = doctest.testmod(orthobim.labelling)
-    assert result.attempted >= 4 and result.failed == 0
+    assert result.attempted >= 5 and result.failed == 0

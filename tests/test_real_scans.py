@@ -159,8 +159,8 @@ def test_s3dis_room_labelled_from_its_model(s3dis, s3dis_openings):
     leaves (each standing at about 85 degrees into the room from its jamb), and the sides of the
     bookcases wall: 0.887 overall. On the fitted walls' faces and on the two leaves the model
     finds, they are wall (a door is wall among the four classes); what stands free of the walls
-    and short of their top, inside the room, is clutter: 0.932 today (wall F1 0.927, clutter
-    0.918), where 0.90 is the target."""
+    and short of their top, inside the room, is clutter; so are the reveals of the openings it
+    finds: 0.937 today (clutter F1 0.925), where 0.90 is the target."""
     points = s3dis["points"]
     cls, source, report = label_points(s3dis_openings, points[["x", "y", "z"]].to_numpy(),
                                        points[["nx", "ny", "nz"]].to_numpy(), points["class"].to_numpy(),
@@ -176,9 +176,12 @@ def test_s3dis_room_labelled_from_its_model(s3dis, s3dis_openings):
     assert f1["wall"] >= 0.91 and f1["clutter"] >= 0.90
     # what the model relabelled is nearly all right in the labels
     names = np.asarray(SOURCES)[source]
-    made_wall, made_clutter = np.isin(names, ["wall_face", "door_leaf"]), names == "free_standing"
+    made_wall, made_clutter = np.isin(names, ["wall_face", "door_leaf", "in_opening"]), names == "free_standing"
     assert (gt[made_wall] == PointClass.WALL).mean() >= 0.9  # 0.962
     assert 200 <= made_clutter.sum() <= 500 and (gt[made_clutter] == PointClass.CLUTTER).mean() >= 0.8
+    # the room's walls bow, and what stands out of them up to the ceiling (window trims, a
+    # pilaster) is the building's: few points stand out of a face short of it
+    assert (names == "in_front").sum() <= 60  # 28
 
 
 def test_s3dis_room_is_one_space_with_four_walls(s3dis):

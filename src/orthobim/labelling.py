@@ -18,6 +18,10 @@ panel standing in the room, from a cupboard's side. The model knows both:
   ``free_reach``, is furniture against the wall: a cupboard's side, a shelf's end, a radiator.
   The wall's own points scatter about its face by its residual: a face fitted to them is where
   they are. (A point nearer another wall's face, as at a corner, is that wall's.)
+- **In an opening.** A point inside a wall's box, in a door's or window's opening found in it
+  (``face_band`` beyond its jambs, sill and head), called clutter, is the opening's: its reveal, its frame, the glass or the closed leaf set
+  in it, which are wall among the four classes (as the paper annotated S3DIS). The classifier
+  sees a reveal's narrow strip as clutter.
 - **A door's open leaf.** A leaf turns on a hinge at one of its door's jambs, on the side of
   either face: its points lie on one line through the hinge, no longer than the door is wide,
   and face across that line. A line of such points from one hinge, spanning ``min_leaf_span``
@@ -49,12 +53,12 @@ import shapely
 
 from orthobim.model import BuildingModel, Opening, Wall, wall_axes
 from orthobim.schema import PointClass
-from orthobim.settings import Settings, number
+from orthobim.settings import Settings, flag, number
 
 log = logging.getLogger("orthobim.label_points")
 
 #: What decided each point's final class (the ``label_source`` column's categories).
-SOURCES = ("classifier", "wall_face", "door_leaf", "free_standing", "in_front")
+SOURCES = ("classifier", "wall_face", "door_leaf", "free_standing", "in_front", "in_opening")
 
 
 @dataclass(frozen=True)
@@ -75,6 +79,8 @@ class LabelPoints(Settings):
     proud_fit : float
         A point called wall standing out of a wall's face into a room by more than this many of
         the wall's fit residuals (and no more than ``free_reach``) is furniture (0: the rule is off).
+    reveals : bool
+        Whether a point inside a wall's box in one of its openings is wall.
     leaf_band : float, metres
         A door leaf's points lie within this of its line.
     leaf_angle : float, degrees
@@ -99,6 +105,7 @@ class LabelPoints(Settings):
     face_fit: float = number(low=0)
     face_lean: float = number(low=0, high=90, unit="deg")
     proud_fit: float = number(low=0)
+    reveals: bool = flag()
     leaf_band: float = number(low=0, low_open=True, unit="m")
     leaf_angle: float = number(low=0, high=90, unit="deg")
     min_leaf_span: float = number(low=0, high=1)
@@ -163,6 +170,24 @@ def wall_face_points(wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndar
     height = wall.reach
     facing = np.abs(normals[:, :2] @ n) >= np.cos(np.radians(angle))
     return (along >= 0) & (along <= length) & (off <= band) & (h >= 0) & (h <= height) & facing
+
+
+def opening_points(opening: Opening, wall: Wall, xy: np.ndarray, z: np.ndarray, *, band: float) -> np.ndarray:
+    """Which of the points ``xy``, ``z`` (world) lie in ``opening`` of ``wall``: inside the wall's box
+    (between its faces), within ``band`` of the opening's jambs, sill and head.
+
+    >>> wall = Wall(id="w", storey=0, start=(0.0, 0.0), end=(4.0, 0.0), thickness=0.3, height=3.0, base=0.0)
+    >>> window = Opening(wall="w", kind="window", position=2.0, width=1.0, sill=0.9, head=2.1)
+    >>> xy = np.array([[1.6, 0.05], [1.6, 0.05], [2.7, 0.05], [2.0, 0.4]])
+    >>> opening_points(window, wall, xy, np.array([1.0, 0.5, 1.0, 1.0]), band=0.05).tolist()
+    [True, False, False, False]
+    """
+    start, d, n, _ = wall_axes(wall)
+    rel = xy - start
+    along, across = rel @ d - opening.position, np.abs(rel @ n)
+    h = z - (wall.base if wall.base is not None else 0.0)
+    return ((np.abs(along) <= opening.width / 2.0 + band) & (across <= wall.thickness / 2.0)
+            & (h >= opening.sill - band) & (h <= opening.head + band))
 
 
 def door_leaf_points(door: Opening, wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndarray,
@@ -244,7 +269,7 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
     Returns
     -------
     cls : ndarray of int8
-        ``cls`` with the points on a wall's face and on an open door's leaf made wall, and the
+        ``cls`` with the points on a wall's face, in its openings and on an open door's leaf made wall, and the
         wall points standing free or out of a wall's face made clutter.
     source : ndarray of int8
         What decided each class: an index into :data:`SOURCES`.
@@ -263,7 +288,7 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
         mine = np.flatnonzero(np.asarray(storey) == level)
         index = _Index(xyz[mine, :2])
         here = {"walls": 0, "doors": 0, "leaves": 0, "ceilings": {}, "wall_face": {}, "door_leaf": {},
-                "free_standing": {}, "in_front": {}}
+                "free_standing": {}, "in_front": {}, "in_opening": {}}
         on_face = np.zeros(len(out), dtype=bool)
         near_wall = np.zeros(len(out), dtype=bool)
         nearest = np.full(len(out), np.inf)  # how far from the nearest face, in the span of its wall
@@ -312,6 +337,14 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             free[mine[hit]] = True
             if frame is not None:
                 free &= ~np.asarray(frame, dtype=bool)
+        in_opening = np.zeros(len(out), dtype=bool)
+        if p.reveals:
+            for opening in (o for o in model.openings if walls[o.wall].storey == level):
+                wall = walls[opening.wall]
+                start, d, _, _ = wall_axes(wall)
+                centre = start + d * opening.position
+                take = mine[index.box(*_corners([centre], opening.width / 2.0 + wall.thickness + p.face_band))]
+                in_opening[take[opening_points(opening, wall, xyz[take, :2], xyz[take, 2], band=p.face_band)]] = True
         on_leaf = np.zeros(len(out), dtype=bool)
         if p.min_leaf_span > 0:
             for door in (o for o in model.openings if o.kind == "door" and walls[o.wall].storey == level):
@@ -324,7 +357,8 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
                     on_leaf[take[leaf]] = True
                     here["leaves"] += 1
         on_leaf &= ~on_face
-        free &= ~on_face & ~on_leaf
+        in_opening &= (out == PointClass.CLUTTER) & ~on_face & ~on_leaf  # not a doorway's floor, nor the ceiling
+        free &= ~on_face & ~on_leaf & ~in_opening
         if proud.any():
             # what stands in front of a face up to its room's ceiling is the building's: a pilaster,
             # a beam, a window's trim; furniture stops short of it
@@ -336,11 +370,12 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             reach = _reach(np.floor(xyz[ahead, :2] / p.column_cell).astype(np.int64), xyz[ahead, 2])
             with np.errstate(invalid="ignore"):
                 proud[ahead[~(reach < ceiling - p.tall_margin)]] = False
-        proud &= (out == PointClass.WALL) & ~on_face & ~on_leaf & ~free
+        proud &= (out == PointClass.WALL) & ~on_face & ~on_leaf & ~free & ~in_opening
         if frame is not None:
             proud &= ~np.asarray(frame, dtype=bool)
         for rule, mask, to, code in (("wall_face", on_face, PointClass.WALL, 1),
                                      ("door_leaf", on_leaf, PointClass.WALL, 2),
+                                     ("in_opening", in_opening, PointClass.WALL, 5),
                                      ("free_standing", free, PointClass.CLUTTER, 3),
                                      ("in_front", proud, PointClass.CLUTTER, 4)):
             changed = mask & (out != to)
@@ -348,9 +383,10 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             here[rule] = {PointClass(int(c)).name.lower(): int(k) for c, k in zip(was, count)}
             out[changed] = to
             source[changed] = code
-        log.info("storey %s: %d points on %d walls' faces and %d on %d door leaves (of %d doors) made wall, "
-                 "%d standing free of them and %d out of their faces clutter", level, sum(here["wall_face"].values()),
-                 here["walls"], sum(here["door_leaf"].values()), here["leaves"], here["doors"],
+        log.info("storey %s: %d points on %d walls' faces, %d in their openings and %d on %d door leaves (of %d "
+                 "doors) made wall, %d standing free of them and %d out of their faces clutter", level,
+                 sum(here["wall_face"].values()), here["walls"], sum(here["in_opening"].values()),
+                 sum(here["door_leaf"].values()), here["leaves"], here["doors"],
                  sum(here["free_standing"].values()), sum(here["in_front"].values()))
         report["storeys"][str(level)] = here
     report["relabelled"] = int((source > 0).sum())
