@@ -304,13 +304,14 @@ label_points:
   face_fit: 2.0               # a point within this many of the wall's fit residuals (RMS) of its face ...
   face_lean: 60               # ... facing across it within this (degrees) is wall too (0: off)
   proud_fit: 4.0              # a point called wall out of a wall's face into a room by more than this many residuals, up to free_reach, is furniture (0: off)
-  reveals: true               # a point inside a wall's box in one of its doors' or windows' openings (face_band out) is wall
+  reveals: true               # a point called clutter inside a wall's box in one of its doors' or windows' openings (face_band beyond their edges) is wall
   leaf_band: 0.05             # an open door leaf's points lie this near its line through a hinge (m)
   leaf_angle: 20              # facing across that line, on a vertical surface, within this (degrees)
   min_leaf_span: 0.6          # spanning this fraction of the door's width and height (0: off)
   leaf_open: 15               # opened at least this from closed and from flat on the wall (degrees)
   free_reach: 0.15            # a point called wall farther than this from every fitted wall (m) ...
   tall_margin: 0.3            # ... whose plan cell's points stop this far below its room's ceiling (m) is furniture
+  cut_margin: 0.1             # ... or this far, where no ceiling was seen and the room's top is its walls' (a cut scan)
   column_cell: 0.25           # that plan cell (m; 0: off)
 
 # The IFC writer. Openings are filled by an IfcDoor (sill at the wall's base) or IfcWindow, each a

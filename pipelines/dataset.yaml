@@ -256,6 +256,8 @@ stages:
       - data/${key}/storeys.json
     params:
       - fit_model
+      - parse_spaces.cover_cell
+      - parse_spaces.min_cover
     outs:
       - data/${key}/fitted_model.json
       - data/${key}/model.geojson

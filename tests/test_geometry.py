@@ -576,6 +576,43 @@ def test_cabinet_tops_called_ceiling_below_the_walls_top_are_no_ceiling():
     assert room["ceiling_source"] == "ceiling" and room["ceiling"] == pytest.approx(3.1, abs=0.005)
 
 
+def test_a_ceiling_of_cut_wall_edges_alone_is_no_ceiling_seen():
+    """A 4 x 3 m room scanned cut at 2.3 m: the classifier called the cut edges of its walls
+    ceiling (a strip along each wall at the top), on the walls' own cells. That is no ceiling
+    seen: the walls' top is the ceiling, and the model says so (the labelling then
+    takes what stops 0.1 m under it for furniture). A ceiling seen over the room is one."""
+    import pandas as pd
+
+    from orthobim.fitting import space_elevations
+    from orthobim.schema import PointClass
+
+    rng = np.random.default_rng(14)
+    floor = np.c_[rng.uniform(0, 4, 4000), rng.uniform(0, 3, 4000), rng.normal(0.0, 0.003, 4000)]
+    t = rng.uniform(0, 14, 3000)  # along the walls' faces, just inside the room
+    edge = np.clip(np.c_[np.where(t < 4, t, np.where(t < 7, 4.0, np.where(t < 11, 11 - t, 0.0))),
+                         np.where(t < 4, 0.0, np.where(t < 7, t - 4, np.where(t < 11, 3.0, 14 - t)))], 0.01, [3.99, 2.99])
+    walls = np.c_[edge, rng.uniform(0.0, 2.3, 3000)]
+    cut = np.c_[edge[:400], rng.normal(2.29, 0.003, 400)]  # the cut edges: on the faces, at the top
+    xyz = np.r_[floor, walls, cut]
+    cls = np.r_[np.full(4000, PointClass.FLOOR), np.full(3000, PointClass.WALL), np.full(400, PointClass.CEILING)]
+    points = pd.DataFrame({"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2], "class": cls.astype(np.int8), "space": 0})
+    kw = dict(mid=1.2, ceiling_below_walls=0.1, bin_size=0.02, cover_cell=0.25)
+    assert space_elevations(points, **kw, min_cover=0.0)[0]["ceiling_source"] == "ceiling"  # the check off
+    room = space_elevations(points, **kw, min_cover=0.2)[0]
+    assert room["ceiling_source"] == "walls" and room["ceiling"] == pytest.approx(2.3, abs=0.02)
+    # the NavVis room: a slice 1.5-3.44 m, its walls called wall thinning out above 2.5 m, and 8
+    # points of its ceiling at 3.42 m beside them: above the walls' top, so the ceiling's
+    rim = points[points["class"] != PointClass.CEILING].copy()
+    rim = pd.concat([rim, pd.DataFrame({"x": edge[:8, 0], "y": edge[:8, 1], "z": rng.normal(3.42, 0.003, 8),
+                                        "class": np.int8(PointClass.CEILING), "space": 0})], ignore_index=True)
+    room = space_elevations(rim, **kw, min_cover=0.2)[0]
+    assert room["ceiling_source"] == "ceiling" and room["ceiling"] == pytest.approx(3.42, abs=0.01)
+    ceiling = pd.DataFrame({"x": rng.uniform(0, 4, 3000), "y": rng.uniform(0, 3, 3000), "z": rng.normal(2.3, 0.003, 3000),
+                            "class": np.int8(PointClass.CEILING), "space": 0})
+    room = space_elevations(pd.concat([points, ceiling], ignore_index=True), **kw, min_cover=0.2)[0]
+    assert room["ceiling_source"] == "ceiling" and room["ceiling"] == pytest.approx(2.3, abs=0.01)
+
+
 def test_a_higher_neighbours_wall_points_do_not_raise_a_rooms_walls_top():
     """A corridor under a 2.5 m ceiling (40 points of it seen) beside offices at 3.0 m: 15 % of
     the wall points given the corridor are the offices' faces, up to 3.0 m, with a dense line
@@ -780,3 +817,14 @@ def test_a_doorway_bulge_at_a_corridors_end_moves_in_onto_the_end_wall_with_its_
                                   step_length=1.2, **FACES)
     assert poly.bounds[2] == pytest.approx(23.66, abs=0.005)
     assert poly.bounds == pytest.approx((4.0, 3.24, 23.66, 5.0), abs=0.01)
+
+
+def test_each_space_says_where_its_ceiling_came_from():
+    """Room 1's ceiling cropped away: its ceiling is its walls' top, and the model says so (the
+    labelling reads it); the others' are their ceiling points'."""
+    df = _scene()
+    df = df[~((df["space"] == 1) & (df["class"] == PointClass.CEILING))].reset_index(drop=True)
+    _, _, spaces, _, _ = _build(df, Frame(0.0, (0.0, 0.0, 0.0)))
+    source = {s["id"]: s["ceiling_source"] for s in spaces}
+    assert source == {0: "ceiling", 1: "walls", 2: "ceiling"}
+    assert {s["id"]: s["ceiling"] for s in spaces}[1] == pytest.approx(3.0, abs=0.05)

@@ -150,6 +150,22 @@ def test_what_stands_free_is_measured_against_its_own_rooms_ceiling(rng):
     assert report["storeys"]["0"]["ceilings"] == {"0": 2.6, "1": 3.2}
 
 
+def test_where_the_rooms_top_is_its_walls_a_cabinet_just_under_it_is_furniture(rng):
+    """A scan cut at 2.3 m: the room's top is where its walls stop (``ceiling_source`` "walls"),
+    and walls and columns stop there too. A 2.1 m cabinet is 0.2 m under it: furniture, where
+    under a ceiling the scan saw it would be within ``tall_margin`` of it and left alone."""
+    room = ((0.0, 0.1), (6.0, 0.1), (6.0, 4.0), (0.0, 4.0))
+    wall = Wall(id="w0", storey=0, start=(0.0, 0.0), end=(6.0, 0.0), thickness=0.2, height=2.3, base=0.0)
+    column = [np.vstack(p) for p in zip(*[_panel(rng, (1.5 + dx, 2.0), (0, 1), (1, 0), 0.3, 0.0, 2.29)
+                                          for dx in (0.0, 0.3)])]
+    cabinet = _panel(rng, (4.0, 1.5), (1, 0), (0, 1), 1.0, 0.0, 2.1)
+    s = _slices([column, cabinet])
+    for source, expected in (("walls", CLUTTER), ("ceiling", WALL)):
+        space = Space(id=0, storey=0, polygon=room, floor=0.0, ceiling=2.3, extra={"ceiling_source": source})
+        cls, _, _ = _label(BuildingModel(storeys=(), walls=(wall,), spaces=(space,)), [column, cabinet], [WALL, WALL])
+        assert (cls[s[0]] == WALL).all() and (cls[s[1]] == expected).all(), source
+
+
 def _fitted(residual):
     """A wall along y = 0 fitted to points 5 mm about its faces, a second along x = 6 (a corner), the room north."""
     south = Wall(id="w0", storey=0, start=(0.0, 0.0), end=(6.0, 0.0), thickness=0.2, height=3.0, base=0.0,

@@ -251,6 +251,8 @@ stages:
       - data/demo/storeys.json
     params:
       - fit_model
+      - parse_spaces.cover_cell
+      - parse_spaces.min_cover
     outs:
       - data/demo/fitted_model.json
       - data/demo/model.geojson

@@ -251,6 +251,8 @@ stages:
       - data/train_cropped/storeys.json
     params:
       - fit_model
+      - parse_spaces.cover_cell
+      - parse_spaces.min_cover
     outs:
       - data/train_cropped/fitted_model.json
       - data/train_cropped/model.geojson

@@ -104,6 +104,10 @@ class FitModel(Settings):
         A space's ceiling points whose median lies more than this below the top of its walls
         are no ceiling (cabinet tops and window heads called ceiling, in a scan without one):
         the walls' top is its ceiling (see :func:`space_elevations`).
+    cover_cell, min_cover : float
+        ``parse_spaces``' own: a space's ceiling points at its walls' top covering less than
+        ``min_cover`` of its scanned cells (``cover_cell`` metres square) are no ceiling seen,
+        but the cut edges of its walls and a few points beside them: the walls' top is its ceiling.
     """
 
     GROUP = "fit_model"
@@ -132,6 +136,8 @@ class FitModel(Settings):
     min_wall_length: float = number(low=0, unit="m")
     min_thickness: float = number(low=0, unit="m")
     ceiling_below_walls: float = number(low=0, low_open=True, unit="m")
+    cover_cell: float = number(low=0, low_open=True, unit="m", param="parse_spaces.cover_cell")
+    min_cover: float = number(low=0, high=1, param="parse_spaces.min_cover")
 
 
 def _huber(r: np.ndarray, delta: float) -> np.ndarray:
@@ -509,7 +515,7 @@ def walls_top(z: np.ndarray, bin_size: float, min_run: float) -> float:
 
 
 def space_elevations(points: pd.DataFrame, mid: float | None = None, *, ceiling_below_walls: float,
-                     bin_size: float) -> dict[int, dict]:
+                     bin_size: float, cover_cell: float = 0.0, min_cover: float = 0.0) -> dict[int, dict]:
     """Each space's floor and ceiling elevation: the median z of its floor and ceiling points.
 
     With ``mid`` (the storey's mid-height), only floor points below it and ceiling points above
@@ -523,7 +529,12 @@ def space_elevations(points: pd.DataFrame, mid: float | None = None, *, ceiling_
     storey's ceiling). So does a space whose ceiling points lie more than
     ``ceiling_below_walls`` below its walls' top, for a ceiling lies above its
     walls: those points are the tops of cabinets and the heads of windows the classifier called
-    ceiling, in a room whose ceiling was not scanned.
+    ceiling, in a room whose ceiling was not scanned. And so does a space whose ceiling points
+    lie at its walls' top (within ``ceiling_below_walls``) and (with ``x``, ``y`` in ``points``)
+    cover less than ``min_cover`` of the cells of ``cover_cell`` metres its other points are
+    in, away from its walls' cells: in a scan cut below the ceiling, the cut edges of its walls
+    and what the scan caught beside them. A few ceiling points above the walls' top are the
+    ceiling's, where the walls were seen thinning out below it.
     """
     labelled = points[(points["space"] >= 0) & points["class"].isin((PointClass.FLOOR, PointClass.CEILING))]
     if mid is not None:
@@ -532,6 +543,18 @@ def space_elevations(points: pd.DataFrame, mid: float | None = None, *, ceiling_
     stats = labelled.groupby(["space", "class"])["z"].agg(["median", "size"])
     walls = points[(points["space"] >= 0) & (points["class"] == PointClass.WALL)]
     wall_top = walls.groupby("space")["z"].agg(lambda z: walls_top(z.to_numpy(), bin_size, ceiling_below_walls))
+    cover = {}
+    if min_cover > 0 and {"x", "y"} <= set(points.columns):
+        # cells off the walls: a wall's cut edge called ceiling lies on the wall's own cells
+        def cells(part):
+            return pd.MultiIndex.from_arrays([part["space"].to_numpy(),
+                                              np.floor(part["x"].to_numpy() / cover_cell).astype(np.int64),
+                                              np.floor(part["y"].to_numpy() / cover_cell).astype(np.int64)]).unique()
+        on_walls = cells(walls)
+        for name, part in (("all", points[(points["space"] >= 0) & (points["class"] != PointClass.WALL)]),
+                           ("ceiling", labelled[labelled["class"] == PointClass.CEILING])):
+            off = cells(part).difference(on_walls)
+            cover[name] = pd.Series(off.get_level_values(0)).value_counts()
     out = {}
     for s in np.unique(points["space"].to_numpy()):
         if s < 0:
@@ -540,6 +563,9 @@ def space_elevations(points: pd.DataFrame, mid: float | None = None, *, ceiling_
         ceiling = stats.loc[(s, PointClass.CEILING)] if (s, PointClass.CEILING) in stats.index else None
         top = float(wall_top.loc[s]) if s in wall_top.index else None
         if ceiling is not None and top is not None and ceiling["median"] < top - ceiling_below_walls:
+            ceiling = None
+        if (ceiling is not None and cover and top is not None and ceiling["median"] <= top + ceiling_below_walls
+                and cover["ceiling"].get(s, 0) < min_cover * cover["all"].get(s, 0)):
             ceiling = None
         top = top if ceiling is None else None
         out[int(s)] = {
@@ -829,6 +855,8 @@ def assemble_storey(
             "id": int(s), "storey": plan.storey, "polygon": ring,
             "centreline_polygon": [list(map(float, c)) for c in centre_poly.exterior.coords[:-1]],
             "floor": float(floor), "ceiling": float(ceiling), "area": float(interior.area),
+            # where the ceiling came from: its points, the top of the space's walls, or the storey's
+            "ceiling_source": e.get("ceiling_source") or "storey",
         })
         slabs.append({"id": f"s{plan.storey}-{s}-floor", "storey": plan.storey, "kind": "floor", "space": int(s),
                       "polygon": ring, "top": float(floor), "bottom": None})
@@ -881,7 +909,8 @@ def fit_model(
     selections, prepared = [], []
     for plan in plans:
         sel = storey == plan.storey
-        pts = pd.DataFrame({"z": local_xyz[sel, 2], "class": cls[sel], "space": space[sel]})
+        pts = pd.DataFrame({"x": local_xyz[sel, 0], "y": local_xyz[sel, 1], "z": local_xyz[sel, 2],
+                            "class": cls[sel], "space": space[sel]})
         selections.append((sel, pts))
         prepared.append(prepare_plan(plan, local_xyz[sel, :2], pts, settings=settings))
     median = measured_median(prepared)
@@ -892,7 +921,8 @@ def fit_model(
         floor = float(info.get("floor", np.nanmedian(local_xyz[sel, 2]) + z0)) - z0
         ceiling = float(info.get("ceiling", np.nanmax(local_xyz[sel, 2]) + z0)) - z0
         elevations = space_elevations(pts, 0.5 * (floor + ceiling), ceiling_below_walls=settings.ceiling_below_walls,
-                                      bin_size=settings.noise)
+                                      bin_size=settings.noise, cover_cell=settings.cover_cell,
+                                      min_cover=settings.min_cover)
         w, s, sl = assemble_storey(plan, fit, elevations, floor, ceiling, settings.min_wall_length)
         for slab in sl:
             if slab["kind"] == "floor":

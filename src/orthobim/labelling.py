@@ -94,7 +94,11 @@ class LabelPoints(Settings):
         this far inside a room of the model, stands free,
     tall_margin : float, metres
         and is furniture where its column's points stop more than this below its room's
-        ceiling (the model's, which is the top of the room's walls where no ceiling was seen),
+        ceiling,
+    cut_margin : float, metres
+        or more than this below it where no ceiling was seen and the room's top is its walls'
+        (``ceiling_source`` "walls"): a scan cut below the ceiling cuts walls and columns at one
+        height, and a cabinet 0.2 m under the cut is no column,
     column_cell : float, metres
         its column being the plan's cell of this size it lies in (0: the rule is off).
     """
@@ -112,6 +116,7 @@ class LabelPoints(Settings):
     leaf_open: float = number(low=0, high=90, low_open=True, unit="deg")
     free_reach: float = number(low=0, unit="m")
     tall_margin: float = number(low=0, unit="m")
+    cut_margin: float = number(low=0, unit="m")
     column_cell: float = number(low=0, unit="m")
 
 
@@ -147,6 +152,11 @@ def _reach(cells: np.ndarray, height: np.ndarray) -> np.ndarray:
     top = np.full(column.max() + 1, -np.inf)
     np.maximum.at(top, column, height)
     return top[column]
+
+
+def _margin(space, settings: LabelPoints) -> float:
+    """How far below ``space``'s ceiling furniture stops: ``cut_margin`` where its top is its walls'."""
+    return settings.cut_margin if space.extra.get("ceiling_source") == "walls" else settings.tall_margin
 
 
 def wall_face_points(wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndarray, *, band: float,
@@ -246,7 +256,8 @@ def free_standing_points(xyz: np.ndarray, cls: np.ndarray, near_wall: np.ndarray
     """Which points of one storey the classifier called wall (``cls``) but stand free in a room:
     not ``near_wall``, in a room whose ceiling is ``top`` (z, metres, per point; NaN outside every
     room), in a plan cell of ``cell`` metres whose points (the ceiling's aside) all stop more than
-    ``margin`` below it. Wall points outside every room are a wall the model missed, not furniture.
+    ``margin`` (metres, one or per point) below it. Wall points outside every room are a wall the
+    model missed, not furniture.
 
     >>> xyz = np.array([[0.1, 0.1, 1.0], [0.1, 0.1, 1.8], [2.1, 0.1, 1.0], [2.1, 0.1, 2.9], [4.1, 0.1, 1.0],
     ...                 [6.1, 0.1, 1.0]])
@@ -327,13 +338,14 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
         free = np.zeros(len(out), dtype=bool)
         rooms = [sp for sp in model.spaces if sp.storey == level and len(sp.polygon) >= 3 and sp.ceiling is not None]
         if p.column_cell > 0 and rooms and len(mine):
-            top = np.full(len(mine), np.nan)
+            top, margin = np.full(len(mine), np.nan), np.full(len(mine), p.tall_margin)
             for sp in rooms:
                 inside = shapely.contains_xy(shapely.Polygon(sp.polygon).buffer(-p.free_reach), xyz[mine, 0], xyz[mine, 1])
                 top[inside] = np.fmax(top[inside], sp.ceiling)
+                margin[inside] = _margin(sp, p)
                 here["ceilings"][str(sp.id)] = round(float(sp.ceiling), 3)
             hit = free_standing_points(xyz[mine], out[mine], near_wall[mine], top,
-                                       cell=p.column_cell, margin=p.tall_margin)
+                                       cell=p.column_cell, margin=margin)
             free[mine[hit]] = True
             if frame is not None:
                 free &= ~np.asarray(frame, dtype=bool)
@@ -363,13 +375,14 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             # what stands in front of a face up to its room's ceiling is the building's: a pilaster,
             # a beam, a window's trim; furniture stops short of it
             ahead = np.flatnonzero(proud & (out != PointClass.CEILING))
-            ceiling = np.full(len(ahead), np.nan)
+            ceiling, margin = np.full(len(ahead), np.nan), np.full(len(ahead), p.tall_margin)
             for sp in rooms:
                 inside = shapely.contains_xy(shapely.Polygon(sp.polygon), xyz[ahead, 0], xyz[ahead, 1])
                 ceiling[inside] = np.fmax(ceiling[inside], sp.ceiling)
+                margin[inside] = _margin(sp, p)
             reach = _reach(np.floor(xyz[ahead, :2] / p.column_cell).astype(np.int64), xyz[ahead, 2])
             with np.errstate(invalid="ignore"):
-                proud[ahead[~(reach < ceiling - p.tall_margin)]] = False
+                proud[ahead[~(reach < ceiling - margin)]] = False
         proud &= (out == PointClass.WALL) & ~on_face & ~on_leaf & ~free & ~in_opening
         if frame is not None:
             proud &= ~np.asarray(frame, dtype=bool)
