@@ -824,7 +824,8 @@ def test_each_space_says_where_its_ceiling_came_from():
     labelling reads it); the others' are their ceiling points'."""
     df = _scene()
     df = df[~((df["space"] == 1) & (df["class"] == PointClass.CEILING))].reset_index(drop=True)
-    _, _, spaces, _, _ = _build(df, Frame(0.0, (0.0, 0.0, 0.0)))
+    _, _, spaces, _, report = _build(df, Frame(0.0, (0.0, 0.0, 0.0)))
     source = {s["id"]: s["ceiling_source"] for s in spaces}
     assert source == {0: "ceiling", 1: "walls", 2: "ceiling"}
+    assert report["storeys"][0]["ceiling_sources"] == {"ceiling": 2, "walls": 1}
     assert {s["id"]: s["ceiling"] for s in spaces}[1] == pytest.approx(3.0, abs=0.05)

@@ -64,7 +64,8 @@ def two_room_model():
         ],
         "spaces": [
             {"id": 1, "storey": 0, "kind": "room", "polygon": _rect(0, 0, 4, 5), "floor": 0.0, "ceiling": 2.8, "area": 20.0},
-            {"id": 2, "storey": 0, "kind": "corridor", "polygon": _rect(4, 0, 7, 5), "floor": 0.0, "ceiling": 2.75, "area": 15.0},
+            {"id": 2, "storey": 0, "kind": "corridor", "polygon": _rect(4, 0, 7, 5), "floor": 0.0, "ceiling": 2.75, "area": 15.0,
+             "ceiling_source": "walls"},
         ],
         "slabs": [
             {"id": "s0-1-floor", "storey": 0, "kind": "floor", "space": 1, "polygon": _rect(0, 0, 4, 5), "top": 0.0, "bottom": -0.3},
@@ -531,6 +532,9 @@ def test_psets_hold_the_fitted_values(written, two_room_model):
     assert corridor["Qto_SpaceBaseQuantities"]["Height"] == pytest.approx(2.75)
     assert corridor["Orthobim_Space"]["Kind"] == "corridor"
     assert (corridor["Orthobim_Space"]["Floor"], corridor["Orthobim_Space"]["Ceiling"]) == pytest.approx((0.0, 2.75))
+    # its ceiling was not seen: the height is its walls' top, and the file says so
+    assert (corridor["Orthobim_Space"]["CeilingSource"], corridor["Orthobim_Space"]["CeilingMeasured"]) == ("walls", False)
+    assert "CeilingSource" not in ifcopenshell.util.element.get_psets(_by_name(f, "IfcSpace")["1"])["Orthobim_Space"]
     storey = ifcopenshell.util.element.get_psets(f.by_type("IfcBuildingStorey")[0])
     assert storey["Orthobim_Storey"]["Elevation"] == 0.0
     assert storey["Qto_BuildingStoreyBaseQuantities"]["GrossHeight"] == pytest.approx(3.4)

@@ -20,6 +20,8 @@ Either way the work is one pass over the lines, so fitting time grows linearly w
 
 from __future__ import annotations
 
+from collections import Counter
+
 import logging
 from dataclasses import dataclass
 
@@ -945,6 +947,8 @@ def fit_model(
             "walls_with_thin_evidence": fit["thin_evidence"],
             "mean_residual": float(np.nanmean([x["residual"] for x in w if x.get("residual") is not None])) if w else None,
             "unsupported_walls": sum(1 for x in w if not x.get("n_points")),
+            # where each space's ceiling height came from: its points, its walls' top, the storey's
+            "ceiling_sources": dict(sorted(Counter(x["ceiling_source"] for x in s).items())),
         }
         log.info("storey %d: %d walls fitted (%s); thickness from %s", plan.storey, len(w), settings.method,
                  ", ".join(f"{k} {n}" for k, n in sorted(counts.items())))

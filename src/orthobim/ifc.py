@@ -73,8 +73,9 @@ What is written, and why
   whose model records it, with ThicknessSource (how the fit found the thickness: ``shared``,
   ``reveals``, ``facade``, ``building_median``, ``assumed``, ...; see
   :data:`orthobim.model.THICKNESS_SOURCES`) and ThicknessMeasured (whether the wall's own points
-  showed it, or it was assumed or taken from other walls); ``Orthobim_Space`` and
-  ``Orthobim_Storey`` with scan-frame heights; and the standard base quantities
+  showed it, or it was assumed or taken from other walls); ``Orthobim_Space`` (with
+  CeilingSource and CeilingMeasured: the ceiling's own points, or the top of the space's walls
+  where no ceiling was seen) and ``Orthobim_Storey`` with scan-frame heights; and the standard base quantities
   (Qto_WallBaseQuantities, Qto_SpaceBaseQuantities, Qto_SlabBaseQuantities,
   Qto_CoveringBaseQuantities, Qto_BuildingStoreyBaseQuantities) that take-off tools read.
 
@@ -713,9 +714,12 @@ class _Writer:
             "GrossVolume": poly.area * (ceiling - floor),
         })
         _add_pset(f, space, "Pset_SpaceCommon", {"IsExternal": False})
+        source = sp.extra.get("ceiling_source")
         _add_pset(f, space, "Orthobim_Space", {
             "Kind": kind, "Area": _typed(f, "IfcAreaMeasure", area),
             "Floor": _typed(f, "IfcLengthMeasure", floor), "Ceiling": _typed(f, "IfcLengthMeasure", ceiling),
+            # where the ceiling's height came from: its own points, or (not measured) its walls' top
+            **({"CeilingSource": str(source), "CeilingMeasured": source == "ceiling"} if source else {}),
         })
         self.spaces[sp.id] = (space, poly, sp)
 
