@@ -201,7 +201,10 @@ def test_near_a_face_fitted_tight_a_leaning_normal_is_the_walls_and_what_stands_
     # a wall fitted loosely (5 cm of residual) says nothing of what stands 4-15 cm out
     cls, _, _ = _label(_fitted(0.05), parts, classes)
     assert (cls[s[2]] == WALL).all()
-    # nor one with no points of its own, nor with the rules off
+    # without columns to measure against the ceiling, nothing is taken out of a face
+    cls, _, _ = _label(_fitted(0.005), parts, classes, column_cell=0.0)
+    assert (cls[s[2]] == WALL).all() and (cls[s[1]] == WALL).all()
+    # nor by a wall with no points of its own, nor with the rules off
     for model, overrides in ((_fitted(None), {}), (_fitted(0.005), {"face_lean": 0.0, "proud_fit": 0.0})):
         cls, source, _ = _label(model, parts, classes, **overrides)
         assert (cls[s[1]] == CLUTTER).all() and (cls[s[2]] == WALL).all()

@@ -17,11 +17,14 @@ panel standing in the room, from a cupboard's side. The model knows both:
   that faces a room, by more than ``proud_fit`` times the wall's fit residual and no more than
   ``free_reach``, is furniture against the wall: a cupboard's side, a shelf's end, a radiator.
   The wall's own points scatter about its face by its residual: a face fitted to them is where
-  they are. (A point nearer another wall's face, as at a corner, is that wall's.)
-- **In an opening.** A point inside a wall's box, in a door's or window's opening found in it
-  (``face_band`` beyond its jambs, sill and head), called clutter, is the opening's: its reveal, its frame, the glass or the closed leaf set
-  in it, which are wall among the four classes (as the paper annotated S3DIS). The classifier
-  sees a reveal's narrow strip as clutter.
+  they are. What stands out of it in a ``column_cell`` column reaching its room's ceiling (as
+  below) is the building's: a pilaster, a beam, a window's trim. (A point nearer another
+  wall's face, as at a corner, is that wall's.)
+- **In an opening.** A point called clutter inside a wall's box, in a door's or window's opening
+  found in it (``face_band`` beyond its jambs, sill and head), is the opening's: its reveal, its
+  frame, the glass or the closed leaf set in it, which are wall among the four classes (as the
+  paper annotated S3DIS). The classifier sees a reveal's narrow strip as clutter; a doorway's
+  floor, called floor, stays floor.
 - **A door's open leaf.** A leaf turns on a hinge at one of its door's jambs, on the side of
   either face: its points lie on one line through the hinge, no longer than the door is wide,
   and face across that line. A line of such points from one hinge, spanning ``min_leaf_span``
@@ -100,7 +103,8 @@ class LabelPoints(Settings):
         (``ceiling_source`` "walls"): a scan cut below the ceiling cuts walls and columns at one
         height, and a cabinet 0.2 m under the cut is no column,
     column_cell : float, metres
-        its column being the plan's cell of this size it lies in (0: the rule is off).
+        its column being the plan's cell of this size it lies in (0: this rule and the one of
+        points out of a face are off).
     """
 
     GROUP = "label_points"
@@ -280,8 +284,8 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
     Returns
     -------
     cls : ndarray of int8
-        ``cls`` with the points on a wall's face, in its openings and on an open door's leaf made wall, and the
-        wall points standing free or out of a wall's face made clutter.
+        ``cls`` with the points on a wall's face, in its openings and on an open door's leaf made
+        wall, and the wall points standing free or out of a wall's face made clutter.
     source : ndarray of int8
         What decided each class: an index into :data:`SOURCES`.
     report : dict
@@ -328,7 +332,7 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             closer = span & (np.abs(off) < nearest[take])
             nearest[take[closer]] = np.abs(off[closer])
             out_of = np.zeros(len(take), dtype=bool)
-            if fit and p.proud_fit > 0:
+            if fit and p.proud_fit > 0 and p.column_cell > 0:
                 probe = start + d * length * np.array([0.25, 0.5, 0.75])[:, None]
                 for side in (-1, 1):
                     room = shapely.contains_xy(rooms_here, *(probe + side * n * (wall.thickness / 2.0 + p.face_band)).T)
