@@ -71,6 +71,15 @@ def test_a_thick_partitions_mullions_seen_from_both_sides_are_still_posts(rng, r
     assert all(_near(panes, 3.0, y, r=0.15) for y in (0.6, 1.8, 3.0))
 
 
+def test_a_chair_called_wall_beside_a_mullion_does_not_hide_it(rng, room_walls):
+    """A chair's back 0.3 m from the middle mullion, across the partition's line, called wall:
+    low, it is no wall's face running on from the mullion, and the run of posts holds."""
+    posts = [_post(rng, 3.0, y) for y in (0.05, 1.2, 2.4, 3.55)]
+    chair = wall_points(rng, 2.65, 2.35, 2.65, 2.45, 0.4, 0.9, 0, spacing=0.02)
+    panes = _panes(_xyz(*room_walls, *posts, chair))
+    assert all(_near(panes, 3.0, y) for y in (0.6, 1.8, 3.0))
+
+
 def test_a_pipe_standing_in_a_room_is_no_partition(rng, room_walls):
     """A riser 1.2 m from one wall, a chair between it and the other: no wall within reach on both sides."""
     pipe = _post(rng, 3.0, 2.4)

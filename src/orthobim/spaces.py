@@ -346,9 +346,10 @@ def glass_posts(
     ``post_size`` in plan are walls. A post is a smaller group whose points reach over
     ``post_height`` of the storey's wall height (furniture called wall does not), with no wall
     within ``post_size`` across its line on either side (a door's jamb has the wall's other face
-    beside it), and the occupied cells beside it across its line, gaps of two cells bridged,
-    spanning no more than ``post_size``: a mullion seen from both sides is two posts side by
-    side, a wall's face seen in short pieces runs on.
+    beside it), and the cells of walls and tall pieces beside it across its line, gaps of two
+    cells bridged, spanning no more than ``post_size``: a mullion seen from both sides is two
+    posts side by side, a wall's face seen in short pieces runs on (a chair called wall beside a
+    mullion is neither).
 
     Returns
     -------
@@ -373,8 +374,11 @@ def glass_posts(
     slices = ndimage.find_objects(parts)
     size = np.array([max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) for sl in slices])
     reach = (ndimage.maximum(z_high, parts, ids) - ndimage.minimum(z_low, parts, ids)) if n_parts else np.empty(0)
-    tall = np.flatnonzero((size * cell <= post_size) & (reach >= post_height * (top - bottom)))
+    high = reach >= post_height * (top - bottom)
+    tall = np.flatnonzero((size * cell <= post_size) & high)
     walls = np.r_[False, size * cell > post_size][parts]
+    # what stands beside a post across its line: walls and tall pieces, not a chair called wall
+    standing = np.r_[False, (size * cell > post_size) | high][parts]
     clear = int(np.ceil(post_size / cell))
     integral = np.pad(walls.cumsum(axis=0).cumsum(axis=1), ((1, 0), (1, 0)))
 
@@ -405,11 +409,11 @@ def glass_posts(
         own = parts[si, sj] == c + 1
         if walls_in(si.start - 1, si.stop + 1, sj.start - clear, sj.stop + clear) == walls_in(
                 si.start - 1, si.stop + 1, sj.start, sj.stop) and within_depth(
-                occupied[si].any(axis=0), sj.start, sj.stop):
+                standing[si].any(axis=0), sj.start, sj.stop):
             posts[0, si, sj] |= own
         if walls_in(si.start - clear, si.stop + clear, sj.start - 1, sj.stop + 1) == walls_in(
                 si.start, si.stop, sj.start - 1, sj.stop + 1) and within_depth(
-                occupied[:, sj].any(axis=1), si.start, si.stop):
+                standing[:, sj].any(axis=1), si.start, si.stop):
             posts[1, si, sj] |= own
     return posts, occupied, walls
 
