@@ -158,9 +158,18 @@ def _reach(cells: np.ndarray, height: np.ndarray) -> np.ndarray:
     return top[column]
 
 
-def _margin(space, settings: LabelPoints) -> float:
-    """How far below ``space``'s ceiling furniture stops: ``cut_margin`` where its top is its walls'."""
-    return settings.cut_margin if space.extra.get("ceiling_source") == "walls" else settings.tall_margin
+def _ceilings(rooms, xy: np.ndarray, settings: LabelPoints, *, inset: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per point of ``xy``, the ceiling of the room it lies in (``inset`` inside its outline; NaN in
+    none) and how far below it furniture stops: ``cut_margin`` where the room's top is its walls'
+    (no ceiling seen), ``tall_margin`` else."""
+    top, margin = np.full(len(xy), np.nan), np.full(len(xy), settings.tall_margin)
+    for sp in rooms:
+        outline = shapely.Polygon(sp.polygon)
+        inside = shapely.contains_xy(outline.buffer(-inset) if inset > 0 else outline, xy[:, 0], xy[:, 1])
+        top[inside] = np.fmax(top[inside], sp.ceiling)
+        cut = sp.extra.get("ceiling_source") == "walls"
+        margin[inside] = settings.cut_margin if cut else settings.tall_margin
+    return top, margin
 
 
 def wall_face_points(wall: Wall, xy: np.ndarray, z: np.ndarray, normals: np.ndarray, *, band: float,
@@ -342,12 +351,8 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
         free = np.zeros(len(out), dtype=bool)
         rooms = [sp for sp in model.spaces if sp.storey == level and len(sp.polygon) >= 3 and sp.ceiling is not None]
         if p.column_cell > 0 and rooms and len(mine):
-            top, margin = np.full(len(mine), np.nan), np.full(len(mine), p.tall_margin)
-            for sp in rooms:
-                inside = shapely.contains_xy(shapely.Polygon(sp.polygon).buffer(-p.free_reach), xyz[mine, 0], xyz[mine, 1])
-                top[inside] = np.fmax(top[inside], sp.ceiling)
-                margin[inside] = _margin(sp, p)
-                here["ceilings"][str(sp.id)] = round(float(sp.ceiling), 3)
+            top, margin = _ceilings(rooms, xyz[mine, :2], p, inset=p.free_reach)
+            here["ceilings"] = {str(sp.id): round(float(sp.ceiling), 3) for sp in rooms}
             hit = free_standing_points(xyz[mine], out[mine], near_wall[mine], top,
                                        cell=p.column_cell, margin=margin)
             free[mine[hit]] = True
@@ -379,11 +384,7 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             # what stands in front of a face up to its room's ceiling is the building's: a pilaster,
             # a beam, a window's trim; furniture stops short of it
             ahead = np.flatnonzero(proud & (out != PointClass.CEILING))
-            ceiling, margin = np.full(len(ahead), np.nan), np.full(len(ahead), p.tall_margin)
-            for sp in rooms:
-                inside = shapely.contains_xy(shapely.Polygon(sp.polygon), xyz[ahead, 0], xyz[ahead, 1])
-                ceiling[inside] = np.fmax(ceiling[inside], sp.ceiling)
-                margin[inside] = _margin(sp, p)
+            ceiling, margin = _ceilings(rooms, xyz[ahead, :2], p, inset=0.0)
             reach = _reach(np.floor(xyz[ahead, :2] / p.column_cell).astype(np.int64), xyz[ahead, 2])
             with np.errstate(invalid="ignore"):
                 proud[ahead[~(reach < ceiling - margin)]] = False
