@@ -20,9 +20,8 @@ Either way the work is one pass over the lines, so fitting time grows linearly w
 
 from __future__ import annotations
 
-from collections import Counter
-
 import logging
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np

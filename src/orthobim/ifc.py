@@ -75,8 +75,8 @@ What is written, and why
   :data:`orthobim.model.THICKNESS_SOURCES`) and ThicknessMeasured (whether the wall's own points
   showed it, or it was assumed or taken from other walls); ``Orthobim_Space`` (with
   CeilingSource and CeilingMeasured: the ceiling's own points, or the top of the space's walls
-  where no ceiling was seen) and ``Orthobim_Storey`` with scan-frame heights; and the standard base quantities
-  (Qto_WallBaseQuantities, Qto_SpaceBaseQuantities, Qto_SlabBaseQuantities,
+  where no ceiling was seen) and ``Orthobim_Storey`` with scan-frame heights; and the standard
+  base quantities (Qto_WallBaseQuantities, Qto_SpaceBaseQuantities, Qto_SlabBaseQuantities,
   Qto_CoveringBaseQuantities, Qto_BuildingStoreyBaseQuantities) that take-off tools read.
 
 Georeferencing

@@ -317,8 +317,8 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
         near_wall = np.zeros(len(out), dtype=bool)
         nearest = np.full(len(out), np.inf)  # how far from the nearest face, in the span of its wall
         proud = np.zeros(len(out), dtype=bool)  # ... and standing out of it into a room
-        rooms_here = shapely.union_all([shapely.Polygon(sp.polygon) for sp in model.spaces
-                                        if sp.storey == level and len(sp.polygon) >= 3])
+        rooms = [sp for sp in model.spaces if sp.storey == level and len(sp.polygon) >= 3 and sp.ceiling is not None]
+        rooms_here = shapely.union_all([shapely.Polygon(sp.polygon) for sp in rooms])
         for wall in (w for w in model.walls if w.storey == level):
             here["walls"] += 1
             start, d, n, length = wall_axes(wall)
@@ -349,7 +349,6 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
                         out_of |= (np.sign(across) == side) & (off > p.proud_fit * fit) & (off <= p.free_reach)
             proud[take[closer]] = out_of[closer]
         free = np.zeros(len(out), dtype=bool)
-        rooms = [sp for sp in model.spaces if sp.storey == level and len(sp.polygon) >= 3 and sp.ceiling is not None]
         if p.column_cell > 0 and rooms and len(mine):
             top, margin = _ceilings(rooms, xyz[mine, :2], p, inset=p.free_reach)
             here["ceilings"] = {str(sp.id): round(float(sp.ceiling), 3) for sp in rooms}

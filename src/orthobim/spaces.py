@@ -374,11 +374,11 @@ def glass_posts(
     slices = ndimage.find_objects(parts)
     size = np.array([max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) for sl in slices])
     reach = (ndimage.maximum(z_high, parts, ids) - ndimage.minimum(z_low, parts, ids)) if n_parts else np.empty(0)
-    high = reach >= post_height * (top - bottom)
-    tall = np.flatnonzero((size * cell <= post_size) & high)
-    walls = np.r_[False, size * cell > post_size][parts]
+    large, high = size * cell > post_size, reach >= post_height * (top - bottom)
+    tall = np.flatnonzero(~large & high)
+    walls = np.r_[False, large][parts]
     # what stands beside a post across its line: walls and tall pieces, not a chair called wall
-    standing = np.r_[False, (size * cell > post_size) | high][parts]
+    standing = np.r_[False, large | high][parts]
     clear = int(np.ceil(post_size / cell))
     integral = np.pad(walls.cumsum(axis=0).cumsum(axis=1), ((1, 0), (1, 0)))
 
