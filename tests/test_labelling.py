@@ -236,10 +236,33 @@ def test_a_reveal_called_clutter_is_its_openings_but_the_doorways_floor_and_a_ch
     assert (cls[s[0]] == CLUTTER).all()
 
 
+def test_on_a_glass_partitions_face_what_stands_against_the_glass_stays_clutter(rng):
+    """The wall along y = 0 is a glass partition: its frame (mullions, rails) is all the scan
+    shows of it. A cabinet's back 1 cm out of its face, seen through the glass, called clutter,
+    is no face of a wall; on an opaque wall, or one a short partition only abuts, it would be."""
+    frame_xyz = np.column_stack([rng.uniform(0.0, 6.0, 3000), rng.uniform(-0.1, 0.1, 3000), rng.uniform(0, 3, 3000)])
+    frame_part = (frame_xyz, np.tile([0.0, 1.0, 0.0], (3000, 1)))
+    back = _panel(rng, (2.0, 0.11), (1, 0), (0, 1), 1.0, 0.0, 1.8)
+    parts = [frame_part, back]
+    xyz, normals = np.vstack([frame_xyz, back[0]]), np.vstack([frame_part[1], back[1]])
+    cls = np.r_[np.full(3000, WALL), np.full(len(back[0]), CLUTTER)].astype(np.int8)
+    s = _slices(parts)
+
+    def label(frame):
+        return label_points(_model(), xyz, normals, cls, np.zeros(len(cls), dtype=np.int16),
+                            settings=settings(LabelPoints), frame=frame)[0]
+
+    glazed = np.r_[np.ones(3000, dtype=bool), np.zeros(len(back[0]), dtype=bool)]
+    assert (label(glazed)[s[1]] == CLUTTER).all()
+    assert (label(None)[s[1]] == WALL).all()
+    abutting = glazed & (xyz[:, 0] < 1.0)  # a partition's frame only where it meets the wall
+    assert (label(abutting)[s[1]] == WALL).all()
+
+
 def test_the_examples_in_the_docstrings_hold():
     import doctest
 
     import orthobim.labelling
 
     result = doctest.testmod(orthobim.labelling)
-    assert result.attempted >= 5 and result.failed == 0
+    assert result.attempted >= 7 and result.failed == 0

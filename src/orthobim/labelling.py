@@ -285,6 +285,24 @@ def free_standing_points(xyz: np.ndarray, cls: np.ndarray, near_wall: np.ndarray
     return (cls == PointClass.WALL) & ~near_wall & short
 
 
+def glazed_wall(framed: np.ndarray | None, along: np.ndarray, across: np.ndarray, *, length: float,
+                thickness: float, band: float, cell: float) -> bool:
+    """Whether a fitted wall (``length`` and ``thickness``, metres) is a glass partition: the
+    frame points (``framed``, of points at ``along`` / ``across`` its axes, metres) inside its
+    box, ``band`` beyond its faces, span at least half its length on a grid of ``cell`` metres.
+
+    >>> along = np.linspace(0.0, 4.0, 81)
+    >>> glazed_wall(along < 3.0, along, np.zeros(81), length=4.0, thickness=0.1, band=0.05, cell=0.25)
+    True
+    >>> glazed_wall(along < 1.0, along, np.zeros(81), length=4.0, thickness=0.1, band=0.05, cell=0.25)
+    False
+    """
+    if framed is None or cell <= 0 or not framed.any():
+        return False
+    inside = framed & (np.abs(across) <= thickness / 2.0 + band) & (along >= 0) & (along <= length)
+    return bool(len(np.unique(np.floor(along[inside] / cell))) * cell >= length / 2.0)
+
+
 def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls: np.ndarray, storey: np.ndarray,
                  *, settings: LabelPoints, frame: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
     """The final class of every point (world ``xyz``, unit ``normals``, the classes ``cls`` so far);
@@ -307,6 +325,7 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
     source = np.zeros(len(out), dtype=np.int8)
     normals = np.nan_to_num(np.asarray(normals, dtype=np.float64))
     walls: Mapping = {w.id: w for w in model.walls}
+    framed = None if frame is None else np.asarray(frame, dtype=bool)
     report: dict = {"storeys": {}}
     for level in sorted({w.storey for w in model.walls}, key=str):
         mine = np.flatnonzero(np.asarray(storey) == level)
@@ -324,18 +343,22 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             start, d, n, length = wall_axes(wall)
             take = mine[index.box(*_corners([np.asarray(wall.start), np.asarray(wall.end)],
                                             wall.thickness / 2.0 + max(p.face_band, p.free_reach)))]
-            if p.face_angle > 0:
+            rel = xyz[take, :2] - start
+            along, across = rel @ d, rel @ n
+            # a glass partition's faces are panes: what lies on them stands against the glass
+            # (its frame is wall already)
+            faced = not glazed_wall(None if framed is None else framed[take], along, across, length=length,
+                                    thickness=wall.thickness, band=p.face_band, cell=p.column_cell)
+            if p.face_angle > 0 and faced:
                 hit = wall_face_points(wall, xyz[take, :2], xyz[take, 2], normals[take], band=p.face_band,
                                        angle=p.face_angle)
                 on_face[take[hit]] = True
-            rel = xyz[take, :2] - start
-            along, across = rel @ d, rel @ n
             near_wall[take[(along >= -p.free_reach) & (along <= length + p.free_reach)
                            & (np.abs(across) <= wall.thickness / 2.0 + p.free_reach)]] = True
             off, fit = np.abs(across) - wall.thickness / 2.0, wall.residual
             h = xyz[take, 2] - (wall.base if wall.base is not None else 0.0)
             span = (along >= 0) & (along <= length) & (h >= 0) & (h <= wall.reach)
-            if fit and p.face_fit > 0 and p.face_lean > 0:
+            if fit and p.face_fit > 0 and p.face_lean > 0 and faced:
                 leaning = np.abs(normals[take, :2] @ n) >= np.cos(np.radians(p.face_lean))
                 on_face[take[span & (np.abs(off) <= p.face_fit * fit) & leaning]] = True
             closer = span & (np.abs(off) < nearest[take])

@@ -338,6 +338,7 @@ def wall_cells(
 
 def glass_posts(
     local_xy: np.ndarray, z: np.ndarray, *, cell: float, min_points: int, post_size: float, post_height: float,
+    clutter_local: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The posts of :func:`glazed_partitions` on a grid of ``cell`` metres from the origin.
 
@@ -350,6 +351,13 @@ def glass_posts(
     cells bridged, spanning no more than ``post_size``: a mullion seen from both sides is two
     posts side by side, a wall's face seen in short pieces runs on (a chair called wall beside a
     mullion is neither).
+
+    Furniture stands against a partition's glass. A large group whose cells reaching the top
+    (over ``post_height`` of the wall height) form only groups of a post's size is low furniture
+    called wall touching posts: those groups are its posts' candidates, the rest is passed over.
+    And where ``clutter_local`` (x, y, z of the clutter points, in the same frame) stands against
+    a post from lower than its lowest point, reaching up to within the reach the rule forgives,
+    the post is taken down behind it to its foot: a bookcase hides a mullion's foot.
 
     Returns
     -------
@@ -369,12 +377,56 @@ def glass_posts(
     np.maximum.at(z_high, (ij[:, 0], ij[:, 1]), z)
     occupied = count >= min_points
     bottom, top = np.quantile(z, [0.02, 0.98])
-    parts, n_parts = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
+    need = post_height * (top - bottom)
+    eight = np.ones((3, 3), dtype=bool)
+    parts, n_parts = ndimage.label(occupied, structure=eight)
+
+    def extent(labels: np.ndarray) -> np.ndarray:
+        return np.array([max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start)
+                         for sl in ndimage.find_objects(labels)], dtype=np.int64)
+
+    # low furniture called wall touching posts: a large piece whose cells reaching the top
+    # form only pieces of a post's size gives those pieces as its own
+    high_cells = occupied & (z_high >= bottom + need)
+    high_parts, n_high = ndimage.label(high_cells, structure=eight)
+    if n_high:
+        high_ids = np.arange(1, n_high + 1)
+        owner = ndimage.maximum(parts, high_parts, high_ids).astype(np.int64)
+        has_high, has_large_high = np.zeros(n_parts + 1, dtype=bool), np.zeros(n_parts + 1, dtype=bool)
+        has_high[owner] = True
+        has_large_high[owner[extent(high_parts) * cell > post_size]] = True
+        split = (np.r_[0, extent(parts)] * cell > post_size) & has_high & ~has_large_high
+        split_cells = split[parts]
+        if split_cells.any():
+            sub, _ = ndimage.label(split_cells & high_cells, structure=eight)
+            pieces = np.where(split_cells, 0, parts)
+            pieces[sub > 0] = sub[sub > 0] + n_parts
+            kept = np.unique(pieces[pieces > 0])
+            lut = np.zeros(pieces.max() + 1, dtype=np.int64)
+            lut[kept] = np.arange(1, len(kept) + 1)
+            parts, n_parts = lut[pieces], len(kept)
     ids = np.arange(1, n_parts + 1)
     slices = ndimage.find_objects(parts)
-    size = np.array([max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) for sl in slices])
-    reach = (ndimage.maximum(z_high, parts, ids) - ndimage.minimum(z_low, parts, ids)) if n_parts else np.empty(0)
-    large, high = size * cell > post_size, reach >= post_height * (top - bottom)
+    size = extent(parts) if n_parts else np.empty(0, dtype=np.int64)
+    foot = ndimage.minimum(z_low, parts, ids) if n_parts else np.empty(0)
+    crown = ndimage.maximum(z_high, parts, ids) if n_parts else np.empty(0)
+    large = size * cell > post_size
+    if clutter_local is not None and len(clutter_local) and n_parts:
+        # what stands against a post from lower down hides its foot
+        c_ij = np.floor(clutter_local[:, :2] / cell).astype(np.int64)
+        inside = ((c_ij >= 0) & (c_ij < np.array(shape))).all(axis=1)
+        c_ij, c_z = c_ij[inside], clutter_local[inside, 2]
+        c_low, c_high = np.full(shape, np.inf), np.full(shape, -np.inf)
+        np.minimum.at(c_low, (c_ij[:, 0], c_ij[:, 1]), c_z)
+        np.maximum.at(c_high, (c_ij[:, 0], c_ij[:, 1]), c_z)
+        for c in np.flatnonzero(~large & (crown >= bottom + need) & (crown - foot < need)):
+            si, sj = slices[c]
+            si, sj = slice(max(si.start - 1, 0), si.stop + 1), slice(max(sj.start - 1, 0), sj.stop + 1)
+            beside = ndimage.binary_dilation(parts[si, sj] == c + 1, structure=eight)
+            against = beside & (c_low[si, sj] < foot[c]) & (c_high[si, sj] >= foot[c] - (top - bottom - need))
+            if against.any():
+                foot[c] = min(foot[c], c_low[si, sj][against].min())
+    high = crown - foot >= need
     tall = np.flatnonzero(~large & high)
     walls = np.r_[False, large][parts]
     # what stands beside a post across its line: walls and tall pieces, not a chair called wall
@@ -420,7 +472,7 @@ def glass_posts(
 
 def glazed_partitions(
     wall_xyz: np.ndarray, angle: float, *, cell: float, min_points: int, max_gap: float, post_size: float,
-    post_height: float,
+    post_height: float, clutter_xyz: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Points along the panes of glass partitions, where the scan shows only their frames.
 
@@ -430,10 +482,12 @@ def glazed_partitions(
     in the Manhattan frame (the walls turned by ``-angle`` radians onto x and y), the wall cells
     (``min_points`` or more points) form pieces: walls and posts (:func:`glass_posts`), and lower
     pieces between them (a rail, a chair) that are passed over. A run of posts from a wall to a
-    wall, each at most ``max_gap`` metres from the next, is a partition: its gaps are the panes.
+    wall, each at most ``max_gap`` metres from the next and one gap wider than ``post_size``, is a
+    partition: its gaps are the panes (a wall seen in a mobile scanner's strips has only narrow gaps).
     A corridor's mouth between the collinear walls of the rooms across it has no post, nor has
     a doorway (its lintel closes it anyway); a pipe or a floor lamp standing in a room has no
-    wall within ``max_gap`` on both sides and no row of posts to one.
+    wall within ``max_gap`` on both sides and no row of posts to one. ``clutter_xyz``, the
+    storey's clutter points, tells where furniture against the glass hides a mullion's foot.
 
     Returns
     -------
@@ -448,8 +502,11 @@ def glazed_partitions(
         return np.empty((0, 2)), np.empty((0, 2))
     local = rotate_xy(wall_xyz[:, :2], -angle)
     lo = local.min(axis=0)
+    clutter_local = None
+    if clutter_xyz is not None and len(clutter_xyz):
+        clutter_local = np.column_stack([rotate_xy(clutter_xyz[:, :2], -angle) - lo, clutter_xyz[:, 2]])
     posts, occupied, walls = glass_posts(local - lo, wall_xyz[:, 2], cell=cell, min_points=min_points,
-                                       post_size=post_size, post_height=post_height)
+                                         post_size=post_size, post_height=post_height, clutter_local=clutter_local)
     shape = occupied.shape
     panes = np.zeros(shape, dtype=bool)
     across_x = np.zeros(shape, dtype=bool)  # a pane of a line along y, facing x
@@ -460,17 +517,26 @@ def glazed_partitions(
             cut = np.flatnonzero(np.diff(cols) > 1)
             first = np.r_[0, cut + 1]
             starts, ends = cols[first], cols[np.r_[cut, len(cols) - 1]]
-            # the tall pieces, walls and posts; lower ones between (a rail, a chair) are passed over
-            tall = wall[r, starts] | post[r, starts]
-            is_wall, starts, ends = wall[r, starts][tall], starts[tall], ends[tall]
-            near = np.r_[False, (starts[1:] - ends[:-1] - 1) * cell <= max_gap]
+            # the tall pieces, walls and posts (a post may have furniture touching it on the
+            # line); lower ones between (a rail, a chair) are passed over
+            is_wall = np.add.reduceat(wall[r, cols], first) > 0
+            tall = is_wall | (np.add.reduceat(post[r, cols], first) > 0)
+            is_wall, starts, ends = is_wall[tall], starts[tall], ends[tall]
+            gap = np.r_[0, starts[1:] - ends[:-1] - 1] * cell  # before each piece
+            near = np.r_[False, gap[1:] <= max_gap]
             opened = None  # the wall a run of posts started from
             for k in range(len(starts)):
                 if not near[k]:
                     opened = k if is_wall[k] else None
                 elif is_wall[k]:
                     if opened is not None and k - opened >= 2:
-                        fill[r, ends[opened] + 1: starts[k]] = True
+                        # a post standing off both walls of the run (one by a wall is that wall's
+                        # end, or something against it), and a pane wider than a post: a wall
+                        # seen in a mobile scanner's strips has only narrower gaps
+                        inner = ((starts[opened + 1: k] - ends[opened] - 1) * cell > post_size) & (
+                            (starts[k] - ends[opened + 1: k] - 1) * cell > post_size)
+                        if inner.any() and gap[opened + 1: k + 1].max() > post_size:
+                            fill[r, ends[opened] + 1: starts[k]] = True
                     opened = k
     ii, jj = np.nonzero(panes | across_x)
     if len(ii) == 0:
@@ -777,15 +843,18 @@ def parse_storey(
         panes, pane_normals = glazed_partitions(
             xyz[cutting], angle, cell=pane_cell, min_points=barrier_min_points,
             max_gap=p.partition_gap, post_size=p.post_size, post_height=p.post_height,
+            clutter_xyz=xyz[cls == PointClass.CLUTTER],
         )
     barrier = np.vstack([xyz[cutting, :2], panes])
     # and what lies on a pane's line is its frame: the mullions, and the rails along the floor
-    # and the ceiling, which the classifier called floor and ceiling; wall, and no room's ground
+    # and the ceiling, which the classifier called floor and ceiling; wall, and no room's ground.
+    # What it called clutter there stands against the glass (a cabinet, a bookcase's back) and
+    # stays clutter
     framed = np.zeros(len(xyz), dtype=bool)
     normals_xy = points[["nx", "ny"]].to_numpy() if {"nx", "ny"} <= set(points.columns) else None
     if len(panes):
         d_pane, at_pane = cKDTree(panes).query(xyz[:, :2], distance_upper_bound=pane_cell / 4)
-        framed = np.isfinite(d_pane)
+        framed = np.isfinite(d_pane) & (cls != PointClass.CLUTTER)
         is_wall, is_ceiling = is_wall | framed, is_ceiling & ~framed
         # each side of the frame faces its own room, as a wall's faces do (a mullion's points
         # lie mostly on its sides, which face along the partition)
