@@ -336,6 +336,14 @@ def wall_cells(
     return wall
 
 
+def _z_range(ij: np.ndarray, z: np.ndarray, shape: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """The lowest and highest ``z`` in each cell ``ij`` of a grid of ``shape`` (inf, -inf where none)."""
+    low, high = np.full(shape, np.inf), np.full(shape, -np.inf)
+    np.minimum.at(low, (ij[:, 0], ij[:, 1]), z)
+    np.maximum.at(high, (ij[:, 0], ij[:, 1]), z)
+    return low, high
+
+
 def glass_posts(
     local_xy: np.ndarray, z: np.ndarray, *, cell: float, min_points: int, post_size: float, post_height: float,
     clutter_local: np.ndarray | None = None,
@@ -371,10 +379,7 @@ def glass_posts(
     shape = tuple(ij.max(axis=0) + 1)
     count = np.zeros(shape, dtype=np.int64)
     np.add.at(count, (ij[:, 0], ij[:, 1]), 1)
-    z_low = np.full(shape, np.inf)
-    z_high = np.full(shape, -np.inf)
-    np.minimum.at(z_low, (ij[:, 0], ij[:, 1]), z)
-    np.maximum.at(z_high, (ij[:, 0], ij[:, 1]), z)
+    z_low, z_high = _z_range(ij, z, shape)
     occupied = count >= min_points
     bottom, top = np.quantile(z, [0.02, 0.98])
     need = post_height * (top - bottom)
@@ -384,6 +389,8 @@ def glass_posts(
     def extent(labels: np.ndarray) -> np.ndarray:
         return np.array([max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start)
                          for sl in ndimage.find_objects(labels)], dtype=np.int64)
+
+    size = extent(parts)
 
     # low furniture called wall touching posts: a large piece whose cells reaching the top
     # form only pieces of a post's size gives those pieces as its own
@@ -395,7 +402,7 @@ def glass_posts(
         has_high, has_large_high = np.zeros(n_parts + 1, dtype=bool), np.zeros(n_parts + 1, dtype=bool)
         has_high[owner] = True
         has_large_high[owner[extent(high_parts) * cell > post_size]] = True
-        split = (np.r_[0, extent(parts)] * cell > post_size) & has_high & ~has_large_high
+        split = (np.r_[0, size] * cell > post_size) & has_high & ~has_large_high
         split_cells = split[parts]
         if split_cells.any():
             sub, _ = ndimage.label(split_cells & high_cells, structure=eight)
@@ -405,9 +412,9 @@ def glass_posts(
             lut = np.zeros(pieces.max() + 1, dtype=np.int64)
             lut[kept] = np.arange(1, len(kept) + 1)
             parts, n_parts = lut[pieces], len(kept)
+            size = extent(parts)
     ids = np.arange(1, n_parts + 1)
     slices = ndimage.find_objects(parts)
-    size = extent(parts) if n_parts else np.empty(0, dtype=np.int64)
     foot = ndimage.minimum(z_low, parts, ids) if n_parts else np.empty(0)
     crown = ndimage.maximum(z_high, parts, ids) if n_parts else np.empty(0)
     large = size * cell > post_size
@@ -415,10 +422,7 @@ def glass_posts(
         # what stands against a post from lower down hides its foot
         c_ij = np.floor(clutter_local[:, :2] / cell).astype(np.int64)
         inside = ((c_ij >= 0) & (c_ij < np.array(shape))).all(axis=1)
-        c_ij, c_z = c_ij[inside], clutter_local[inside, 2]
-        c_low, c_high = np.full(shape, np.inf), np.full(shape, -np.inf)
-        np.minimum.at(c_low, (c_ij[:, 0], c_ij[:, 1]), c_z)
-        np.maximum.at(c_high, (c_ij[:, 0], c_ij[:, 1]), c_z)
+        c_low, c_high = _z_range(c_ij[inside], clutter_local[inside, 2], shape)
         for c in np.flatnonzero(~large & (crown >= bottom + need) & (crown - foot < need)):
             si, sj = slices[c]
             si, sj = slice(max(si.start - 1, 0), si.stop + 1), slice(max(sj.start - 1, 0), sj.stop + 1)
