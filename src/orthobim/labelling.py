@@ -378,8 +378,8 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             hit = free_standing_points(xyz[mine], out[mine], near_wall[mine], top,
                                        cell=p.column_cell, margin=margin)
             free[mine[hit]] = True
-            if frame is not None:
-                free &= ~np.asarray(frame, dtype=bool)
+            if framed is not None:
+                free &= ~framed
         in_opening = np.zeros(len(out), dtype=bool)
         if p.reveals:
             for opening in (o for o in model.openings if walls[o.wall].storey == level):
@@ -411,8 +411,8 @@ def label_points(model: BuildingModel, xyz: np.ndarray, normals: np.ndarray, cls
             with np.errstate(invalid="ignore"):
                 proud[ahead[~(reach < ceiling - margin)]] = False
         proud &= (out == PointClass.WALL) & ~on_face & ~on_leaf & ~free & ~in_opening
-        if frame is not None:
-            proud &= ~np.asarray(frame, dtype=bool)
+        if framed is not None:
+            proud &= ~framed
         for rule, mask, to, code in (("wall_face", on_face, PointClass.WALL, 1),
                                      ("door_leaf", on_leaf, PointClass.WALL, 2),
                                      ("in_opening", in_opening, PointClass.WALL, 5),
